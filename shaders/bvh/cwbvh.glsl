@@ -1,0 +1,164 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+// Role: software traversal of obvhs's compressed wide BVH (CWBVH, 8-wide, quantised child boxes) for
+// closest-hit and any-hit (shadow) queries.
+//
+// Ylitie, Karras, Laine, "Efficient Incoherent Ray Traversal on GPUs Through Compressed Wide BVHs",
+// HPG 2017. This is a line-by-line port of obvhs 0.4's `traverse!` macro and
+// `CwBvhNode::intersect_ray_basic` (src/cwbvh/traverse_macro.rs, src/cwbvh/node.rs), which is the CPU
+// twin the tests compare against. Differences, on purpose:
+//   - the child slab test clips to the ray's [tmin, tmax] (obvhs clips to a fixed 1e-4 from below);
+//   - every loop is bounded (MAX_TRAVERSAL_STEPS, stack depth BVH_STACK_SIZE): a ray that would exceed
+//     either is reported through `capped` and counted by the caller, never left to hang the device.
+//
+// Node layout (80 bytes = 5 uvec4, little endian):
+//   q0 = (p.x, p.y, p.z, e[0] | e[1]<<8 | e[2]<<16 | imask<<24)
+//   q1 = (child_base_idx, primitive_base_idx, child_meta[0..4], child_meta[4..8])
+//   q2 = (child_min_x[0..4], child_min_x[4..8], child_max_x[0..4], child_max_x[4..8])
+//   q3 = the same for y, q4 for z.
+// A group is a uvec2 (base index, bit mask): node groups carry hit children in bits 24..31 and the
+// node's imask in bits 0..7; triangle groups carry one bit per triangle in bits 0..23.
+#ifndef BVH_CWBVH_GLSL
+#define BVH_CWBVH_GLSL
+#include "geometry/triangle.glsl"
+
+struct Hit {
+    float t;
+    uint tri;    // triangle index (BVH order), INVALID_INDEX on a miss
+    vec2 bary;   // weights of vertices 1 and 2
+};
+
+// Traversal order of a node's children depends on the ray octant (bits inverted, repeated per byte).
+uint bvh_octant_inv4(vec3 d) {
+    return (d.x < 0.0 ? 0u : 0x04040404u) | (d.y < 0.0 ? 0u : 0x02020202u) | (d.z < 0.0 ? 0u : 0x01010101u);
+}
+
+// obvhs::ray::safe_inverse: 1/x, with |x| <= FLT_EPSILON mapped to +-1/FLT_EPSILON (sign of zero kept).
+float bvh_safe_inverse(float x) {
+    const float eps = 1.1920929e-7;
+    float s = (floatBitsToUint(x) & 0x80000000u) != 0u ? -1.0 : 1.0;
+    return abs(x) <= eps ? s / eps : 1.0 / x;
+}
+
+uint bvh_byte(uvec2 words, uint i) {
+    return ((i < 4u ? words.x : words.y) >> ((i & 3u) * 8u)) & 0xffu;
+}
+
+// Intersect the ray with the 8 quantised child boxes of `node`. Returns the hit mask in obvhs's encoding:
+// inner children at bit 24 + (slot ^ octant), leaf triangles at their offsets in bits 0..23.
+// Also returns the node's child/triangle base indices and imask.
+uint bvh_intersect_node(uint node, vec3 o, vec3 inv_d, float tmin, float tmax, uint oct_inv4,
+                        out uint child_base, out uint prim_base, out uint imask) {
+    uvec4 q0 = bvh_nodes[5u * node + 0u];
+    uvec4 q1 = bvh_nodes[5u * node + 1u];
+    uvec4 q2 = bvh_nodes[5u * node + 2u];
+    uvec4 q3 = bvh_nodes[5u * node + 3u];
+    uvec4 q4 = bvh_nodes[5u * node + 4u];
+    child_base = q1.x;
+    prim_base = q1.y;
+    imask = q0.w >> 24;
+
+    vec3 p = uintBitsToFloat(q0.xyz);
+    // Child box extent per axis: 2^(e-127), built directly as a float from the stored exponent byte.
+    vec3 extent = uintBitsToFloat(uvec3(q0.w & 0xffu, (q0.w >> 8) & 0xffu, (q0.w >> 16) & 0xffu) << 23);
+    vec3 adj_inv_d = extent * inv_d;
+    vec3 adj_o = (p - o) * inv_d;
+
+    uint hitmask = 0u;
+    for (uint i = 0u; i < 8u; ++i) {
+        uint meta = bvh_byte(q1.zw, i);
+        if (meta == 0u) {
+            continue;  // empty slot
+        }
+        vec3 lo = vec3(bvh_byte(q2.xy, i), bvh_byte(q3.xy, i), bvh_byte(q4.xy, i));
+        vec3 hi = vec3(bvh_byte(q2.zw, i), bvh_byte(q3.zw, i), bvh_byte(q4.zw, i));
+        vec3 t_lo = lo * adj_inv_d + adj_o;
+        vec3 t_hi = hi * adj_inv_d + adj_o;
+        // min/max instead of obvhs's swap by direction sign: the same planes, as inv_d is never 0 or NaN.
+        vec3 t_near = min(t_lo, t_hi);
+        vec3 t_far = max(t_lo, t_hi);
+        float t0 = max(max(t_near.x, t_near.y), max(t_near.z, tmin));
+        float t1 = min(min(t_far.x, t_far.y), min(t_far.z, tmax));
+        if (t0 <= t1) {
+            // Inner children have meta 0b001xxxxx with xxxxx = 24 + slot: bits 3 and 4 both set.
+            bool inner = ((meta & (meta << 1)) & 0x10u) != 0u;
+            uint child_bits = (meta >> 5) & 7u;
+            uint bit_index = inner ? ((meta ^ (oct_inv4 & 0xffu)) & 0x1fu) : (meta & 0x1fu);
+            hitmask |= child_bits << bit_index;
+        }
+    }
+    return hitmask;
+}
+
+// Closest hit along r within [r.tmin, r.tmax]. With any_hit, returns at the first triangle hit found
+// (the hit's t is then not the closest). `capped` is set when a loop bound cut the query short.
+bool bvh_trace(Ray r, bool any_hit, out Hit hit, out bool capped) {
+    hit.t = r.tmax;
+    hit.tri = INVALID_INDEX;
+    hit.bary = vec2(0.0);
+    capped = false;
+
+    vec3 inv_d = vec3(bvh_safe_inverse(r.d.x), bvh_safe_inverse(r.d.y), bvh_safe_inverse(r.d.z));
+    uint oct_inv4 = bvh_octant_inv4(r.d);
+
+    uvec2 stack[BVH_STACK_SIZE];
+    uint sp = 0u;
+    uvec2 node_group = uvec2(0u, 0x80000000u);  // the root, as the only "hit child" of a virtual parent
+    uvec2 tri_group = uvec2(0u);
+    Ray rr = r;
+
+    for (uint step = 0u; step < MAX_TRAVERSAL_STEPS; ++step) {
+        // Triangles of the current leaf group (at most 24: the loop clears one bit per iteration).
+        while (tri_group.y != 0u) {
+            uint local = uint(findMSB(tri_group.y));
+            tri_group.y &= ~(1u << local);
+            uint tri = tri_group.x + local;
+            vec2 bary;
+            float t = intersect_triangle(tri_vertex(tri, 0u), tri_vertex(tri, 1u), tri_vertex(tri, 2u), rr, bary);
+            if (t < rr.tmax) {
+                rr.tmax = t;
+                hit.t = t;
+                hit.tri = tri;
+                hit.bary = bary;
+                if (any_hit) {
+                    return true;
+                }
+            }
+        }
+
+        if ((node_group.y & 0xff000000u) != 0u) {
+            // Visit the next hit child of the current node group.
+            uint hits_imask = node_group.y;
+            uint child_offset = uint(findMSB(hits_imask));
+            node_group.y &= ~(1u << child_offset);
+            if ((node_group.y & 0xff000000u) != 0u) {
+                if (sp == uint(BVH_STACK_SIZE)) {
+                    capped = true;
+                    return hit.tri != INVALID_INDEX;
+                }
+                stack[sp++] = node_group;
+            }
+            uint slot = (child_offset - 24u) ^ (oct_inv4 & 0xffu);
+            uint relative = uint(bitCount(hits_imask & ~(0xffffffffu << slot)));
+            uint node = node_group.x + relative;
+
+            uint child_base, prim_base, imask;
+            uint hitmask = bvh_intersect_node(node, rr.o, inv_d, rr.tmin, rr.tmax, oct_inv4,
+                                              child_base, prim_base, imask);
+            node_group = uvec2(child_base, (hitmask & 0xff000000u) | imask);
+            tri_group = uvec2(prim_base, hitmask & 0x00ffffffu);
+        } else {
+            node_group = uvec2(0u);
+        }
+
+        if (tri_group.y == 0u && (node_group.y & 0xff000000u) == 0u) {
+            if (sp == 0u) {
+                return hit.tri != INVALID_INDEX;
+            }
+            node_group = stack[--sp];
+        }
+    }
+    capped = true;
+    return hit.tri != INVALID_INDEX;
+}
+
+#endif

@@ -1,0 +1,25 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+// Role: the megakernel's descriptor set. Buffers of features the scene does not use are not declared
+// (and not bound): the host builds the descriptor set layout from the same feature set.
+#ifndef COMMON_BINDINGS_GLSL
+#define COMMON_BINDINGS_GLSL
+#include "common/types.glsl"
+
+layout(std430, set = 0, binding = BINDING_GLOBALS) readonly buffer GlobalsBuf { Globals globals; };
+#include "geometry/buffers.glsl"
+#ifdef FEATURE_VERTEX_NORMALS
+layout(std430, set = 0, binding = BINDING_TRI_NORMALS) readonly buffer TriNormals { vec4 tri_normals[]; };
+#endif
+layout(std430, set = 0, binding = BINDING_MATERIALS) readonly buffer Materials { Material materials[]; };
+#ifdef FEATURE_EMISSIVE_TRIANGLES
+layout(std430, set = 0, binding = BINDING_EMITTERS) readonly buffer Emitters { Emitter emitters[]; };
+#endif
+layout(std430, set = 0, binding = BINDING_ACCUM) buffer Accum { vec4 accum[]; };
+layout(std430, set = 0, binding = BINDING_STATS) buffer Stats { uint stats[]; };
+
+layout(push_constant) uniform Push {
+    uint sample_base;   // first sample index of this dispatch
+    uint sample_count;  // samples per pixel in this dispatch
+} push;
+
+#endif

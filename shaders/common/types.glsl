@@ -1,0 +1,67 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+// Role: GPU struct layouts, binding numbers and constants shared by every entry point.
+//
+// Keep in sync with src/gpu_types.rs (one #[repr(C)] Rust struct per GLSL struct, with size asserts).
+// Layout is std430 with every struct made of 16-byte vectors, so std430 and the C layout agree without
+// needing VK_EXT_scalar_block_layout: the same SPIR-V runs on any Vulkan 1.2 device.
+#ifndef COMMON_TYPES_GLSL
+#define COMMON_TYPES_GLSL
+
+#define PI 3.14159265358979323846
+#define INV_PI 0.31830988618379067154
+#define FLOAT_INF uintBitsToFloat(0x7f800000u)
+#define INVALID_INDEX 0xffffffffu
+
+// Descriptor bindings (set 0). Keep in sync with src/gpu_types.rs::binding.
+#define BINDING_GLOBALS 0
+#define BINDING_BVH_NODES 1
+#define BINDING_TRI_VERTS 2
+#define BINDING_TRI_NORMALS 3
+#define BINDING_MATERIALS 4
+#define BINDING_EMITTERS 5
+#define BINDING_ACCUM 6
+#define BINDING_STATS 7
+// Test entry points only.
+#define BINDING_TEST_IN 8
+#define BINDING_TEST_OUT 9
+
+// Device counters (uint each), zeroed before every dispatch and summed on the host in 64 bits.
+#define STAT_CAMERA_RAYS 0
+#define STAT_EXTENSION_RAYS 1
+#define STAT_SHADOW_RAYS 2
+#define STAT_TRAVERSAL_CAPPED 3
+#define STAT_NONFINITE_SAMPLES 4
+#define STAT_COUNT 8
+
+// Hard cap on BVH traversal iterations per ray: lavapipe has no watchdog, so an unbounded loop would
+// hang the process. A ray that hits the cap is counted in STAT_TRAVERSAL_CAPPED and treated as a miss.
+#define MAX_TRAVERSAL_STEPS 65536u
+#define BVH_STACK_SIZE 32
+
+struct Globals {
+    vec4 cam_origin;   // xyz: pinhole position (world)
+    vec4 cam_right;    // xyz: camera right * tan(half horizontal fov)
+    vec4 cam_up;       // xyz: camera up * tan(half vertical fov)
+    vec4 cam_forward;  // xyz: unit view direction
+    vec4 background;   // rgb: constant environment radiance
+    uvec4 dims;        // width, height, max_depth (segments incl. camera ray), rr_depth
+    uvec4 params;      // seed, emitter count, triangle count, unused
+};
+
+struct Material {
+    vec4 base_color;  // rgb: Lambertian albedo (glTF baseColorFactor)
+    vec4 emission;    // rgb: emitted radiance (emissiveFactor * emissive_strength), front side only
+    vec4 params;      // x metallic, y roughness (kept for later), z flags (uint bits), w unused
+};
+#define MATERIAL_FLAG_DOUBLE_SIDED 1u
+
+// One entry of the alias table over emissive triangles (Walker/Vose), chosen with probability
+// proportional to emitted power.
+struct Emitter {
+    float q;       // probability of keeping this slot rather than jumping to `alias`
+    uint alias;    // the other slot's index
+    uint tri;      // triangle index (BVH order)
+    float pmf;     // probability that this emitter is chosen (for the pdf)
+};
+
+#endif

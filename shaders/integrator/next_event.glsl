@@ -1,0 +1,58 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+// Role: next-event estimation: direct light from one emitter sample, with a shadow ray.
+//
+//   L_direct(x, wo) ≈ f(wo, wi) cos(theta_x) Le(y -> x) V(x, y) cos(theta_y) / (|x - y|^2 p_A(y))
+//
+// Emission reached by BSDF-sampled rays is NOT added by the caller (every bounce's emitter hit is
+// already accounted for here), so light is never counted twice.
+#ifndef INTEGRATOR_NEXT_EVENT_GLSL
+#define INTEGRATOR_NEXT_EVENT_GLSL
+#include "bsdf/common.glsl"
+#include "lights/emitters.glsl"
+#include "scene/surface.glsl"
+
+#ifdef FEATURE_EMISSIVE_TRIANGLES
+vec3 estimate_direct(SurfaceInteraction si, Frame frame, Material m, inout Rng rng, inout uint shadow_rays,
+                     inout uint capped_rays) {
+    float u_select = rng_next(rng);
+    vec2 u_point = rng_next2(rng);
+    EmitterSample ls = sample_emitter(u_select, u_point);
+
+    vec3 to_light = ls.p - si.p;
+    float dist2 = dot(to_light, to_light);
+    if (!(dist2 > 0.0) || !(ls.pdf_area > 0.0)) {
+        return vec3(0.0);
+    }
+    float dist = sqrt(dist2);
+    vec3 wi = to_light / dist;
+    float cos_light = dot(ls.n, -wi);
+    if (cos_light <= 0.0 || dot(si.ng, wi) <= 0.0) {
+        return vec3(0.0);  // back of a one-sided emitter, or light below the surface
+    }
+    vec3 f_cos = bsdf_eval(m, to_local(frame, si.wo), to_local(frame, wi));
+    if (all(equal(f_cos, vec3(0.0)))) {
+        return vec3(0.0);
+    }
+
+    // Shadow ray between the two offset end points, so neither surface occludes itself.
+    vec3 o = offset_ray_origin(si.p, si.ng);
+    vec3 target = offset_ray_origin(ls.p, ls.n);
+    vec3 seg = target - o;
+    float seg_len = length(seg);
+    Ray shadow = Ray(o, 0.0, seg / seg_len, seg_len);
+    Hit blocker;
+    bool capped;
+    shadow_rays += 1u;
+    bool occluded = bvh_trace(shadow, true, blocker, capped);
+    if (capped) {
+        capped_rays += 1u;
+    }
+    if (occluded || capped) {
+        return vec3(0.0);
+    }
+    float pdf_solid_angle = ls.pdf_area * dist2 / cos_light;
+    return f_cos * ls.Le / pdf_solid_angle;
+}
+#endif
+
+#endif

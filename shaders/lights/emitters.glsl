@@ -1,0 +1,47 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+// Role: sampling a point on the emissive triangles, by area, with the triangle chosen in proportion to
+// its emitted power (an alias table built on the host, O(1) per sample).
+//
+// The pdf is with respect to AREA on the emitter: p_A(y) = pmf(triangle) / area(triangle). The caller
+// converts it to solid angle at the shading point x: p_w = p_A * |x - y|^2 / cos(theta_y).
+// Emitters are one-sided: only their front face (glTF winding) radiates.
+#ifndef LIGHTS_EMITTERS_GLSL
+#define LIGHTS_EMITTERS_GLSL
+#include "common/bindings.glsl"
+#include "geometry/triangle.glsl"
+#include "sampling/warp.glsl"
+
+struct EmitterSample {
+    vec3 p;        // point on the emitter
+    vec3 n;        // unit geometric normal of the emitter (its emitting side)
+    vec3 Le;       // emitted radiance (front side)
+    float pdf_area;
+};
+
+#ifdef FEATURE_EMISSIVE_TRIANGLES
+EmitterSample sample_emitter(float u_select, vec2 u_point) {
+    uint count = globals.params.y;
+    // Alias table: a uniform slot, then keep it with probability q or take its alias.
+    float scaled = u_select * float(count);
+    uint slot = min(uint(scaled), count - 1u);
+    float frac = scaled - float(slot);
+    uint chosen = frac < emitters[slot].q ? slot : emitters[slot].alias;
+    Emitter e = emitters[chosen];
+
+    vec3 v0 = tri_vertex(e.tri, 0u);
+    vec3 v1 = tri_vertex(e.tri, 1u);
+    vec3 v2 = tri_vertex(e.tri, 2u);
+    vec3 b = square_to_uniform_triangle(u_point);
+    vec3 ng = cross(v1 - v0, v2 - v0);
+    float area = 0.5 * length(ng);
+
+    EmitterSample s;
+    s.p = b.x * v0 + b.y * v1 + b.z * v2;
+    s.n = ng / (2.0 * area);
+    s.Le = materials[tri_material(e.tri)].emission.rgb;
+    s.pdf_area = e.pmf / area;
+    return s;
+}
+#endif
+
+#endif

@@ -1,0 +1,135 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+// Role: the path-tracing megakernel: one invocation per pixel, `push.sample_count` samples each,
+// accumulated into the pixel's running sum.
+//
+// Specialised per scene: the host defines FEATURE_* for what the scene uses (see src/shaders.rs).
+//   FEATURE_EMISSIVE_TRIANGLES  next-event estimation on emissive triangles
+//   FEATURE_BACKGROUND          a constant environment radiance
+//   FEATURE_VERTEX_NORMALS      interpolated shading normals
+#version 460
+#extension GL_GOOGLE_include_directive : require
+
+#ifndef WORKGROUP_SIZE_X
+#define WORKGROUP_SIZE_X 8
+#define WORKGROUP_SIZE_Y 8
+#endif
+layout(local_size_x = WORKGROUP_SIZE_X, local_size_y = WORKGROUP_SIZE_Y, local_size_z = 1) in;
+
+#include "common/bindings.glsl"
+#include "sampling/rng.glsl"
+#include "camera/pinhole.glsl"
+#include "scene/surface.glsl"
+#include "bsdf/common.glsl"
+#include "integrator/next_event.glsl"
+
+struct RayCounts {
+    uint extension;
+    uint shadow;
+    uint capped;
+};
+
+// Unidirectional path tracing with next-event estimation (the lecture's iterative form).
+// Path length convention (Mitsuba's max_depth): `depth` is the index of the path segment being traced,
+// the camera ray being segment 1, so max_depth = 1 shows emitters only and 2 is direct lighting.
+vec3 Li(Ray ray, inout Rng rng, inout RayCounts counts) {
+    vec3 L = vec3(0.0);     // radiance gathered along the path
+    vec3 beta = vec3(1.0);  // path throughput: product of f cos / pdf (and 1/q for roulette)
+    uint max_depth = globals.dims.z;
+    uint rr_depth = globals.dims.w;
+
+    for (uint depth = 1u; depth <= max_depth; ++depth) {
+        Hit hit;
+        bool capped;
+        bool found = bvh_trace(ray, false, hit, capped);
+        if (capped) {
+            counts.capped += 1u;
+        }
+
+        // ---- Escaped: environment radiance (no environment sampling yet, so every miss counts) ----
+        if (!found) {
+#ifdef FEATURE_BACKGROUND
+            L += beta * globals.background.rgb;
+#endif
+            break;
+        }
+        SurfaceInteraction si = surface_interaction(ray, hit);
+
+        // ---- Emission: only when no light sampling could have found it, i.e. on the camera ray ----
+        if (depth == 1u) {
+            L += beta * surface_emission(si);
+        }
+        if (!si.scatters || depth == max_depth) {
+            break;  // back face of a one-sided surface is black; or the path is at its length limit
+        }
+        Material m = materials[si.material];
+        Frame frame = frame_from_normal(si.ns);
+
+        // ---- Light sampling (next-event estimation): adds segment depth + 1 ----
+#ifdef FEATURE_EMISSIVE_TRIANGLES
+        L += beta * estimate_direct(si, frame, m, rng, counts.shadow, counts.capped);
+#endif
+
+        // ---- BSDF sampling: the next direction ----
+        vec3 wi_local;
+        float pdf;
+        vec3 weight = bsdf_sample(m, to_local(frame, si.wo), rng_next2(rng), wi_local, pdf);
+        vec3 wi = to_world(frame, wi_local);
+        if (all(equal(weight, vec3(0.0))) || dot(wi, si.ng) <= 0.0) {
+            break;  // no valid sample, or a shading-normal direction below the geometric surface
+        }
+        beta *= weight;
+
+        // ---- Russian roulette, driven by the throughput, from vertex rr_depth on ----
+        if (depth >= rr_depth) {
+            float q = min(max(beta.r, max(beta.g, beta.b)), 0.95);
+            if (!(rng_next(rng) < q)) {
+                break;
+            }
+            beta /= q;
+        }
+
+        // ---- State update: the extension ray ----
+        ray = Ray(offset_ray_origin(si.p, si.ng), 0.0, wi, FLOAT_INF);
+        counts.extension += 1u;
+    }
+    return L;
+}
+
+void main() {
+    uvec2 pixel = gl_GlobalInvocationID.xy;
+    uint width = globals.dims.x;
+    uint height = globals.dims.y;
+    if (pixel.x >= width || pixel.y >= height) {
+        return;
+    }
+    uint pixel_index = pixel.y * width + pixel.x;
+    uint seed = globals.params.x;
+
+    RayCounts counts = RayCounts(0u, 0u, 0u);
+    uint nonfinite = 0u;
+    vec3 sum = vec3(0.0);
+    for (uint s = 0u; s < push.sample_count; ++s) {
+        Rng rng = rng_init(pixel_index, push.sample_base + s, seed);
+        Ray ray = camera_ray(globals, pixel, rng_next2(rng));
+        vec3 L = Li(ray, rng, counts);
+        // A NaN or Inf sample is dropped (counted, not written into the image).
+        if (any(isnan(L)) || any(isinf(L))) {
+            nonfinite += 1u;
+        } else {
+            sum += L;
+        }
+    }
+    // Each pixel is owned by one invocation and its samples are summed in a fixed order, so the image is
+    // bit-identical for a given seed and sample range, whatever the dispatch chunking.
+    accum[pixel_index] += vec4(sum, 0.0);
+
+    atomicAdd(stats[STAT_CAMERA_RAYS], push.sample_count);
+    atomicAdd(stats[STAT_EXTENSION_RAYS], counts.extension);
+    atomicAdd(stats[STAT_SHADOW_RAYS], counts.shadow);
+    if (counts.capped != 0u) {
+        atomicAdd(stats[STAT_TRAVERSAL_CAPPED], counts.capped);
+    }
+    if (nonfinite != 0u) {
+        atomicAdd(stats[STAT_NONFINITE_SAMPLES], nonfinite);
+    }
+}

@@ -1,0 +1,57 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+// Role: the surface interaction at a ray hit: position, normals, material, sidedness.
+#ifndef SCENE_SURFACE_GLSL
+#define SCENE_SURFACE_GLSL
+#include "common/bindings.glsl"
+#include "bvh/cwbvh.glsl"
+
+struct SurfaceInteraction {
+    vec3 p;          // hit position, interpolated from the vertices (more precise than o + t d)
+    vec3 ng;         // unit geometric normal on the side the BSDF is evaluated (see `front`)
+    vec3 ns;         // unit shading normal, same side as ng
+    vec3 wo;         // unit direction towards the previous vertex
+    uint material;
+    uint tri;
+    bool front;      // the ray hit the front face (glTF winding)
+    bool scatters;   // a BSDF is defined on the hit side: front faces, or either side when doubleSided
+};
+
+SurfaceInteraction surface_interaction(Ray ray, Hit hit) {
+    SurfaceInteraction si;
+    vec3 v0 = tri_vertex(hit.tri, 0u);
+    vec3 v1 = tri_vertex(hit.tri, 1u);
+    vec3 v2 = tri_vertex(hit.tri, 2u);
+    float b0 = 1.0 - hit.bary.x - hit.bary.y;
+    si.p = b0 * v0 + hit.bary.x * v1 + hit.bary.y * v2;
+    si.ng = normalize(cross(v1 - v0, v2 - v0));
+#ifdef FEATURE_VERTEX_NORMALS
+    vec3 n = b0 * tri_normals[3u * hit.tri].xyz + hit.bary.x * tri_normals[3u * hit.tri + 1u].xyz
+           + hit.bary.y * tri_normals[3u * hit.tri + 2u].xyz;
+    float len2 = dot(n, n);
+    si.ns = len2 > 0.0 ? n * inversesqrt(len2) : si.ng;
+    // Vertex normals are authored for the front side; keep them in the geometric normal's hemisphere.
+    if (dot(si.ns, si.ng) < 0.0) {
+        si.ns = -si.ns;
+    }
+#else
+    si.ns = si.ng;
+#endif
+    si.wo = -ray.d;
+    si.material = tri_material(hit.tri);
+    si.tri = hit.tri;
+    si.front = dot(si.ng, si.wo) > 0.0;
+    bool double_sided = (floatBitsToUint(materials[si.material].params.z) & MATERIAL_FLAG_DOUBLE_SIDED) != 0u;
+    si.scatters = si.front || double_sided;
+    if (!si.front) {
+        si.ng = -si.ng;
+        si.ns = -si.ns;
+    }
+    return si;
+}
+
+// Radiance emitted towards wo: emitters radiate from their front face only.
+vec3 surface_emission(SurfaceInteraction si) {
+    return si.front ? materials[si.material].emission.rgb : vec3(0.0);
+}
+
+#endif

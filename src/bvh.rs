@@ -1,0 +1,72 @@
+//! The acceleration structure: an obvhs CWBVH over all world-space triangles. Triangles are reordered
+//! by `primitive_indices`, so a leaf's triangle offset indexes the uploaded triangle array directly.
+//! obvhs's own CPU traversal is the GPU traversal's twin in tests.
+
+use std::time::{Duration, Instant};
+
+use glam::Vec3A;
+use obvhs::cwbvh::{builder::build_cwbvh_from_tris, CwBvh};
+use obvhs::ray::{Ray, RayHit};
+use obvhs::BvhBuildParams;
+
+use crate::scene::Triangle;
+
+pub struct SceneBvh {
+    pub cwbvh: CwBvh,
+    /// `order[slot]` = index of the scene triangle stored at BVH slot `slot`.
+    pub order: Vec<u32>,
+    /// obvhs triangles in BVH order (for the CPU twin traversal).
+    pub tris: Vec<obvhs::triangle::Triangle>,
+    pub build_time: Duration,
+}
+
+impl SceneBvh {
+    pub fn build(triangles: &[Triangle]) -> SceneBvh {
+        let t0 = Instant::now();
+        let input: Vec<obvhs::triangle::Triangle> = triangles
+            .iter()
+            .map(|t| obvhs::triangle::Triangle {
+                v0: t.p[0].into(),
+                v1: t.p[1].into(),
+                v2: t.p[2].into(),
+            })
+            .collect();
+        let mut core = Duration::ZERO;
+        let cwbvh = build_cwbvh_from_tris(&input, BvhBuildParams::medium_build(), &mut core);
+        // Without spatial splits (medium_build), primitive_indices is a permutation of the triangles.
+        debug_assert!(!cwbvh.uses_spatial_splits);
+        let order = cwbvh.primitive_indices.clone();
+        let tris = order.iter().map(|&i| input[i as usize]).collect();
+        SceneBvh {
+            cwbvh,
+            order,
+            tris,
+            build_time: t0.elapsed(),
+        }
+    }
+
+    /// CPU closest hit: (t, BVH slot) or None.
+    pub fn closest_hit_cpu(
+        &self,
+        origin: Vec3A,
+        dir: Vec3A,
+        tmin: f32,
+        tmax: f32,
+    ) -> Option<(f32, u32)> {
+        let ray = Ray::new(origin, dir, tmin, tmax);
+        let mut hit = RayHit::none();
+        if self
+            .cwbvh
+            .ray_traverse(ray, &mut hit, |r, id| self.tris[id].intersect(r))
+        {
+            Some((hit.t, hit.primitive_id))
+        } else {
+            None
+        }
+    }
+
+    /// Node bytes exactly as obvhs lays them out (80 bytes each).
+    pub fn node_bytes(&self) -> &[u8] {
+        bytemuck::cast_slice(&self.cwbvh.nodes)
+    }
+}

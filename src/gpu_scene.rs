@@ -1,0 +1,145 @@
+//! The scene on the device: only the buffers the scene's features need, and the feature set that
+//! specialises the megakernel.
+
+use std::sync::Arc;
+use std::time::Duration;
+
+use anyhow::Result;
+use glam::Vec3;
+
+use crate::bvh::SceneBvh;
+use crate::gpu_types::{GpuEmitter, GpuMaterial, MATERIAL_FLAG_DOUBLE_SIDED};
+use crate::lights::build_emitters;
+use crate::scene::Scene;
+use crate::shaders::{Feature, FeatureSet};
+use crate::vk::{Buffer, Context};
+
+/// Figures about the scene for summaries and benchmarks.
+#[derive(Clone, Debug, Default)]
+pub struct SceneStats {
+    pub triangles: usize,
+    pub emissive_triangles: usize,
+    pub materials: usize,
+    pub bvh_nodes: usize,
+    pub bvh_build_time: Duration,
+    pub device_bytes: u64,
+}
+
+pub struct GpuScene {
+    pub features: FeatureSet,
+    pub stats: SceneStats,
+    pub bvh_nodes: Buffer,
+    pub tri_verts: Buffer,
+    pub tri_normals: Option<Buffer>,
+    pub materials: Buffer,
+    pub emitters: Option<Buffer>,
+    pub emitter_count: u32,
+    pub triangle_count: u32,
+}
+
+/// The features the scene needs, and the BVH over it (built once, used for upload and tests).
+pub fn scene_features(scene: &Scene, emitters: &[GpuEmitter], background: Vec3) -> FeatureSet {
+    let mut f = FeatureSet::new();
+    if !emitters.is_empty() {
+        f.insert(Feature::EmissiveTriangles);
+    }
+    if background.max_element() > 0.0 {
+        f.insert(Feature::Background);
+    }
+    if scene.has_vertex_normals() {
+        f.insert(Feature::VertexNormals);
+    }
+    f
+}
+
+impl GpuScene {
+    pub fn upload(ctx: &Arc<Context>, scene: &Scene, background: Vec3) -> Result<GpuScene> {
+        let bvh = SceneBvh::build(&scene.triangles);
+        let emitters = build_emitters(scene, &bvh.order);
+        let features = scene_features(scene, &emitters, background);
+
+        // Triangle i in BVH order: three vec4 (xyz vertex; w of the first = material index bits).
+        let mut verts: Vec<[f32; 4]> = Vec::with_capacity(bvh.order.len() * 3);
+        for &orig in &bvh.order {
+            let t = &scene.triangles[orig as usize];
+            verts.push([t.p[0].x, t.p[0].y, t.p[0].z, f32::from_bits(t.material)]);
+            verts.push([t.p[1].x, t.p[1].y, t.p[1].z, 0.0]);
+            verts.push([t.p[2].x, t.p[2].y, t.p[2].z, 0.0]);
+        }
+        let tri_normals = if features.contains(&Feature::VertexNormals) {
+            let mut normals: Vec<[f32; 4]> = Vec::with_capacity(bvh.order.len() * 3);
+            for &orig in &bvh.order {
+                let t = &scene.triangles[orig as usize];
+                // Primitives without NORMAL get their face normal at each vertex.
+                let face = t.normal_scaled().normalize_or_zero();
+                let n = t.n.unwrap_or([face; 3]);
+                for v in n {
+                    normals.push([v.x, v.y, v.z, 0.0]);
+                }
+            }
+            Some(Buffer::storage_with_data(
+                ctx,
+                "triangle normals",
+                bytemuck::cast_slice(&normals),
+            )?)
+        } else {
+            None
+        };
+        let materials: Vec<GpuMaterial> = scene
+            .materials
+            .iter()
+            .map(|m| GpuMaterial {
+                base_color: [m.base_color.x, m.base_color.y, m.base_color.z, 1.0],
+                emission: [m.emission.x, m.emission.y, m.emission.z, 0.0],
+                params: [
+                    m.metallic,
+                    m.roughness,
+                    f32::from_bits(if m.double_sided {
+                        MATERIAL_FLAG_DOUBLE_SIDED
+                    } else {
+                        0
+                    }),
+                    0.0,
+                ],
+            })
+            .collect();
+
+        let bvh_nodes = Buffer::storage_with_data(ctx, "CWBVH nodes", bvh.node_bytes())?;
+        let tri_verts =
+            Buffer::storage_with_data(ctx, "triangle vertices", bytemuck::cast_slice(&verts))?;
+        let materials_buf =
+            Buffer::storage_with_data(ctx, "materials", bytemuck::cast_slice(&materials))?;
+        let emitters_buf = if emitters.is_empty() {
+            None
+        } else {
+            Some(Buffer::storage_with_data(
+                ctx,
+                "emitters",
+                bytemuck::cast_slice(&emitters),
+            )?)
+        };
+        let device_bytes = bvh_nodes.size
+            + tri_verts.size
+            + materials_buf.size
+            + tri_normals.as_ref().map(|b| b.size).unwrap_or(0)
+            + emitters_buf.as_ref().map(|b| b.size).unwrap_or(0);
+        Ok(GpuScene {
+            stats: SceneStats {
+                triangles: scene.triangles.len(),
+                emissive_triangles: emitters.len(),
+                materials: scene.materials.len(),
+                bvh_nodes: bvh.cwbvh.nodes.len(),
+                bvh_build_time: bvh.build_time,
+                device_bytes,
+            },
+            features,
+            bvh_nodes,
+            tri_verts,
+            tri_normals,
+            materials: materials_buf,
+            emitter_count: emitters.len() as u32,
+            emitters: emitters_buf,
+            triangle_count: scene.triangles.len() as u32,
+        })
+    }
+}

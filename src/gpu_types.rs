@@ -1,0 +1,91 @@
+//! GPU struct layouts: one `#[repr(C)]` Pod struct per GLSL struct in `shaders/common/types.glsl`.
+//! Keep in sync with that file. Every struct is made of 16-byte vectors, so std430 and repr(C) agree;
+//! `Pod` rejects hidden padding and the asserts below pin the sizes.
+
+use bytemuck::{Pod, Zeroable};
+
+/// Binding numbers of set 0 (shaders/common/types.glsl BINDING_*).
+pub mod binding {
+    pub const GLOBALS: u32 = 0;
+    pub const BVH_NODES: u32 = 1;
+    pub const TRI_VERTS: u32 = 2;
+    pub const TRI_NORMALS: u32 = 3;
+    pub const MATERIALS: u32 = 4;
+    pub const EMITTERS: u32 = 5;
+    pub const ACCUM: u32 = 6;
+    pub const STATS: u32 = 7;
+    pub const TEST_IN: u32 = 8;
+    pub const TEST_OUT: u32 = 9;
+}
+
+/// Device counters (shaders/common/types.glsl STAT_*).
+pub mod stat {
+    pub const CAMERA_RAYS: usize = 0;
+    pub const EXTENSION_RAYS: usize = 1;
+    pub const SHADOW_RAYS: usize = 2;
+    pub const TRAVERSAL_CAPPED: usize = 3;
+    pub const NONFINITE_SAMPLES: usize = 4;
+    pub const COUNT: usize = 8;
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+pub struct Globals {
+    pub cam_origin: [f32; 4],
+    pub cam_right: [f32; 4],
+    pub cam_up: [f32; 4],
+    pub cam_forward: [f32; 4],
+    pub background: [f32; 4],
+    /// width, height, max_depth, rr_depth
+    pub dims: [u32; 4],
+    /// seed, emitter count, triangle count, unused
+    pub params: [u32; 4],
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+pub struct GpuMaterial {
+    pub base_color: [f32; 4],
+    pub emission: [f32; 4],
+    /// metallic, roughness, flags (u32 bits), unused
+    pub params: [f32; 4],
+}
+
+pub const MATERIAL_FLAG_DOUBLE_SIDED: u32 = 1;
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+pub struct GpuEmitter {
+    pub q: f32,
+    pub alias: u32,
+    pub tri: u32,
+    pub pmf: f32,
+}
+
+/// Push constants of pathtrace.comp.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+pub struct PathPush {
+    pub sample_base: u32,
+    pub sample_count: u32,
+}
+
+/// One ray of the BVH test entry point (shaders/tests/bvh_trace.comp).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+pub struct TestRay {
+    /// xyz origin, w tmin
+    pub o: [f32; 4],
+    /// xyz direction, w tmax
+    pub d: [f32; 4],
+}
+
+const _: () = {
+    assert!(std::mem::size_of::<Globals>() == 112);
+    assert!(std::mem::size_of::<GpuMaterial>() == 48);
+    assert!(std::mem::size_of::<GpuEmitter>() == 16);
+    assert!(std::mem::size_of::<PathPush>() == 8);
+    assert!(std::mem::size_of::<TestRay>() == 32);
+    // obvhs's CWBVH node is uploaded byte for byte as 5 uvec4.
+    assert!(std::mem::size_of::<obvhs::cwbvh::node::CwBvhNode>() == 80);
+};

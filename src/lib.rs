@@ -1,0 +1,15 @@
+//! ashlight: a headless, physically based Vulkan compute path tracer.
+//!
+//! Pipeline: glTF → [`scene::Scene`] (world-space triangles) → [`bvh::SceneBvh`] (obvhs CWBVH) →
+//! [`gpu_scene::GpuScene`] (device buffers, feature set) → [`integrator::PathTracer`] (the megakernel,
+//! specialised per scene) → [`output::Image`] (EXR/PNG).
+
+pub mod bvh;
+pub mod gpu_scene;
+pub mod gpu_types;
+pub mod integrator;
+pub mod lights;
+pub mod output;
+pub mod scene;
+pub mod shaders;
+pub mod vk;

@@ -1,0 +1,561 @@
+//! glTF 2.0 → [`Scene`]: the default scene's node hierarchy flattened to world-space triangles.
+//!
+//! Every problem is reported as an error naming the file and what is wrong (mesh, primitive, accessor,
+//! vertex), never a panic. Features the renderer does not support yet are listed as one warning line
+//! each (never silently ignored); features that cannot be rendered at all (non-triangle primitives,
+//! required extensions we do not know) are errors.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use anyhow::{anyhow, bail, Result};
+use glam::{DMat3, DMat4, DVec3, Vec3};
+
+use super::{Material, PerspectiveCamera, Scene, Triangle};
+
+#[derive(Clone, Debug, Default)]
+pub struct LoadOptions {
+    /// `--camera N`: the N-th perspective camera in depth-first node order.
+    pub camera: Option<usize>,
+}
+
+/// Extensions whose required use we can honour (the scene renders correctly or with a warning).
+const KNOWN_EXTENSIONS: &[&str] = &[
+    "KHR_materials_emissive_strength",
+    "KHR_materials_ior",
+    "KHR_materials_transmission",
+    "KHR_materials_volume",
+    "KHR_materials_specular",
+    "KHR_materials_clearcoat",
+    "KHR_materials_sheen",
+    "KHR_materials_iridescence",
+    "KHR_materials_anisotropy",
+    "KHR_materials_dispersion",
+    "KHR_materials_unlit",
+    "KHR_lights_punctual",
+    "KHR_texture_transform",
+    "KHR_xmp",
+    "KHR_xmp_json_ld",
+    "KHR_mesh_quantization",
+];
+
+pub fn load_gltf(path: &Path, opts: &LoadOptions) -> Result<Scene> {
+    let name = path.display().to_string();
+    let bytes =
+        std::fs::read(path).map_err(|e| anyhow!("{name}: cannot read the scene file: {e}"))?;
+    load_gltf_bytes(&bytes, &name, path.parent(), opts)
+}
+
+/// Load from memory. `base_dir` resolves external buffers (None: only embedded/GLB buffers).
+pub fn load_gltf_bytes(
+    bytes: &[u8],
+    name: &str,
+    base_dir: Option<&Path>,
+    opts: &LoadOptions,
+) -> Result<Scene> {
+    // The gltf crate indexes slices in a few places a hostile file can reach; the explicit checks below
+    // should make that impossible, and this turns any case they miss into an error, not a crash.
+    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        load_inner(bytes, name, base_dir, opts)
+    }));
+    match result {
+        Ok(r) => r,
+        Err(_) => {
+            bail!("{name}: the glTF file is malformed (the loader hit an internal inconsistency)")
+        }
+    }
+}
+
+/// Collects one warning line per unsupported feature, with the places it was seen.
+#[derive(Default)]
+struct Warnings {
+    by_feature: BTreeMap<String, Vec<String>>,
+}
+
+impl Warnings {
+    fn add(&mut self, feature: &str, place: impl Into<String>) {
+        let places = self.by_feature.entry(feature.to_string()).or_default();
+        let p = place.into();
+        if !places.contains(&p) {
+            places.push(p);
+        }
+    }
+    fn lines(self, name: &str) -> Vec<String> {
+        self.by_feature
+            .into_iter()
+            .map(|(feature, places)| {
+                let shown: Vec<_> = places.iter().take(4).cloned().collect();
+                let more = if places.len() > 4 {
+                    format!(" and {} more", places.len() - 4)
+                } else {
+                    String::new()
+                };
+                format!("{name}: {feature} (in {}{more})", shown.join(", "))
+            })
+            .collect()
+    }
+}
+
+fn load_inner(
+    bytes: &[u8],
+    name: &str,
+    base_dir: Option<&Path>,
+    opts: &LoadOptions,
+) -> Result<Scene> {
+    let gltf = gltf::Gltf::from_slice(bytes)
+        .map_err(|e| anyhow!("{name}: not a valid glTF 2.0 file: {e}"))?;
+    let doc = &gltf.document;
+    for ext in doc.extensions_required() {
+        if !KNOWN_EXTENSIONS.contains(&ext) {
+            bail!("{name}: requires the glTF extension {ext}, which ashlight does not support");
+        }
+    }
+    let buffers = gltf::import_buffers(doc, base_dir, gltf.blob.clone())
+        .map_err(|e| anyhow!("{name}: cannot load its buffers: {e}"))?;
+
+    let mut warnings = Warnings::default();
+    for ext in doc.extensions_used() {
+        if !KNOWN_EXTENSIONS.contains(&ext) {
+            warnings.add(
+                &format!("extension {ext} is not supported and is ignored"),
+                "extensionsUsed",
+            );
+        }
+    }
+    if doc.skins().next().is_some() {
+        warnings.add(
+            "skins are not supported: meshes are rendered in their bind pose",
+            "skins",
+        );
+    }
+    if doc.animations().next().is_some() {
+        warnings.add(
+            "animations are ignored: the scene is rendered at rest",
+            "animations",
+        );
+    }
+
+    // ---- Materials ----
+    let mut materials: Vec<Material> = Vec::new();
+    for m in doc.materials() {
+        let mname = m
+            .name()
+            .map(|s| format!("material '{s}'"))
+            .unwrap_or_else(|| format!("material {}", m.index().unwrap_or(0)));
+        let pbr = m.pbr_metallic_roughness();
+        let bc = pbr.base_color_factor();
+        let strength = m.emissive_strength().unwrap_or(1.0);
+        let emission = Vec3::from(m.emissive_factor()) * strength;
+        for (what, present) in [
+            ("baseColor", pbr.base_color_texture().is_some()),
+            (
+                "metallicRoughness",
+                pbr.metallic_roughness_texture().is_some(),
+            ),
+            ("normal", m.normal_texture().is_some()),
+            ("occlusion", m.occlusion_texture().is_some()),
+            ("emissive", m.emissive_texture().is_some()),
+        ] {
+            if present {
+                warnings.add(
+                    &format!("{what} textures are not supported yet: the factor alone is used"),
+                    mname.clone(),
+                );
+            }
+        }
+        if (pbr.metallic_factor() > 0.0 || pbr.roughness_factor() < 1.0)
+            && m.transmission().is_none()
+        {
+            warnings.add(
+                "the glTF metallic-roughness BRDF is not implemented yet: such surfaces are rendered as Lambertian with their baseColor",
+                mname.clone(),
+            );
+        }
+        if m.transmission().is_some() {
+            warnings.add(
+                "KHR_materials_transmission is not supported yet: rendered as opaque Lambertian",
+                mname.clone(),
+            );
+        }
+        if m.volume().is_some() {
+            warnings.add(
+                "KHR_materials_volume is not supported yet: no absorption inside",
+                mname.clone(),
+            );
+        }
+        if m.specular().is_some() {
+            warnings.add("KHR_materials_specular is not supported yet", mname.clone());
+        }
+        if m.alpha_mode() != gltf::material::AlphaMode::Opaque {
+            warnings.add(
+                "alphaMode MASK/BLEND is not supported yet: surfaces are opaque",
+                mname.clone(),
+            );
+        }
+        if m.unlit() {
+            warnings.add(
+                "KHR_materials_unlit is not supported: rendered as lit Lambertian",
+                mname.clone(),
+            );
+        }
+        if !emission.is_finite()
+            || emission.min_element() < 0.0
+            || !Vec3::from_slice(&bc[..3]).is_finite()
+        {
+            bail!("{name}: {mname} has a non-finite or negative factor");
+        }
+        materials.push(Material {
+            name: m.name().unwrap_or("").to_string(),
+            base_color: Vec3::new(bc[0], bc[1], bc[2]).clamp(Vec3::ZERO, Vec3::ONE),
+            metallic: pbr.metallic_factor(),
+            roughness: pbr.roughness_factor(),
+            emission,
+            double_sided: m.double_sided(),
+        });
+    }
+    let default_material = materials.len() as u32;
+    let mut uses_default_material = false;
+
+    // ---- Node hierarchy of the default scene ----
+    let roots: Vec<gltf::Node> = match doc.default_scene().or_else(|| doc.scenes().next()) {
+        Some(s) => s.nodes().collect(),
+        None => {
+            // No scene: every node that is nobody's child is a root.
+            let mut is_child = vec![false; doc.nodes().len()];
+            for n in doc.nodes() {
+                for c in n.children() {
+                    is_child[c.index()] = true;
+                }
+            }
+            doc.nodes().filter(|n| !is_child[n.index()]).collect()
+        }
+    };
+    let mut stack: Vec<(gltf::Node, DMat4, usize)> = roots
+        .into_iter()
+        .rev()
+        .map(|n| (n, DMat4::IDENTITY, 0))
+        .collect();
+    let mut triangles: Vec<Triangle> = Vec::new();
+    let mut cameras: Vec<PerspectiveCamera> = Vec::new();
+    let mut camera_count = 0usize;
+    let mut visited = 0usize;
+    while let Some((node, parent, depth)) = stack.pop() {
+        visited += 1;
+        if depth > 256 || visited > 10_000_000 {
+            bail!("{name}: the node hierarchy is cyclic or absurdly deep");
+        }
+        let local =
+            DMat4::from_cols_array_2d(&node.transform().matrix().map(|c| c.map(|x| x as f64)));
+        let world = parent * local;
+        if !world.is_finite() {
+            bail!("{name}: node {} has a non-finite transform", node.index());
+        }
+        if let Some(cam) = node.camera() {
+            camera_count += 1;
+            match cam.projection() {
+                gltf::camera::Projection::Perspective(p) => {
+                    let i = cameras.len();
+                    let src = format!(
+                        "glTF node {} '{}' camera {} (perspective camera {i} in depth-first order)",
+                        node.index(),
+                        node.name().unwrap_or(""),
+                        cam.index()
+                    );
+                    if !(p.yfov() > 0.0 && p.yfov() < std::f32::consts::PI) {
+                        bail!(
+                            "{name}: camera {} has an invalid yfov {}",
+                            cam.index(),
+                            p.yfov()
+                        );
+                    }
+                    cameras.push(PerspectiveCamera::from_world(&world, p.yfov(), src));
+                }
+                gltf::camera::Projection::Orthographic(_) => {
+                    warnings.add(
+                        "orthographic cameras are not supported and are skipped",
+                        format!("camera {}", cam.index()),
+                    );
+                }
+            }
+        }
+        if node.skin().is_some() {
+            warnings.add(
+                "skins are not supported: meshes are rendered in their bind pose",
+                format!("node {}", node.index()),
+            );
+        }
+        if let Some(mesh) = node.mesh() {
+            let mesh_name = mesh
+                .name()
+                .map(|s| format!("mesh {} '{s}'", mesh.index()))
+                .unwrap_or_else(|| format!("mesh {}", mesh.index()));
+            if mesh.weights().is_some() || node.weights().is_some() {
+                warnings.add(
+                    "morph targets are not supported: the base mesh is rendered",
+                    mesh_name.clone(),
+                );
+            }
+            for prim in mesh.primitives() {
+                let where_ = format!("{mesh_name} primitive {}", prim.index());
+                let material = match prim.material().index() {
+                    Some(i) => i as u32,
+                    None => {
+                        uses_default_material = true;
+                        default_material
+                    }
+                };
+                load_primitive(
+                    name,
+                    &where_,
+                    &prim,
+                    &buffers,
+                    &world,
+                    material,
+                    &mut triangles,
+                    &mut warnings,
+                )?;
+            }
+        }
+        for c in node.children().collect::<Vec<_>>().into_iter().rev() {
+            stack.push((c, world, depth + 1));
+        }
+    }
+    if uses_default_material {
+        materials.push(Material::default_material());
+    }
+    if doc.lights().map(|l| l.count() > 0).unwrap_or(false) {
+        warnings.add(
+            "KHR_lights_punctual lights are not supported yet and are ignored",
+            "lights",
+        );
+    }
+
+    if triangles.is_empty() {
+        bail!("{name}: the scene has no triangles to render");
+    }
+    let mut bounds_min = Vec3::splat(f32::INFINITY);
+    let mut bounds_max = Vec3::splat(f32::NEG_INFINITY);
+    for t in &triangles {
+        for p in t.p {
+            bounds_min = bounds_min.min(p);
+            bounds_max = bounds_max.max(p);
+        }
+    }
+
+    let camera = match opts.camera {
+        Some(i) if i >= cameras.len() => {
+            bail!(
+                "{name}: --camera {i}: the scene has {} perspective camera(s) ({} cameras in all)",
+                cameras.len(),
+                camera_count
+            )
+        }
+        Some(i) => Some(cameras.swap_remove(i)),
+        None if cameras.is_empty() => None,
+        None => Some(cameras.swap_remove(0)),
+    };
+
+    Ok(Scene {
+        name: name.to_string(),
+        triangles,
+        materials,
+        camera,
+        warnings: warnings.lines(name),
+        bounds_min,
+        bounds_max,
+    })
+}
+
+/// Check that the accessor's bytes lie inside its buffer view and buffer, so reading it cannot fail
+/// half-way (the gltf crate's reader returns None or would index out of range otherwise).
+fn check_accessor(
+    name: &str,
+    where_: &str,
+    what: &str,
+    acc: &gltf::Accessor,
+    buffers: &[gltf::buffer::Data],
+) -> Result<()> {
+    if acc.count() == 0 {
+        bail!(
+            "{name}: {where_}: the {what} accessor {} is empty",
+            acc.index()
+        );
+    }
+    if acc.sparse().is_some() {
+        bail!(
+            "{name}: {where_}: sparse accessors ({what}, accessor {}) are not supported",
+            acc.index()
+        );
+    }
+    let view = acc.view().ok_or_else(|| {
+        anyhow!(
+            "{name}: {where_}: the {what} accessor {} has no buffer view",
+            acc.index()
+        )
+    })?;
+    let elem = acc.size();
+    let stride = view.stride().unwrap_or(elem);
+    let needed = acc.offset() + stride * (acc.count() - 1) + elem;
+    if needed > view.length() {
+        bail!(
+            "{name}: {where_}: the {what} accessor {} needs {needed} bytes but its buffer view {} holds {}",
+            acc.index(),
+            view.index(),
+            view.length()
+        );
+    }
+    let buf = view.buffer();
+    let have = buffers.get(buf.index()).map(|b| b.len()).unwrap_or(0);
+    if view.offset() + view.length() > have {
+        bail!(
+            "{name}: {where_}: buffer view {} reaches byte {} of buffer {}, which has only {have} bytes (truncated or corrupt buffer)",
+            view.index(),
+            view.offset() + view.length(),
+            buf.index()
+        );
+    }
+    Ok(())
+}
+
+#[allow(clippy::too_many_arguments)]
+fn load_primitive(
+    name: &str,
+    where_: &str,
+    prim: &gltf::Primitive,
+    buffers: &[gltf::buffer::Data],
+    world: &DMat4,
+    material: u32,
+    out: &mut Vec<Triangle>,
+    warnings: &mut Warnings,
+) -> Result<()> {
+    use gltf::mesh::Mode;
+    match prim.mode() {
+        Mode::Triangles => {}
+        other => {
+            bail!("{name}: {where_}: primitive mode {other:?} is not supported (only TRIANGLES)")
+        }
+    }
+    let pos_acc = prim
+        .get(&gltf::Semantic::Positions)
+        .ok_or_else(|| anyhow!("{name}: {where_}: has no POSITION attribute"))?;
+    check_accessor(name, where_, "POSITION", &pos_acc, buffers)?;
+    let normal_acc = prim.get(&gltf::Semantic::Normals);
+    if let Some(a) = &normal_acc {
+        check_accessor(name, where_, "NORMAL", a, buffers)?;
+    }
+    if let Some(a) = prim.indices() {
+        check_accessor(name, where_, "indices", &a, buffers)?;
+    }
+    for (sem, _) in prim.attributes() {
+        if let gltf::Semantic::Colors(_) = sem {
+            warnings.add(
+                "vertex colors (COLOR_n) are not supported yet and are ignored",
+                where_.to_string(),
+            );
+        }
+    }
+    if prim.morph_targets().next().is_some() {
+        warnings.add(
+            "morph targets are not supported: the base mesh is rendered",
+            where_.to_string(),
+        );
+    }
+
+    let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
+    let positions: Vec<[f32; 3]> = reader
+        .read_positions()
+        .ok_or_else(|| anyhow!("{name}: {where_}: cannot read POSITION"))?
+        .collect();
+    if let Some(i) = positions
+        .iter()
+        .position(|p| !p.iter().all(|x| x.is_finite()))
+    {
+        bail!(
+            "{name}: {where_}: vertex {i} has a non-finite position {:?}",
+            positions[i]
+        );
+    }
+    let mut normals: Option<Vec<[f32; 3]>> = match &normal_acc {
+        Some(_) => Some(
+            reader
+                .read_normals()
+                .ok_or_else(|| anyhow!("{name}: {where_}: cannot read NORMAL"))?
+                .collect(),
+        ),
+        None => None,
+    };
+    if let Some(n) = &normals {
+        if n.len() != positions.len() {
+            bail!(
+                "{name}: {where_}: NORMAL has {} entries but POSITION has {}",
+                n.len(),
+                positions.len()
+            );
+        }
+        if n.iter().any(|v| !v.iter().all(|x| x.is_finite())) {
+            warnings.add(
+                "non-finite vertex normals: face normals are used instead",
+                where_.to_string(),
+            );
+            normals = None;
+        }
+    }
+    let indices: Vec<u32> = match reader.read_indices() {
+        Some(r) => r.into_u32().collect(),
+        None => (0..positions.len() as u32).collect(),
+    };
+    if indices.len() % 3 != 0 {
+        bail!(
+            "{name}: {where_}: {} indices is not a multiple of 3 for TRIANGLES",
+            indices.len()
+        );
+    }
+    if let Some((k, &i)) = indices
+        .iter()
+        .enumerate()
+        .find(|(_, &i)| i as usize >= positions.len())
+    {
+        bail!(
+            "{name}: {where_}: index {i} at position {k} is out of range ({} vertices)",
+            positions.len()
+        );
+    }
+
+    // World transform in f64; normals by the inverse transpose; winding reversed when the transform
+    // mirrors, so the face normal stays on glTF's front side.
+    let m3 = DMat3::from_mat4(*world);
+    let normal_matrix = m3.inverse().transpose();
+    let flip = m3.determinant() < 0.0;
+    let wp: Vec<Vec3> = positions
+        .iter()
+        .map(|p| {
+            world
+                .transform_point3(DVec3::from(p.map(|x| x as f64)))
+                .as_vec3()
+        })
+        .collect();
+    if let Some(i) = wp.iter().position(|p| !p.is_finite()) {
+        bail!("{name}: {where_}: vertex {i} is not finite after the node transform");
+    }
+    let wn: Option<Vec<Vec3>> = normals.as_ref().map(|ns| {
+        ns.iter()
+            .map(|n| {
+                let v = (normal_matrix * DVec3::from(n.map(|x| x as f64))).normalize_or_zero();
+                v.as_vec3()
+            })
+            .collect()
+    });
+    out.reserve(indices.len() / 3);
+    for tri in indices.chunks_exact(3) {
+        let mut idx = [tri[0] as usize, tri[1] as usize, tri[2] as usize];
+        if flip {
+            idx.swap(1, 2);
+        }
+        out.push(Triangle {
+            p: idx.map(|i| wp[i]),
+            n: wn.as_ref().map(|n| idx.map(|i| n[i])),
+            material,
+        });
+    }
+    Ok(())
+}

@@ -1,0 +1,103 @@
+//! The scene as the renderer sees it: world-space triangles with materials, a camera, warnings.
+//! Built from glTF by [`gltf_loader`]; independent of Vulkan.
+
+pub mod camera;
+pub mod gltf_loader;
+
+use glam::Vec3;
+
+pub use camera::{CameraFrame, PerspectiveCamera};
+pub use gltf_loader::{load_gltf, load_gltf_bytes, LoadOptions};
+
+/// One world-space triangle. Winding is counter-clockwise seen from the front (glTF's convention),
+/// also after negative-determinant transforms (the loader reverses the winding there).
+#[derive(Clone, Copy, Debug)]
+pub struct Triangle {
+    pub p: [Vec3; 3],
+    /// Unit vertex normals, when the primitive has NORMAL.
+    pub n: Option<[Vec3; 3]>,
+    pub material: u32,
+}
+
+impl Triangle {
+    /// Unnormalised geometric normal (v1 - v0) x (v2 - v0), of length twice the area.
+    pub fn normal_scaled(&self) -> Vec3 {
+        (self.p[1] - self.p[0]).cross(self.p[2] - self.p[0])
+    }
+    pub fn area(&self) -> f32 {
+        0.5 * self.normal_scaled().length()
+    }
+}
+
+#[derive(Clone, Debug)]
+pub struct Material {
+    pub name: String,
+    /// Linear RGB baseColorFactor; the Lambertian albedo.
+    pub base_color: Vec3,
+    /// Kept for the glTF metallic-roughness BRDF (not evaluated yet).
+    pub metallic: f32,
+    pub roughness: f32,
+    /// emissiveFactor * KHR_materials_emissive_strength: radiance from the front face.
+    pub emission: Vec3,
+    pub double_sided: bool,
+}
+
+impl Material {
+    pub fn default_material() -> Material {
+        // The glTF default material: baseColor 1, metallic 1, roughness 1 (rendered as Lambert for now).
+        Material {
+            name: "(glTF default material)".into(),
+            base_color: Vec3::ONE,
+            metallic: 1.0,
+            roughness: 1.0,
+            emission: Vec3::ZERO,
+            double_sided: false,
+        }
+    }
+    pub fn is_emissive(&self) -> bool {
+        self.emission.max_element() > 0.0
+    }
+}
+
+#[derive(Clone, Debug)]
+pub struct Scene {
+    /// Where the scene came from (file path or "default Cornell box"), used in messages.
+    pub name: String,
+    pub triangles: Vec<Triangle>,
+    pub materials: Vec<Material>,
+    /// The glTF camera chosen, or None to frame the bounds automatically.
+    pub camera: Option<PerspectiveCamera>,
+    /// One line per unsupported feature the scene uses.
+    pub warnings: Vec<String>,
+    pub bounds_min: Vec3,
+    pub bounds_max: Vec3,
+}
+
+impl Scene {
+    pub fn has_vertex_normals(&self) -> bool {
+        self.triangles.iter().any(|t| t.n.is_some())
+    }
+
+    pub fn emissive_triangle_count(&self) -> usize {
+        self.triangles
+            .iter()
+            .filter(|t| self.materials[t.material as usize].is_emissive() && t.area() > 0.0)
+            .count()
+    }
+
+    /// The camera for a film of `width` x `height`, and a line saying where it came from.
+    pub fn camera_frame(&self, width: u32, height: u32) -> (CameraFrame, String) {
+        match &self.camera {
+            Some(c) => (c.frame(width, height), c.source.clone()),
+            None => camera::frame_bounds(self.bounds_min, self.bounds_max, width, height),
+        }
+    }
+}
+
+/// The default scene: the Cornell box of the shared Mitsuba reference, authored in assets/cornell.
+pub const DEFAULT_SCENE_GLTF: &[u8] = include_bytes!("../../assets/cornell/cornell.gltf");
+pub const DEFAULT_SCENE_NAME: &str = "default scene (assets/cornell/cornell.gltf)";
+
+pub fn default_scene(opts: &LoadOptions) -> anyhow::Result<Scene> {
+    load_gltf_bytes(DEFAULT_SCENE_GLTF, DEFAULT_SCENE_NAME, None, opts)
+}

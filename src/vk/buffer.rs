@@ -1,0 +1,188 @@
+//! Buffers, all allocated through gpu-allocator, freed on drop. Device-local buffers are filled by a
+//! staging upload and read by a staging readback.
+
+use std::sync::Arc;
+
+use anyhow::{anyhow, bail, Context as _, Result};
+use ash::vk;
+use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme};
+use gpu_allocator::MemoryLocation;
+
+use super::context::Context;
+
+pub struct Buffer {
+    ctx: Arc<Context>,
+    pub raw: vk::Buffer,
+    pub size: u64,
+    pub name: String,
+    allocation: Option<Allocation>,
+}
+
+impl Buffer {
+    pub fn new(
+        ctx: &Arc<Context>,
+        name: &str,
+        size: u64,
+        usage: vk::BufferUsageFlags,
+        location: MemoryLocation,
+    ) -> Result<Buffer> {
+        let size = size.max(16);
+        if usage.contains(vk::BufferUsageFlags::STORAGE_BUFFER)
+            && size > ctx.limits.max_storage_buffer_range
+        {
+            bail!(
+                "buffer '{name}' needs {} MiB, more than this device's largest storage buffer binding ({} MiB, maxStorageBufferRange on {})",
+                size.div_ceil(1 << 20),
+                ctx.limits.max_storage_buffer_range >> 20,
+                ctx.info.name
+            );
+        }
+        let device = &ctx.device;
+        let info = vk::BufferCreateInfo::default()
+            .size(size)
+            .usage(usage)
+            .sharing_mode(vk::SharingMode::EXCLUSIVE);
+        let raw = unsafe { device.create_buffer(&info, None) }
+            .with_context(|| format!("vkCreateBuffer '{name}'"))?;
+        let requirements = unsafe { device.get_buffer_memory_requirements(raw) };
+        let allocation = ctx.allocator().allocate(&AllocationCreateDesc {
+            name,
+            requirements,
+            location,
+            linear: true,
+            allocation_scheme: AllocationScheme::GpuAllocatorManaged,
+        });
+        let allocation = match allocation {
+            Ok(a) => a,
+            Err(e) => {
+                unsafe { device.destroy_buffer(raw, None) };
+                bail!("cannot allocate {size} bytes for buffer '{name}': {e}");
+            }
+        };
+        if let Err(e) =
+            unsafe { device.bind_buffer_memory(raw, allocation.memory(), allocation.offset()) }
+        {
+            let _ = ctx.allocator().free(allocation);
+            unsafe { device.destroy_buffer(raw, None) };
+            bail!("vkBindBufferMemory '{name}': {e}");
+        }
+        Ok(Buffer {
+            ctx: ctx.clone(),
+            raw,
+            size,
+            name: name.to_string(),
+            allocation: Some(allocation),
+        })
+    }
+
+    /// A device-local storage buffer holding `data` (uploaded through a staging buffer).
+    pub fn storage_with_data(ctx: &Arc<Context>, name: &str, data: &[u8]) -> Result<Buffer> {
+        let buf = Buffer::new(
+            ctx,
+            name,
+            data.len() as u64,
+            vk::BufferUsageFlags::STORAGE_BUFFER
+                | vk::BufferUsageFlags::TRANSFER_DST
+                | vk::BufferUsageFlags::TRANSFER_SRC,
+            MemoryLocation::GpuOnly,
+        )?;
+        buf.upload(data)?;
+        Ok(buf)
+    }
+
+    /// A device-local storage buffer of `size` bytes, zero-filled.
+    pub fn storage_zeroed(ctx: &Arc<Context>, name: &str, size: u64) -> Result<Buffer> {
+        let buf = Buffer::new(
+            ctx,
+            name,
+            size,
+            vk::BufferUsageFlags::STORAGE_BUFFER
+                | vk::BufferUsageFlags::TRANSFER_DST
+                | vk::BufferUsageFlags::TRANSFER_SRC,
+            MemoryLocation::GpuOnly,
+        )?;
+        ctx.one_shot(|cmd| unsafe {
+            ctx.device
+                .cmd_fill_buffer(cmd, buf.raw, 0, vk::WHOLE_SIZE, 0)
+        })?;
+        Ok(buf)
+    }
+
+    pub fn mapped(&self) -> Option<&[u8]> {
+        self.allocation.as_ref().and_then(|a| a.mapped_slice())
+    }
+
+    pub fn mapped_mut(&mut self) -> Option<&mut [u8]> {
+        self.allocation.as_mut().and_then(|a| a.mapped_slice_mut())
+    }
+
+    /// Copy `data` to the start of this buffer through a host-visible staging buffer.
+    pub fn upload(&self, data: &[u8]) -> Result<()> {
+        if data.is_empty() {
+            return Ok(());
+        }
+        let mut staging = Buffer::new(
+            &self.ctx,
+            &format!("{} (staging)", self.name),
+            data.len() as u64,
+            vk::BufferUsageFlags::TRANSFER_SRC,
+            MemoryLocation::CpuToGpu,
+        )?;
+        staging
+            .mapped_mut()
+            .ok_or_else(|| anyhow!("staging buffer is not host visible"))?[..data.len()]
+            .copy_from_slice(data);
+        let region = [vk::BufferCopy::default().size(data.len() as u64)];
+        self.ctx.one_shot(|cmd| unsafe {
+            self.ctx
+                .device
+                .cmd_copy_buffer(cmd, staging.raw, self.raw, &region)
+        })
+    }
+
+    /// Read the first `len` bytes back to the host. The caller has waited for all writes (one_shot
+    /// and submit_and_wait block until the queue is done).
+    pub fn read_back(&self, len: u64) -> Result<Vec<u8>> {
+        let staging = Buffer::new(
+            &self.ctx,
+            &format!("{} (readback)", self.name),
+            len,
+            vk::BufferUsageFlags::TRANSFER_DST,
+            MemoryLocation::GpuToCpu,
+        )?;
+        let region = [vk::BufferCopy::default().size(len)];
+        self.ctx.one_shot(|cmd| unsafe {
+            // Previous use: compute-shader writes. Next use: transfer read into the readback buffer.
+            let barrier = [vk::MemoryBarrier::default()
+                .src_access_mask(vk::AccessFlags::SHADER_WRITE | vk::AccessFlags::TRANSFER_WRITE)
+                .dst_access_mask(vk::AccessFlags::TRANSFER_READ)];
+            self.ctx.device.cmd_pipeline_barrier(
+                cmd,
+                vk::PipelineStageFlags::COMPUTE_SHADER | vk::PipelineStageFlags::TRANSFER,
+                vk::PipelineStageFlags::TRANSFER,
+                vk::DependencyFlags::empty(),
+                &barrier,
+                &[],
+                &[],
+            );
+            self.ctx
+                .device
+                .cmd_copy_buffer(cmd, self.raw, staging.raw, &region);
+        })?;
+        // The fence wait in one_shot makes device writes available; GpuToCpu memory is host-coherent
+        // or gpu-allocator maps it as such, so the mapped slice is up to date.
+        Ok(staging
+            .mapped()
+            .ok_or_else(|| anyhow!("readback buffer is not host visible"))?[..len as usize]
+            .to_vec())
+    }
+}
+
+impl Drop for Buffer {
+    fn drop(&mut self) {
+        if let Some(a) = self.allocation.take() {
+            let _ = self.ctx.allocator().free(a);
+        }
+        unsafe { self.ctx.device.destroy_buffer(self.raw, None) };
+    }
+}

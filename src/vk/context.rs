@@ -1,0 +1,527 @@
+//! The Vulkan context: instance (no surface extensions), optional validation with a debug messenger,
+//! physical-device choice, one compute queue, the gpu-allocator, and a one-shot command helper.
+//!
+//! Drop order is explicit (see `Drop for Context`): wait idle, the allocator (it frees its memory
+//! blocks through the device), the command pool, the device, the messenger, the instance.
+
+use std::ffi::{c_void, CStr};
+use std::mem::ManuallyDrop;
+use std::sync::{Arc, Mutex};
+
+use anyhow::{anyhow, bail, Context as _, Result};
+use ash::vk;
+use gpu_allocator::vulkan::{Allocator, AllocatorCreateDesc};
+
+const VALIDATION_LAYER: &CStr = c"VK_LAYER_KHRONOS_validation";
+
+/// What to create the context with.
+#[derive(Clone, Debug, Default)]
+pub struct ContextDesc {
+    /// Enable VK_LAYER_KHRONOS_validation and route its messages into [`ValidationLog`]. Also turned on by
+    /// the environment variable `ASHLIGHT_VALIDATION=1`.
+    pub validation: bool,
+    /// `--device INDEX|NAME`: an index into [`list_devices`] or a case-insensitive substring of the name.
+    pub device: Option<String>,
+}
+
+/// Messages from the validation layer (warnings and errors), kept for tests to assert on.
+#[derive(Default, Debug)]
+pub struct ValidationLog {
+    messages: Mutex<Vec<String>>,
+}
+
+impl ValidationLog {
+    pub fn messages(&self) -> Vec<String> {
+        self.messages.lock().unwrap().clone()
+    }
+}
+
+/// A physical device as `ashlight devices` lists it.
+#[derive(Clone, Debug)]
+pub struct DeviceInfo {
+    pub index: usize,
+    pub name: String,
+    pub device_type: vk::PhysicalDeviceType,
+    pub driver_name: String,
+    pub driver_info: String,
+    pub driver_version: u32,
+    pub api_version: u32,
+    pub vendor_id: u32,
+}
+
+impl DeviceInfo {
+    pub fn type_name(&self) -> &'static str {
+        match self.device_type {
+            vk::PhysicalDeviceType::DISCRETE_GPU => "discrete GPU",
+            vk::PhysicalDeviceType::INTEGRATED_GPU => "integrated GPU",
+            vk::PhysicalDeviceType::VIRTUAL_GPU => "virtual GPU",
+            vk::PhysicalDeviceType::CPU => "CPU",
+            _ => "other",
+        }
+    }
+
+    pub fn api_version_string(&self) -> String {
+        let v = self.api_version;
+        format!(
+            "{}.{}.{}",
+            vk::api_version_major(v),
+            vk::api_version_minor(v),
+            vk::api_version_patch(v)
+        )
+    }
+
+    /// Driver version in the vendor's encoding (NVIDIA packs 10.8.8.6 bits; Mesa and most others use
+    /// Vulkan's major.minor.patch).
+    pub fn driver_version_string(&self) -> String {
+        let v = self.driver_version;
+        if self.vendor_id == 0x10de {
+            format!(
+                "{}.{}.{}.{}",
+                (v >> 22) & 0x3ff,
+                (v >> 14) & 0xff,
+                (v >> 6) & 0xff,
+                v & 0x3f
+            )
+        } else {
+            format!(
+                "{}.{}.{}",
+                vk::api_version_major(v),
+                vk::api_version_minor(v),
+                vk::api_version_patch(v)
+            )
+        }
+    }
+
+    /// Preference when no --device is given: discrete > integrated > virtual > CPU > other.
+    fn rank(&self) -> u32 {
+        match self.device_type {
+            vk::PhysicalDeviceType::DISCRETE_GPU => 0,
+            vk::PhysicalDeviceType::INTEGRATED_GPU => 1,
+            vk::PhysicalDeviceType::VIRTUAL_GPU => 2,
+            vk::PhysicalDeviceType::CPU => 3,
+            _ => 4,
+        }
+    }
+}
+
+impl std::fmt::Display for DeviceInfo {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "[{}] {} ({}), driver {} {} ({}), Vulkan {}",
+            self.index,
+            self.name,
+            self.type_name(),
+            self.driver_name,
+            self.driver_version_string(),
+            self.driver_info,
+            self.api_version_string()
+        )
+    }
+}
+
+/// Device limits the renderer checks its requests against.
+#[derive(Clone, Copy, Debug)]
+pub struct Limits {
+    pub max_storage_buffer_range: u64,
+    pub max_compute_work_group_count: [u32; 3],
+    pub max_push_constants_size: u32,
+    /// Nanoseconds per timestamp tick; None when the compute queue has no timestamps.
+    pub timestamp_period_ns: Option<f64>,
+}
+
+pub struct Context {
+    pub entry: ash::Entry,
+    pub instance: ash::Instance,
+    debug: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
+    /// Boxed so the messenger's user-data pointer stays valid for the context's life.
+    validation_log: Option<Box<Arc<ValidationLog>>>,
+    pub physical_device: vk::PhysicalDevice,
+    pub device: ash::Device,
+    pub queue: vk::Queue,
+    pub queue_family: u32,
+    pub info: DeviceInfo,
+    pub limits: Limits,
+    allocator: ManuallyDrop<Mutex<Allocator>>,
+    command_pool: vk::CommandPool,
+}
+
+unsafe extern "system" fn debug_callback(
+    severity: vk::DebugUtilsMessageSeverityFlagsEXT,
+    _types: vk::DebugUtilsMessageTypeFlagsEXT,
+    data: *const vk::DebugUtilsMessengerCallbackDataEXT<'_>,
+    user: *mut c_void,
+) -> vk::Bool32 {
+    let message = if data.is_null() || (*data).p_message.is_null() {
+        "(no message)".to_string()
+    } else {
+        CStr::from_ptr((*data).p_message)
+            .to_string_lossy()
+            .into_owned()
+    };
+    let line = format!("[vulkan {severity:?}] {message}");
+    eprintln!("{line}");
+    if !user.is_null() {
+        let log = &*(user as *const Arc<ValidationLog>);
+        log.messages.lock().unwrap().push(line);
+    }
+    vk::FALSE
+}
+
+fn load_entry() -> Result<ash::Entry> {
+    unsafe { ash::Entry::load() }.map_err(|e| {
+        anyhow!("cannot load the Vulkan loader (libvulkan.so.1): {e}; install libvulkan1 and a driver such as mesa-vulkan-drivers")
+    })
+}
+
+fn create_instance(entry: &ash::Entry, validation: bool) -> Result<ash::Instance> {
+    let app_name = c"ashlight";
+    let app = vk::ApplicationInfo::default()
+        .application_name(app_name)
+        .application_version(vk::make_api_version(0, 0, 1, 0))
+        .engine_name(app_name)
+        .api_version(vk::API_VERSION_1_2);
+    let mut layers = Vec::new();
+    let mut extensions = Vec::new();
+    if validation {
+        let available = unsafe { entry.enumerate_instance_layer_properties()? };
+        let found = available.iter().any(|l| {
+            l.layer_name_as_c_str()
+                .map(|n| n == VALIDATION_LAYER)
+                .unwrap_or(false)
+        });
+        if !found {
+            bail!("validation was requested but VK_LAYER_KHRONOS_validation is not installed (Debian/Ubuntu: apt-get install vulkan-validationlayers)");
+        }
+        layers.push(VALIDATION_LAYER.as_ptr());
+        extensions.push(ash::ext::debug_utils::NAME.as_ptr());
+    }
+    // Let the loader report portability (non-conformant) drivers too, e.g. MoltenVK.
+    let available_ext = unsafe { entry.enumerate_instance_extension_properties(None)? };
+    let has_portability = available_ext.iter().any(|e| {
+        e.extension_name_as_c_str()
+            .map(|n| n == ash::khr::portability_enumeration::NAME)
+            .unwrap_or(false)
+    });
+    let mut flags = vk::InstanceCreateFlags::empty();
+    if has_portability {
+        extensions.push(ash::khr::portability_enumeration::NAME.as_ptr());
+        flags |= vk::InstanceCreateFlags::ENUMERATE_PORTABILITY_KHR;
+    }
+    let info = vk::InstanceCreateInfo::default()
+        .application_info(&app)
+        .enabled_layer_names(&layers)
+        .enabled_extension_names(&extensions)
+        .flags(flags);
+    unsafe { entry.create_instance(&info, None) }.context("vkCreateInstance failed")
+}
+
+fn describe(instance: &ash::Instance, index: usize, pd: vk::PhysicalDevice) -> DeviceInfo {
+    let mut driver = vk::PhysicalDeviceDriverProperties::default();
+    let mut props2 = vk::PhysicalDeviceProperties2::default().push_next(&mut driver);
+    unsafe { instance.get_physical_device_properties2(pd, &mut props2) };
+    let p = props2.properties;
+    DeviceInfo {
+        index,
+        name: p
+            .device_name_as_c_str()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default(),
+        device_type: p.device_type,
+        driver_name: driver
+            .driver_name_as_c_str()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default(),
+        driver_info: driver
+            .driver_info_as_c_str()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default(),
+        driver_version: p.driver_version,
+        api_version: p.api_version,
+        vendor_id: p.vendor_id,
+    }
+}
+
+fn enumerate(instance: &ash::Instance) -> Result<Vec<(vk::PhysicalDevice, DeviceInfo)>> {
+    let pds = unsafe { instance.enumerate_physical_devices() }
+        .context("vkEnumeratePhysicalDevices failed")?;
+    Ok(pds
+        .into_iter()
+        .enumerate()
+        .map(|(i, pd)| (pd, describe(instance, i, pd)))
+        .collect())
+}
+
+/// Every Vulkan physical device, as `ashlight devices` prints them.
+pub fn list_devices() -> Result<Vec<DeviceInfo>> {
+    let entry = load_entry()?;
+    let instance = create_instance(&entry, false)?;
+    let list = enumerate(&instance);
+    unsafe { instance.destroy_instance(None) };
+    Ok(list?.into_iter().map(|(_, i)| i).collect())
+}
+
+fn choose(devices: &[(vk::PhysicalDevice, DeviceInfo)], want: Option<&str>) -> Result<usize> {
+    if devices.is_empty() {
+        bail!("no Vulkan device found; install a driver (e.g. mesa-vulkan-drivers for lavapipe)");
+    }
+    let listing = || {
+        devices
+            .iter()
+            .map(|(_, d)| format!("  {d}"))
+            .collect::<Vec<_>>()
+            .join("\n")
+    };
+    match want {
+        None => Ok((0..devices.len())
+            .min_by_key(|&i| (devices[i].1.rank(), i))
+            .unwrap()),
+        Some(w) => {
+            if let Ok(i) = w.parse::<usize>() {
+                if i < devices.len() {
+                    return Ok(i);
+                }
+                bail!(
+                    "--device {i}: no such device index; available devices:\n{}",
+                    listing()
+                );
+            }
+            let lw = w.to_lowercase();
+            devices
+                .iter()
+                .position(|(_, d)| {
+                    d.name.to_lowercase().contains(&lw)
+                        || d.driver_name.to_lowercase().contains(&lw)
+                })
+                .ok_or_else(|| {
+                    anyhow!(
+                        "--device {w:?}: no device name matches; available devices:\n{}",
+                        listing()
+                    )
+                })
+        }
+    }
+}
+
+impl Context {
+    pub fn new(desc: &ContextDesc) -> Result<Arc<Context>> {
+        let validation = desc.validation
+            || std::env::var("ASHLIGHT_VALIDATION")
+                .map(|v| v == "1")
+                .unwrap_or(false);
+        let entry = load_entry()?;
+        let instance = create_instance(&entry, validation)?;
+        // From here on, failures must destroy the instance: build the rest in a closure.
+        match Self::finish(entry.clone(), instance.clone(), validation, desc) {
+            Ok(ctx) => Ok(ctx),
+            Err(e) => {
+                unsafe { instance.destroy_instance(None) };
+                Err(e)
+            }
+        }
+    }
+
+    fn finish(
+        entry: ash::Entry,
+        instance: ash::Instance,
+        validation: bool,
+        desc: &ContextDesc,
+    ) -> Result<Arc<Context>> {
+        let mut validation_log = None;
+        let mut debug = None;
+        if validation {
+            let log: Box<Arc<ValidationLog>> = Box::new(Arc::new(ValidationLog::default()));
+            let du = ash::ext::debug_utils::Instance::new(&entry, &instance);
+            let info = vk::DebugUtilsMessengerCreateInfoEXT::default()
+                .message_severity(
+                    vk::DebugUtilsMessageSeverityFlagsEXT::WARNING
+                        | vk::DebugUtilsMessageSeverityFlagsEXT::ERROR,
+                )
+                .message_type(
+                    vk::DebugUtilsMessageTypeFlagsEXT::GENERAL
+                        | vk::DebugUtilsMessageTypeFlagsEXT::VALIDATION
+                        | vk::DebugUtilsMessageTypeFlagsEXT::PERFORMANCE,
+                )
+                .pfn_user_callback(Some(debug_callback))
+                .user_data(&*log as *const Arc<ValidationLog> as *mut c_void);
+            let messenger = unsafe { du.create_debug_utils_messenger(&info, None)? };
+            debug = Some((du, messenger));
+            validation_log = Some(log);
+        }
+        let destroy_debug =
+            |debug: &Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>| {
+                if let Some((du, m)) = debug {
+                    unsafe { du.destroy_debug_utils_messenger(*m, None) };
+                }
+            };
+
+        let devices = match enumerate(&instance) {
+            Ok(d) => d,
+            Err(e) => {
+                destroy_debug(&debug);
+                return Err(e);
+            }
+        };
+        let chosen = match choose(&devices, desc.device.as_deref()) {
+            Ok(c) => c,
+            Err(e) => {
+                destroy_debug(&debug);
+                return Err(e);
+            }
+        };
+        let (physical_device, info) = devices[chosen].clone();
+
+        let families =
+            unsafe { instance.get_physical_device_queue_family_properties(physical_device) };
+        let Some(queue_family) = families
+            .iter()
+            .position(|f| f.queue_flags.contains(vk::QueueFlags::COMPUTE))
+        else {
+            destroy_debug(&debug);
+            bail!("device {} has no compute queue", info.name);
+        };
+        let queue_family = queue_family as u32;
+        let props = unsafe { instance.get_physical_device_properties(physical_device) };
+        let l = props.limits;
+        let timestamp_valid =
+            families[queue_family as usize].timestamp_valid_bits > 0 && l.timestamp_period > 0.0;
+        let limits = Limits {
+            max_storage_buffer_range: l.max_storage_buffer_range as u64,
+            max_compute_work_group_count: l.max_compute_work_group_count,
+            max_push_constants_size: l.max_push_constants_size,
+            timestamp_period_ns: timestamp_valid.then_some(l.timestamp_period as f64),
+        };
+
+        let priorities = [1.0f32];
+        let queue_info = [vk::DeviceQueueCreateInfo::default()
+            .queue_family_index(queue_family)
+            .queue_priorities(&priorities)];
+        let device_info = vk::DeviceCreateInfo::default().queue_create_infos(&queue_info);
+        let device = match unsafe { instance.create_device(physical_device, &device_info, None) } {
+            Ok(d) => d,
+            Err(e) => {
+                destroy_debug(&debug);
+                bail!("vkCreateDevice failed on {}: {e}", info.name);
+            }
+        };
+        let queue = unsafe { device.get_device_queue(queue_family, 0) };
+
+        let allocator = Allocator::new(&AllocatorCreateDesc {
+            instance: instance.clone(),
+            device: device.clone(),
+            physical_device,
+            debug_settings: Default::default(),
+            buffer_device_address: false,
+            allocation_sizes: Default::default(),
+        });
+        let allocator = match allocator {
+            Ok(a) => a,
+            Err(e) => {
+                unsafe { device.destroy_device(None) };
+                destroy_debug(&debug);
+                bail!("gpu-allocator: {e}");
+            }
+        };
+        let pool_info = vk::CommandPoolCreateInfo::default()
+            .queue_family_index(queue_family)
+            .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER);
+        let command_pool = unsafe { device.create_command_pool(&pool_info, None)? };
+
+        Ok(Arc::new(Context {
+            entry,
+            instance,
+            debug,
+            validation_log,
+            physical_device,
+            device,
+            queue,
+            queue_family,
+            info,
+            limits,
+            allocator: ManuallyDrop::new(Mutex::new(allocator)),
+            command_pool,
+        }))
+    }
+
+    /// Validation messages so far (empty when validation is off).
+    pub fn validation_messages(&self) -> Vec<String> {
+        self.validation_log
+            .as_ref()
+            .map(|l| l.messages())
+            .unwrap_or_default()
+    }
+
+    pub fn validation_enabled(&self) -> bool {
+        self.validation_log.is_some()
+    }
+
+    pub fn allocator(&self) -> std::sync::MutexGuard<'_, Allocator> {
+        self.allocator.lock().unwrap()
+    }
+
+    /// Allocate a primary command buffer from the context's pool.
+    pub fn allocate_command_buffer(&self) -> Result<vk::CommandBuffer> {
+        let info = vk::CommandBufferAllocateInfo::default()
+            .command_pool(self.command_pool)
+            .level(vk::CommandBufferLevel::PRIMARY)
+            .command_buffer_count(1);
+        Ok(unsafe { self.device.allocate_command_buffers(&info)? }[0])
+    }
+
+    pub fn free_command_buffer(&self, cmd: vk::CommandBuffer) {
+        unsafe { self.device.free_command_buffers(self.command_pool, &[cmd]) };
+    }
+
+    /// Record with `f`, submit, and wait for completion (uploads, readbacks, tests).
+    pub fn one_shot(&self, f: impl FnOnce(vk::CommandBuffer)) -> Result<()> {
+        let cmd = self.allocate_command_buffer()?;
+        let result = (|| -> Result<()> {
+            unsafe {
+                self.device.begin_command_buffer(
+                    cmd,
+                    &vk::CommandBufferBeginInfo::default()
+                        .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT),
+                )?;
+            }
+            f(cmd);
+            unsafe { self.device.end_command_buffer(cmd)? };
+            self.submit_and_wait(cmd)
+        })();
+        self.free_command_buffer(cmd);
+        result
+    }
+
+    /// Submit one command buffer and block until the device has finished it.
+    pub fn submit_and_wait(&self, cmd: vk::CommandBuffer) -> Result<()> {
+        let fence = unsafe {
+            self.device
+                .create_fence(&vk::FenceCreateInfo::default(), None)?
+        };
+        let cmds = [cmd];
+        let submit = [vk::SubmitInfo::default().command_buffers(&cmds)];
+        let r = unsafe {
+            self.device
+                .queue_submit(self.queue, &submit, fence)
+                .and_then(|_| self.device.wait_for_fences(&[fence], true, u64::MAX))
+        };
+        unsafe { self.device.destroy_fence(fence, None) };
+        r.map_err(|e| anyhow!("queue submission failed on {}: {e}", self.info.name))
+    }
+}
+
+impl Drop for Context {
+    fn drop(&mut self) {
+        unsafe {
+            let _ = self.device.device_wait_idle();
+            // The allocator frees its memory blocks through the device: drop it before the device.
+            ManuallyDrop::drop(&mut self.allocator);
+            self.device.destroy_command_pool(self.command_pool, None);
+            self.device.destroy_device(None);
+            if let Some((du, m)) = self.debug.take() {
+                du.destroy_debug_utils_messenger(m, None);
+            }
+            self.instance.destroy_instance(None);
+        }
+        // validation_log is dropped after the messenger that pointed at it.
+    }
+}

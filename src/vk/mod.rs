@@ -1,0 +1,8 @@
+//! Vulkan host layer: context, buffers, compute pipelines. RAII wrappers; children hold an `Arc<Context>`.
+pub mod buffer;
+pub mod context;
+pub mod pipeline;
+
+pub use buffer::Buffer;
+pub use context::{list_devices, Context, ContextDesc, DeviceInfo};
+pub use pipeline::{ComputePipeline, TimestampPool};
