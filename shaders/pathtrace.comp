@@ -107,7 +107,10 @@ void main() {
 
     RayCounts counts = RayCounts(0u, 0u, 0u);
     uint nonfinite = 0u;
-    vec3 sum = vec3(0.0);
+    // The running sum continues from the previous dispatches, one sample at a time, so the additions
+    // happen in the same order whatever the dispatch chunking: the image is bit-identical for a given
+    // seed and sample range. (Adding a per-dispatch partial sum instead would regroup them.)
+    vec3 sum = accum[pixel_index].rgb;
     for (uint s = 0u; s < push.sample_count; ++s) {
         Rng rng = rng_init(pixel_index, push.sample_base + s, seed);
         Ray ray = camera_ray(globals, pixel, rng_next2(rng));
@@ -119,9 +122,7 @@ void main() {
             sum += L;
         }
     }
-    // Each pixel is owned by one invocation and its samples are summed in a fixed order, so the image is
-    // bit-identical for a given seed and sample range, whatever the dispatch chunking.
-    accum[pixel_index] += vec4(sum, 0.0);
+    accum[pixel_index] = vec4(sum, 0.0);
 
     atomicAdd(stats[STAT_CAMERA_RAYS], push.sample_count);
     atomicAdd(stats[STAT_EXTENSION_RAYS], counts.extension);

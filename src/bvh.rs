@@ -25,11 +25,7 @@ impl SceneBvh {
         let t0 = Instant::now();
         let input: Vec<obvhs::triangle::Triangle> = triangles
             .iter()
-            .map(|t| obvhs::triangle::Triangle {
-                v0: t.p[0].into(),
-                v1: t.p[1].into(),
-                v2: t.p[2].into(),
-            })
+            .map(|t| obvhs::triangle::Triangle { v0: t.p[0].into(), v1: t.p[1].into(), v2: t.p[2].into() })
             .collect();
         let mut core = Duration::ZERO;
         let cwbvh = build_cwbvh_from_tris(&input, BvhBuildParams::medium_build(), &mut core);
@@ -37,28 +33,14 @@ impl SceneBvh {
         debug_assert!(!cwbvh.uses_spatial_splits);
         let order = cwbvh.primitive_indices.clone();
         let tris = order.iter().map(|&i| input[i as usize]).collect();
-        SceneBvh {
-            cwbvh,
-            order,
-            tris,
-            build_time: t0.elapsed(),
-        }
+        SceneBvh { cwbvh, order, tris, build_time: t0.elapsed() }
     }
 
     /// CPU closest hit: (t, BVH slot) or None.
-    pub fn closest_hit_cpu(
-        &self,
-        origin: Vec3A,
-        dir: Vec3A,
-        tmin: f32,
-        tmax: f32,
-    ) -> Option<(f32, u32)> {
+    pub fn closest_hit_cpu(&self, origin: Vec3A, dir: Vec3A, tmin: f32, tmax: f32) -> Option<(f32, u32)> {
         let ray = Ray::new(origin, dir, tmin, tmax);
         let mut hit = RayHit::none();
-        if self
-            .cwbvh
-            .ray_traverse(ray, &mut hit, |r, id| self.tris[id].intersect(r))
-        {
+        if self.cwbvh.ray_traverse(ray, &mut hit, |r, id| self.tris[id].intersect(r)) {
             Some((hit.t, hit.primitive_id))
         } else {
             None

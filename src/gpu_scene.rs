@@ -77,11 +77,7 @@ impl GpuScene {
                     normals.push([v.x, v.y, v.z, 0.0]);
                 }
             }
-            Some(Buffer::storage_with_data(
-                ctx,
-                "triangle normals",
-                bytemuck::cast_slice(&normals),
-            )?)
+            Some(Buffer::storage_with_data(ctx, "triangle normals", bytemuck::cast_slice(&normals))?)
         } else {
             None
         };
@@ -94,29 +90,19 @@ impl GpuScene {
                 params: [
                     m.metallic,
                     m.roughness,
-                    f32::from_bits(if m.double_sided {
-                        MATERIAL_FLAG_DOUBLE_SIDED
-                    } else {
-                        0
-                    }),
+                    f32::from_bits(if m.double_sided { MATERIAL_FLAG_DOUBLE_SIDED } else { 0 }),
                     0.0,
                 ],
             })
             .collect();
 
         let bvh_nodes = Buffer::storage_with_data(ctx, "CWBVH nodes", bvh.node_bytes())?;
-        let tri_verts =
-            Buffer::storage_with_data(ctx, "triangle vertices", bytemuck::cast_slice(&verts))?;
-        let materials_buf =
-            Buffer::storage_with_data(ctx, "materials", bytemuck::cast_slice(&materials))?;
+        let tri_verts = Buffer::storage_with_data(ctx, "triangle vertices", bytemuck::cast_slice(&verts))?;
+        let materials_buf = Buffer::storage_with_data(ctx, "materials", bytemuck::cast_slice(&materials))?;
         let emitters_buf = if emitters.is_empty() {
             None
         } else {
-            Some(Buffer::storage_with_data(
-                ctx,
-                "emitters",
-                bytemuck::cast_slice(&emitters),
-            )?)
+            Some(Buffer::storage_with_data(ctx, "emitters", bytemuck::cast_slice(&emitters))?)
         };
         let device_bytes = bvh_nodes.size
             + tri_verts.size

@@ -93,32 +93,21 @@ pub fn check_limits(ctx: &Context, s: &RenderSettings) -> Result<()> {
             ctx.info.name
         );
     }
-    let groups = [
-        s.width.div_ceil(WORKGROUP_SIZE[0]),
-        s.height.div_ceil(WORKGROUP_SIZE[1]),
-    ];
-    for (axis, (g, max)) in groups
-        .iter()
-        .zip(ctx.limits.max_compute_work_group_count)
-        .enumerate()
-    {
+    let groups = [s.width.div_ceil(WORKGROUP_SIZE[0]), s.height.div_ceil(WORKGROUP_SIZE[1])];
+    for (axis, (g, max)) in groups.iter().zip(ctx.limits.max_compute_work_group_count).enumerate() {
         if *g > max {
-            bail!("resolution {}x{} needs {g} workgroups along axis {axis}, beyond the device limit {max}", s.width, s.height);
+            bail!(
+                "resolution {}x{} needs {g} workgroups along axis {axis}, beyond the device limit {max}",
+                s.width,
+                s.height
+            );
         }
     }
     if pixels > u32::MAX as u64 {
-        bail!(
-            "resolution {}x{} has more pixels than a 32-bit pixel index",
-            s.width,
-            s.height
-        );
+        bail!("resolution {}x{} has more pixels than a 32-bit pixel index", s.width, s.height);
     }
     if s.spp_offset as u64 + s.spp as u64 > u32::MAX as u64 {
-        bail!(
-            "--spp-offset {} + --spp {} exceeds the 32-bit sample index",
-            s.spp_offset,
-            s.spp
-        );
+        bail!("--spp-offset {} + --spp {} exceeds the 32-bit sample index", s.spp_offset, s.spp);
     }
     if s.max_depth == 0 {
         bail!("--max-depth must be at least 1 (1 = emitters seen directly)");
@@ -142,12 +131,7 @@ pub struct PathTracer {
 }
 
 impl PathTracer {
-    pub fn new(
-        ctx: &Arc<Context>,
-        gpu: &GpuScene,
-        scene: &Scene,
-        settings: &RenderSettings,
-    ) -> Result<PathTracer> {
+    pub fn new(ctx: &Arc<Context>, gpu: &GpuScene, scene: &Scene, settings: &RenderSettings) -> Result<PathTracer> {
         check_limits(ctx, settings)?;
         let (cam, _) = scene.camera_frame(settings.width, settings.height);
         let v4 = |v: Vec3| [v.x, v.y, v.z, 0.0];
@@ -157,12 +141,7 @@ impl PathTracer {
             cam_up: v4(cam.up),
             cam_forward: v4(cam.forward),
             background: v4(settings.background),
-            dims: [
-                settings.width,
-                settings.height,
-                settings.max_depth,
-                settings.rr_depth,
-            ],
+            dims: [settings.width, settings.height, settings.max_depth, settings.rr_depth],
             params: [settings.seed, gpu.emitter_count, gpu.triangle_count, 0],
         };
         let globals_buf = Buffer::storage_with_data(ctx, "globals", bytemuck::bytes_of(&globals))?;
@@ -176,10 +155,7 @@ impl PathTracer {
             MemoryLocation::GpuToCpu,
         )?;
 
-        let compiled = shaders::compile(
-            "pathtrace.comp",
-            &shaders::megakernel_defines(&gpu.features),
-        )?;
+        let compiled = shaders::compile("pathtrace.comp", &shaders::megakernel_defines(&gpu.features))?;
         let mut bindings: Vec<(u32, &Buffer)> = vec![
             (binding::GLOBALS, &globals_buf),
             (binding::BVH_NODES, &gpu.bvh_nodes),
@@ -194,13 +170,8 @@ impl PathTracer {
         if let Some(e) = &gpu.emitters {
             bindings.push((binding::EMITTERS, e));
         }
-        let pipeline = ComputePipeline::new(
-            ctx,
-            "pathtrace",
-            &compiled.spirv,
-            &bindings,
-            std::mem::size_of::<PathPush>() as u32,
-        )?;
+        let pipeline =
+            ComputePipeline::new(ctx, "pathtrace", &compiled.spirv, &bindings, std::mem::size_of::<PathPush>() as u32)?;
         Ok(PathTracer {
             ctx: ctx.clone(),
             pipeline,
@@ -220,19 +191,11 @@ impl PathTracer {
 
     /// Render `settings.spp` samples progressively. `on_progress(samples_done)` is called after each
     /// dispatch; `cancel` is checked between dispatches (what has accumulated is kept).
-    pub fn render(
-        &mut self,
-        cancel: &AtomicBool,
-        mut on_progress: impl FnMut(u32),
-    ) -> Result<RenderResult> {
+    pub fn render(&mut self, cancel: &AtomicBool, mut on_progress: impl FnMut(u32)) -> Result<RenderResult> {
         let s = self.settings.clone();
         let d = &self.ctx.device;
         let t0 = Instant::now();
-        let groups = [
-            s.width.div_ceil(WORKGROUP_SIZE[0]),
-            s.height.div_ceil(WORKGROUP_SIZE[1]),
-            1,
-        ];
+        let groups = [s.width.div_ceil(WORKGROUP_SIZE[0]), s.height.div_ceil(WORKGROUP_SIZE[1]), 1];
         let cmd = self.ctx.allocate_command_buffer()?;
         let fence = unsafe { d.create_fence(&vk::FenceCreateInfo::default(), None)? };
         let mut done = 0u32;
@@ -249,16 +212,12 @@ impl PathTracer {
                     break;
                 }
                 let n = chunk.min(s.spp - done);
-                let push = PathPush {
-                    sample_base: s.spp_offset + done,
-                    sample_count: n,
-                };
+                let push = PathPush { sample_base: s.spp_offset + done, sample_count: n };
                 unsafe {
                     d.reset_command_buffer(cmd, vk::CommandBufferResetFlags::empty())?;
                     d.begin_command_buffer(
                         cmd,
-                        &vk::CommandBufferBeginInfo::default()
-                            .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT),
+                        &vk::CommandBufferBeginInfo::default().flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT),
                     )?;
                     if let Some(ts) = &self.timestamps {
                         ts.record_reset(cmd);
@@ -267,12 +226,8 @@ impl PathTracer {
                     // Previous use: the counter clear (transfer write) and the previous dispatch's
                     // accumulation (shader write). Next use: this dispatch's reads and writes.
                     let barrier = [vk::MemoryBarrier::default()
-                        .src_access_mask(
-                            vk::AccessFlags::TRANSFER_WRITE | vk::AccessFlags::SHADER_WRITE,
-                        )
-                        .dst_access_mask(
-                            vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE,
-                        )];
+                        .src_access_mask(vk::AccessFlags::TRANSFER_WRITE | vk::AccessFlags::SHADER_WRITE)
+                        .dst_access_mask(vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE)];
                     d.cmd_pipeline_barrier(
                         cmd,
                         vk::PipelineStageFlags::TRANSFER | vk::PipelineStageFlags::COMPUTE_SHADER,
@@ -285,8 +240,7 @@ impl PathTracer {
                     if let Some(ts) = &self.timestamps {
                         ts.record(cmd, 0, vk::PipelineStageFlags::TOP_OF_PIPE);
                     }
-                    self.pipeline
-                        .record_dispatch(cmd, bytemuck::bytes_of(&push), groups);
+                    self.pipeline.record_dispatch(cmd, bytemuck::bytes_of(&push), groups);
                     if let Some(ts) = &self.timestamps {
                         ts.record(cmd, 1, vk::PipelineStageFlags::BOTTOM_OF_PIPE);
                     }
@@ -309,9 +263,8 @@ impl PathTracer {
                     let wall = Instant::now();
                     d.queue_submit(self.ctx.queue, &submit, fence)
                         .map_err(|e| anyhow!("dispatch submission failed: {e}"))?;
-                    d.wait_for_fences(&[fence], true, u64::MAX).map_err(|e| {
-                        anyhow!("waiting for the dispatch failed (device lost?): {e}")
-                    })?;
+                    d.wait_for_fences(&[fence], true, u64::MAX)
+                        .map_err(|e| anyhow!("waiting for the dispatch failed (device lost?): {e}"))?;
                     d.reset_fences(&[fence])?;
                     let wall = wall.elapsed().as_secs_f64();
                     let dt = match &self.timestamps {
@@ -322,8 +275,7 @@ impl PathTracer {
                         }
                         None => wall,
                     };
-                    let raw: &[u32] =
-                        bytemuck::cast_slice(&self.stats.mapped().unwrap()[..stat::COUNT * 4]);
+                    let raw: &[u32] = bytemuck::cast_slice(&self.stats.mapped().unwrap()[..stat::COUNT * 4]);
                     counters.camera_rays += raw[stat::CAMERA_RAYS] as u64;
                     counters.extension_rays += raw[stat::EXTENSION_RAYS] as u64;
                     counters.shadow_rays += raw[stat::SHADOW_RAYS] as u64;
@@ -344,15 +296,10 @@ impl PathTracer {
         self.ctx.free_command_buffer(cmd);
         result?;
 
-        let bytes = self
-            .accum
-            .read_back(s.width as u64 * s.height as u64 * 16)?;
+        let bytes = self.accum.read_back(s.width as u64 * s.height as u64 * 16)?;
         let sums: &[[f32; 4]] = bytemuck::cast_slice(&bytes);
         let inv = if done > 0 { 1.0 / done as f32 } else { 0.0 };
-        let pixels = sums
-            .iter()
-            .map(|p| [p[0] * inv, p[1] * inv, p[2] * inv])
-            .collect();
+        let pixels = sums.iter().map(|p| [p[0] * inv, p[1] * inv, p[2] * inv]).collect();
         Ok(RenderResult {
             image: Image {
                 width: s.width,
@@ -376,11 +323,7 @@ impl PathTracer {
 }
 
 /// Upload, build and render in one call (the library's simplest entry point).
-pub fn render_scene(
-    ctx: &Arc<Context>,
-    scene: &Scene,
-    settings: &RenderSettings,
-) -> Result<RenderResult> {
+pub fn render_scene(ctx: &Arc<Context>, scene: &Scene, settings: &RenderSettings) -> Result<RenderResult> {
     check_limits(ctx, settings)?;
     let gpu = GpuScene::upload(ctx, scene, settings.background)?;
     let mut pt = PathTracer::new(ctx, &gpu, scene, settings)?;

@@ -12,4 +12,5 @@ pub mod lights;
 pub mod output;
 pub mod scene;
 pub mod shaders;
+pub mod test_kernels;
 pub mod vk;

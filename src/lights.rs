@@ -34,9 +34,7 @@ pub fn alias_table(weights: &[f64]) -> Vec<(f32, u32, f32)> {
         q[i] = 1.0;
         alias[i] = i as u32;
     }
-    (0..n)
-        .map(|i| (q[i] as f32, alias[i], pmf[i] as f32))
-        .collect()
+    (0..n).map(|i| (q[i] as f32, alias[i], pmf[i] as f32)).collect()
 }
 
 /// The emitter table for the scene, with triangles given by their BVH slot. Empty when nothing emits.
@@ -89,11 +87,7 @@ mod tests {
         let pmf_sum: f64 = table.iter().map(|t| t.2 as f64).sum();
         assert!((pmf_sum - 1.0).abs() < 1e-6, "pmf sums to {pmf_sum}");
         for (i, p) in realised(&table).iter().enumerate() {
-            assert!(
-                (p - weights[i] / total).abs() < 1e-6,
-                "slot {i}: {p} vs {}",
-                weights[i] / total
-            );
+            assert!((p - weights[i] / total).abs() < 1e-6, "slot {i}: {p} vs {}", weights[i] / total);
         }
     }
 
@@ -101,8 +95,6 @@ mod tests {
     fn alias_table_single_and_uniform() {
         assert_eq!(alias_table(&[5.0]), vec![(1.0, 0, 1.0)]);
         let t = alias_table(&[1.0; 4]);
-        assert!(t
-            .iter()
-            .all(|&(q, _, p)| q == 1.0 && (p - 0.25).abs() < 1e-7));
+        assert!(t.iter().all(|&(q, _, p)| q == 1.0 && (p - 0.25).abs() < 1e-7));
     }
 }

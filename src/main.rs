@@ -17,11 +17,7 @@ use ashlight::shaders::feature_list;
 use ashlight::vk::{list_devices, Context, ContextDesc};
 
 #[derive(Parser)]
-#[command(
-    name = "ashlight",
-    version,
-    about = "A headless, physically based Vulkan compute path tracer"
-)]
+#[command(name = "ashlight", version, about = "A headless, physically based Vulkan compute path tracer")]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -96,17 +92,9 @@ struct RenderArgs {
 }
 
 fn parse_res(s: &str) -> Result<(u32, u32), String> {
-    let (w, h) = s
-        .split_once(['x', 'X'])
-        .ok_or_else(|| format!("'{s}' is not WIDTHxHEIGHT"))?;
-    let w: u32 = w
-        .trim()
-        .parse()
-        .map_err(|_| format!("'{w}' is not a width"))?;
-    let h: u32 = h
-        .trim()
-        .parse()
-        .map_err(|_| format!("'{h}' is not a height"))?;
+    let (w, h) = s.split_once(['x', 'X']).ok_or_else(|| format!("'{s}' is not WIDTHxHEIGHT"))?;
+    let w: u32 = w.trim().parse().map_err(|_| format!("'{w}' is not a width"))?;
+    let h: u32 = h.trim().parse().map_err(|_| format!("'{h}' is not a height"))?;
     if w == 0 || h == 0 {
         return Err("width and height must be positive".into());
     }
@@ -116,11 +104,7 @@ fn parse_res(s: &str) -> Result<(u32, u32), String> {
 fn parse_rgb(s: &str) -> Result<Vec3, String> {
     let v: Vec<f32> = s
         .split(',')
-        .map(|x| {
-            x.trim()
-                .parse::<f32>()
-                .map_err(|_| format!("'{x}' is not a number"))
-        })
+        .map(|x| x.trim().parse::<f32>().map_err(|_| format!("'{x}' is not a number")))
         .collect::<Result<_, _>>()?;
     let c = match v.as_slice() {
         [g] => Vec3::splat(*g),
@@ -137,11 +121,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let r = match cli.command {
         Command::Render(a) => render(a),
-        Command::Merge {
-            inputs,
-            out,
-            exposure,
-        } => merge_cmd(&inputs, &out, exposure),
+        Command::Merge { inputs, out, exposure } => merge_cmd(&inputs, &out, exposure),
         Command::Devices => devices(),
     };
     match r {
@@ -169,19 +149,12 @@ fn png_path(exr: &Path) -> PathBuf {
 }
 
 fn merge_cmd(inputs: &[PathBuf], out: &Path, exposure: f32) -> Result<()> {
-    let shards = inputs
-        .iter()
-        .map(|p| Ok((p.display().to_string(), Image::read_exr(p)?)))
-        .collect::<Result<Vec<_>>>()?;
+    let shards =
+        inputs.iter().map(|p| Ok((p.display().to_string(), Image::read_exr(p)?))).collect::<Result<Vec<_>>>()?;
     let merged = merge(&shards)?;
     merged.write_exr(out)?;
     merged.write_png(&png_path(out), exposure)?;
-    eprintln!(
-        "merged {} shards: {} spp -> {}",
-        shards.len(),
-        merged.spp.unwrap_or(0),
-        out.display()
-    );
+    eprintln!("merged {} shards: {} spp -> {}", shards.len(), merged.spp.unwrap_or(0), out.display());
     Ok(())
 }
 
@@ -193,17 +166,9 @@ fn load_scene(path: Option<&Path>, opts: &LoadOptions) -> Result<Scene> {
 }
 
 fn render(a: RenderArgs) -> Result<()> {
-    let ext = a
-        .out
-        .extension()
-        .and_then(|e| e.to_str())
-        .unwrap_or("")
-        .to_ascii_lowercase();
+    let ext = a.out.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
     if ext != "exr" {
-        bail!(
-            "--out {}: the output must be an .exr path (the PNG preview is written beside it)",
-            a.out.display()
-        );
+        bail!("--out {}: the output must be an .exr path (the PNG preview is written beside it)", a.out.display());
     }
     let opts = LoadOptions { camera: a.camera };
     let scene = load_scene(a.scene.as_deref(), &opts)?;
@@ -229,10 +194,7 @@ fn render(a: RenderArgs) -> Result<()> {
         );
     }
 
-    let ctx = Context::new(&ContextDesc {
-        validation: a.validation,
-        device: a.device.clone(),
-    })?;
+    let ctx = Context::new(&ContextDesc { validation: a.validation, device: a.device.clone() })?;
     check_limits(&ctx, &settings)?;
     let (_, camera_source) = scene.camera_frame(settings.width, settings.height);
     eprintln!("camera: {camera_source}");
@@ -255,11 +217,7 @@ fn render(a: RenderArgs) -> Result<()> {
     if a.verbose {
         eprintln!(
             "shader: {} in {:.1} ms, pipeline created in {:.1} ms",
-            if pt.shader_from_cache {
-                "SPIR-V from cache"
-            } else {
-                "compiled"
-            },
+            if pt.shader_from_cache { "SPIR-V from cache" } else { "compiled" },
             pt.shader_compile_time.as_secs_f64() * 1e3,
             pt.pipeline_creation_time().as_secs_f64() * 1e3
         );
@@ -278,10 +236,8 @@ fn render(a: RenderArgs) -> Result<()> {
     }
     let bar = indicatif::ProgressBar::new(settings.spp as u64);
     bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} spp (eta {eta})",
-        )
-        .map_err(|e| anyhow!("{e}"))?,
+        indicatif::ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} spp (eta {eta})")
+            .map_err(|e| anyhow!("{e}"))?,
     );
     let result = pt.render(&cancel, |done| bar.set_position(done as u64));
     bar.finish_and_clear();
@@ -291,10 +247,7 @@ fn render(a: RenderArgs) -> Result<()> {
     let png = png_path(&a.out);
     result.image.write_png(&png, a.exposure)?;
     if result.cancelled {
-        eprintln!(
-            "interrupted: wrote the {} spp accumulated so far (of {} asked)",
-            result.spp_done, settings.spp
-        );
+        eprintln!("interrupted: wrote the {} spp accumulated so far (of {} asked)", result.spp_done, settings.spp);
     }
     let wall = result.wall_time.as_secs_f64();
     let samples = settings.width as f64 * settings.height as f64 * result.spp_done as f64;
@@ -307,10 +260,7 @@ fn render(a: RenderArgs) -> Result<()> {
         ctx.info.driver_name,
         ctx.info.driver_version_string(),
         wall,
-        result
-            .gpu_time
-            .map(|g| format!(" (GPU {g:.3} s)"))
-            .unwrap_or_default(),
+        result.gpu_time.map(|g| format!(" (GPU {g:.3} s)")).unwrap_or_default(),
         samples / wall / 1e6,
         a.out.display(),
         png.display()
@@ -327,16 +277,10 @@ fn render(a: RenderArgs) -> Result<()> {
         );
     }
     if c.nonfinite_samples > 0 {
-        eprintln!(
-            "warning: {} non-finite samples were dropped",
-            c.nonfinite_samples
-        );
+        eprintln!("warning: {} non-finite samples were dropped", c.nonfinite_samples);
     }
     if c.traversal_capped > 0 {
-        eprintln!(
-            "warning: {} rays hit the BVH traversal cap and were cut short",
-            c.traversal_capped
-        );
+        eprintln!("warning: {} rays hit the BVH traversal cap and were cut short", c.traversal_capped);
     }
     let messages = ctx.validation_messages();
     if !messages.is_empty() {

@@ -18,9 +18,10 @@ pub struct Image {
     pub seed: Option<u32>,
 }
 
-const ATTR_SPP: &str = "ashlight.spp";
-const ATTR_SPP_OFFSET: &str = "ashlight.sppOffset";
-const ATTR_SEED: &str = "ashlight.seed";
+/// One header attribute holds ashlight's render record, e.g. "spp=64 sppOffset=0 seed=3". One, because
+/// the exr crate keeps custom attributes in a HashMap and writes several of them in a random order,
+/// which would make two renders of the same samples differ in their bytes.
+const ATTR_RENDER: &str = "ashlight";
 
 impl Image {
     pub fn mean(&self) -> [f64; 3] {
@@ -34,55 +35,49 @@ impl Image {
     }
 
     pub fn write_exr(&self, path: &Path) -> Result<()> {
-        use exr::prelude::{AttributeValue, SpecificChannels, Text, Vec2, WritableImage};
+        use exr::prelude::{
+            AttributeValue, Encoding, Layer, LayerAttributes, LineOrder, SpecificChannels, Text, Vec2, WritableImage,
+        };
         let w = self.width as usize;
         let pixels = &self.pixels;
         let channels = SpecificChannels::rgb(|pos: Vec2<usize>| {
             let p = pixels[pos.y() * w + pos.x()];
             (p[0], p[1], p[2])
         });
-        let mut image = exr::prelude::Image::from_channels(
-            (self.width as usize, self.height as usize),
-            channels,
-        );
-        let other = &mut image.attributes.other;
+        // Increasing line order: blocks are written in a fixed order, so equal pixels give equal files
+        // (the default, unspecified order lets parallel compression write blocks as they finish).
+        let encoding = Encoding { line_order: LineOrder::Increasing, ..Encoding::SMALL_LOSSLESS };
+        let mut attributes = LayerAttributes::default();
+        attributes.software_name = Some(Text::from(concat!("ashlight ", env!("CARGO_PKG_VERSION"))));
+        let layer = Layer::new((self.width as usize, self.height as usize), attributes, encoding, channels);
+        let mut image = exr::prelude::Image::from_layer(layer);
+        let mut record = Vec::new();
         if let Some(spp) = self.spp {
-            other.insert(
-                Text::from(ATTR_SPP),
-                AttributeValue::Text(Text::from(spp.to_string().as_str())),
-            );
+            record.push(format!("spp={spp}"));
         }
         if let Some(off) = self.spp_offset {
-            other.insert(
-                Text::from(ATTR_SPP_OFFSET),
-                AttributeValue::Text(Text::from(off.to_string().as_str())),
-            );
+            record.push(format!("sppOffset={off}"));
         }
         if let Some(seed) = self.seed {
-            other.insert(
-                Text::from(ATTR_SEED),
-                AttributeValue::Text(Text::from(seed.to_string().as_str())),
-            );
+            record.push(format!("seed={seed}"));
         }
-        image.layer_data.attributes.software_name =
-            Some(Text::from(concat!("ashlight ", env!("CARGO_PKG_VERSION"))));
+        if !record.is_empty() {
+            image
+                .attributes
+                .other
+                .insert(Text::from(ATTR_RENDER), AttributeValue::Text(Text::from(record.join(" ").as_str())));
+        }
         if let Some(dir) = path.parent() {
             if !dir.as_os_str().is_empty() {
-                std::fs::create_dir_all(dir)
-                    .with_context(|| format!("cannot create the folder {}", dir.display()))?;
+                std::fs::create_dir_all(dir).with_context(|| format!("cannot create the folder {}", dir.display()))?;
             }
         }
-        image
-            .write()
-            .to_file(path)
-            .map_err(|e| anyhow!("cannot write {}: {e}", path.display()))
+        image.write().to_file(path).map_err(|e| anyhow!("cannot write {}: {e}", path.display()))
     }
 
-    /// Read the R, G, B channels of the first layer, and ashlight's attributes when present.
+    /// Read the R, G, B channels of the first layer, and ashlight's render record when present.
     pub fn read_exr(path: &Path) -> Result<Image> {
-        use exr::prelude::{
-            read, AttributeValue, ReadChannels, ReadLayers, ReadSpecificChannel, Text, Vec2,
-        };
+        use exr::prelude::{read, AttributeValue, ReadChannels, ReadLayers, ReadSpecificChannel, Text, Vec2};
         let name = path.display();
         let image = read()
             .no_deep_data()
@@ -93,9 +88,7 @@ impl Image {
             .required("B")
             .collect_pixels(
                 |res: Vec2<usize>, _| (res.x(), vec![[0f32; 3]; res.x() * res.y()]),
-                |(w, px): &mut (usize, Vec<[f32; 3]>),
-                 pos: Vec2<usize>,
-                 (r, g, b): (f32, f32, f32)| {
+                |(w, px): &mut (usize, Vec<[f32; 3]>), pos: Vec2<usize>, (r, g, b): (f32, f32, f32)| {
                     px[pos.y() * *w + pos.x()] = [r, g, b];
                 },
             )
@@ -104,25 +97,27 @@ impl Image {
             .from_file(path)
             .map_err(|e| anyhow!("{name}: cannot read as an RGB EXR image: {e}"))?;
         let size = image.layer_data.size;
-        let parse = |key: &str| -> Result<Option<u64>> {
-            let v = image
-                .attributes
-                .other
-                .get(&Text::from(key))
-                .or_else(|| image.layer_data.attributes.other.get(&Text::from(key)));
-            match v {
-                Some(AttributeValue::Text(t)) => {
-                    Ok(Some(t.to_string().parse::<u64>().map_err(|_| {
-                        anyhow!("{name}: attribute {key} = {t} is not an integer")
-                    })?))
-                }
-                Some(_) => bail!("{name}: attribute {key} has an unexpected type"),
-                None => Ok(None),
-            }
+        // The exr crate reads custom attributes into the layer's map, whichever map wrote them.
+        let key = Text::from(ATTR_RENDER);
+        let record = match image.layer_data.attributes.other.get(&key).or_else(|| image.attributes.other.get(&key)) {
+            Some(AttributeValue::Text(t)) => t.to_string(),
+            Some(_) => bail!("{name}: attribute {ATTR_RENDER} has an unexpected type"),
+            None => String::new(),
         };
-        let spp = parse(ATTR_SPP)?;
-        let spp_offset = parse(ATTR_SPP_OFFSET)?;
-        let seed = parse(ATTR_SEED)?.map(|s| s as u32);
+        let parse = |key: &str| -> Result<Option<u64>> {
+            for field in record.split_whitespace() {
+                if let Some(v) = field.strip_prefix(key).and_then(|r| r.strip_prefix('=')) {
+                    let v = v
+                        .parse()
+                        .map_err(|_| anyhow!("{name}: {ATTR_RENDER} attribute: {key}={v} is not an integer"))?;
+                    return Ok(Some(v));
+                }
+            }
+            Ok(None)
+        };
+        let spp = parse("spp")?;
+        let spp_offset = parse("sppOffset")?;
+        let seed = parse("seed")?.map(|s| s as u32);
         Ok(Image {
             width: size.x() as u32,
             height: size.y() as u32,
@@ -142,18 +137,13 @@ impl Image {
                 bytes.push((linear_to_srgb(c * scale) * 255.0 + 0.5) as u8);
             }
         }
-        let file = std::fs::File::create(path)
-            .with_context(|| format!("cannot create {}", path.display()))?;
+        let file = std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
         let mut enc = png::Encoder::new(std::io::BufWriter::new(file), self.width, self.height);
         enc.set_color(png::ColorType::Rgb);
         enc.set_depth(png::BitDepth::Eight);
         enc.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
-        let mut writer = enc
-            .write_header()
-            .with_context(|| format!("cannot write {}", path.display()))?;
-        writer
-            .write_image_data(&bytes)
-            .with_context(|| format!("cannot write {}", path.display()))?;
+        let mut writer = enc.write_header().with_context(|| format!("cannot write {}", path.display()))?;
+        writer.write_image_data(&bytes).with_context(|| format!("cannot write {}", path.display()))?;
         Ok(())
     }
 }
@@ -170,28 +160,24 @@ pub fn linear_to_srgb(x: f32) -> f32 {
 
 /// Combine shards rendered from disjoint sample ranges of the same scene: the mean weighted by spp.
 pub fn merge(shards: &[(String, Image)]) -> Result<Image> {
-    let Some((first_name, first)) = shards.first() else {
-        bail!("merge needs at least one input")
-    };
+    let Some((first_name, first)) = shards.first() else { bail!("merge needs at least one input") };
     let mut total = 0u64;
     let mut acc = vec![[0f64; 3]; first.pixels.len()];
     let mut ranges: Vec<(u64, u64, &str)> = Vec::new();
     for (name, img) in shards {
         if (img.width, img.height) != (first.width, first.height) {
-            bail!(
-                "{name} is {}x{} but {first_name} is {}x{}",
-                img.width,
-                img.height,
-                first.width,
-                first.height
-            );
+            bail!("{name} is {}x{} but {first_name} is {}x{}", img.width, img.height, first.width, first.height);
         }
         if img.seed != first.seed {
-            bail!("{name} has seed {:?} but {first_name} has {:?}: shards of one render share the seed", img.seed, first.seed);
+            bail!(
+                "{name} has seed {:?} but {first_name} has {:?}: shards of one render share the seed",
+                img.seed,
+                first.seed
+            );
         }
         let spp = img
             .spp
-            .ok_or_else(|| anyhow!("{name} has no {ATTR_SPP} attribute: not an ashlight render"))?;
+            .ok_or_else(|| anyhow!("{name} has no spp in its {ATTR_RENDER} attribute: not an ashlight render"))?;
         let off = img.spp_offset.unwrap_or(0);
         for &(o, s, other) in &ranges {
             if off < o + s && o < off + spp {
@@ -206,10 +192,7 @@ pub fn merge(shards: &[(String, Image)]) -> Result<Image> {
             }
         }
     }
-    let pixels = acc
-        .iter()
-        .map(|a| a.map(|x| (x / total as f64) as f32))
-        .collect();
+    let pixels = acc.iter().map(|a| a.map(|x| (x / total as f64) as f32)).collect();
     let offset = ranges.iter().map(|r| r.0).min();
     Ok(Image {
         width: first.width,

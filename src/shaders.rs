@@ -23,11 +23,7 @@ pub enum Feature {
 }
 
 impl Feature {
-    pub const ALL: [Feature; 3] = [
-        Feature::EmissiveTriangles,
-        Feature::Background,
-        Feature::VertexNormals,
-    ];
+    pub const ALL: [Feature; 3] = [Feature::EmissiveTriangles, Feature::Background, Feature::VertexNormals];
 
     pub fn define(self) -> &'static str {
         match self {
@@ -58,21 +54,14 @@ pub fn feature_list(f: &FeatureSet) -> String {
 
 /// Look a file up in the embedded shader tree.
 pub fn source(path: &str) -> Option<&'static str> {
-    SHADER_TREE
-        .iter()
-        .find(|(p, _)| *p == path)
-        .map(|(_, s)| *s)
+    SHADER_TREE.iter().find(|(p, _)| *p == path).map(|(_, s)| *s)
 }
 
 /// Resolve `#include "name"` from `includer`: relative to the includer's folder first, then from the
 /// root of `shaders/` (glslc's order with `-I shaders`).
 fn resolve(name: &str, includer: &str) -> Option<(String, &'static str)> {
     let dir = includer.rsplit_once('/').map(|(d, _)| d).unwrap_or("");
-    let relative = if dir.is_empty() {
-        name.to_string()
-    } else {
-        format!("{dir}/{name}")
-    };
+    let relative = if dir.is_empty() { name.to_string() } else { format!("{dir}/{name}") };
     for candidate in [relative, name.trim_start_matches('/').to_string()] {
         if let Some(s) = source(&candidate) {
             return Some((candidate, s));
@@ -88,9 +77,7 @@ fn cache_dir() -> Option<PathBuf> {
     if let Ok(d) = std::env::var("XDG_CACHE_HOME") {
         return Some(PathBuf::from(d).join("ashlight"));
     }
-    std::env::var("HOME")
-        .ok()
-        .map(|h| PathBuf::from(h).join(".cache").join("ashlight"))
+    std::env::var("HOME").ok().map(|h| PathBuf::from(h).join(".cache").join("ashlight"))
 }
 
 /// The result of [`compile`]: SPIR-V words and where they came from.
@@ -104,8 +91,7 @@ pub struct CompiledShader {
 /// cache when the same sources and defines were compiled before.
 pub fn compile(entry: &str, defines: &[(String, String)]) -> Result<CompiledShader> {
     let t0 = std::time::Instant::now();
-    let main_src = source(entry)
-        .ok_or_else(|| anyhow!("no shader entry point '{entry}' in the embedded tree"))?;
+    let main_src = source(entry).ok_or_else(|| anyhow!("no shader entry point '{entry}' in the embedded tree"))?;
 
     // Cache key: every embedded source (includes are resolved from the tree, so this covers them),
     // the entry, the defines, and the crate version (compiler options live in this file).
@@ -124,28 +110,16 @@ pub fn compile(entry: &str, defines: &[(String, String)]) -> Result<CompiledShad
     let cache_path = cache_dir().map(|d| d.join("spirv").join(format!("{}.spv", &key[..32])));
     if let Some(path) = &cache_path {
         if let Ok(bytes) = std::fs::read(path) {
-            if bytes.len() % 4 == 0
-                && bytes.len() >= 20
-                && bytes[..4] == 0x0723_0203u32.to_le_bytes()
-            {
+            if bytes.len() % 4 == 0 && bytes.len() >= 20 && bytes[..4] == 0x0723_0203u32.to_le_bytes() {
                 let spirv = bytemuck::pod_collect_to_vec::<u8, u32>(&bytes);
-                return Ok(CompiledShader {
-                    spirv,
-                    from_cache: true,
-                    compile_time: t0.elapsed(),
-                });
+                return Ok(CompiledShader { spirv, from_cache: true, compile_time: t0.elapsed() });
             }
         }
     }
 
-    let compiler =
-        shaderc::Compiler::new().map_err(|e| anyhow!("cannot create the shaderc compiler: {e}"))?;
-    let mut options =
-        shaderc::CompileOptions::new().map_err(|e| anyhow!("shaderc options: {e}"))?;
-    options.set_target_env(
-        shaderc::TargetEnv::Vulkan,
-        shaderc::EnvVersion::Vulkan1_2 as u32,
-    );
+    let compiler = shaderc::Compiler::new().map_err(|e| anyhow!("cannot create the shaderc compiler: {e}"))?;
+    let mut options = shaderc::CompileOptions::new().map_err(|e| anyhow!("shaderc options: {e}"))?;
+    options.set_target_env(shaderc::TargetEnv::Vulkan, shaderc::EnvVersion::Vulkan1_2 as u32);
     options.set_optimization_level(shaderc::OptimizationLevel::Performance);
     options.set_warnings_as_errors();
     for (k, v) in defines {
@@ -153,22 +127,11 @@ pub fn compile(entry: &str, defines: &[(String, String)]) -> Result<CompiledShad
     }
     options.set_include_callback(|name, _kind, includer, _depth| {
         resolve(name, includer)
-            .map(|(resolved_name, content)| shaderc::ResolvedInclude {
-                resolved_name,
-                content: content.to_string(),
-            })
-            .ok_or_else(|| {
-                format!("cannot find '{name}' (included from {includer}) in the shader tree")
-            })
+            .map(|(resolved_name, content)| shaderc::ResolvedInclude { resolved_name, content: content.to_string() })
+            .ok_or_else(|| format!("cannot find '{name}' (included from {includer}) in the shader tree"))
     });
     let artifact = compiler
-        .compile_into_spirv(
-            main_src,
-            shaderc::ShaderKind::Compute,
-            entry,
-            "main",
-            Some(&options),
-        )
+        .compile_into_spirv(main_src, shaderc::ShaderKind::Compute, entry, "main", Some(&options))
         .map_err(|e| anyhow!("GLSL compile of {entry} failed:\n{e}"))?;
     let spirv = artifact.as_binary().to_vec();
     if let Some(path) = &cache_path {
@@ -181,24 +144,14 @@ pub fn compile(entry: &str, defines: &[(String, String)]) -> Result<CompiledShad
             let _ = std::fs::rename(&tmp, path);
         }
     }
-    Ok(CompiledShader {
-        spirv,
-        from_cache: false,
-        compile_time: t0.elapsed(),
-    })
+    Ok(CompiledShader { spirv, from_cache: false, compile_time: t0.elapsed() })
 }
 
 /// Defines for the megakernel with the given features.
 pub fn megakernel_defines(features: &FeatureSet) -> Vec<(String, String)> {
     let mut d = vec![
-        (
-            "WORKGROUP_SIZE_X".to_string(),
-            WORKGROUP_SIZE[0].to_string(),
-        ),
-        (
-            "WORKGROUP_SIZE_Y".to_string(),
-            WORKGROUP_SIZE[1].to_string(),
-        ),
+        ("WORKGROUP_SIZE_X".to_string(), WORKGROUP_SIZE[0].to_string()),
+        ("WORKGROUP_SIZE_Y".to_string(), WORKGROUP_SIZE[1].to_string()),
     ];
     for f in features {
         d.push((f.define().to_string(), "1".to_string()));
@@ -218,12 +171,7 @@ mod tests {
 
     #[test]
     fn include_resolution_prefers_relative_then_root() {
-        assert_eq!(
-            resolve("common/types.glsl", "tests/bvh_trace.comp")
-                .unwrap()
-                .0,
-            "common/types.glsl"
-        );
+        assert_eq!(resolve("common/types.glsl", "tests/bvh_trace.comp").unwrap().0, "common/types.glsl");
         assert!(resolve("no/such.glsl", "pathtrace.comp").is_none());
     }
 
@@ -231,11 +179,7 @@ mod tests {
     fn feature_defines_match_build_script() {
         let build = include_str!("../build.rs");
         for f in Feature::ALL {
-            assert!(
-                build.contains(&format!("\"{}\"", f.define())),
-                "{} missing from build.rs",
-                f.define()
-            );
+            assert!(build.contains(&format!("\"{}\"", f.define())), "{} missing from build.rs", f.define());
         }
     }
 }

@@ -28,37 +28,13 @@ impl PerspectiveCamera {
     /// From a glTF camera node's world transform: the camera looks down its local -z, +y up.
     pub fn from_world(world: &DMat4, yfov: f32, source: String) -> PerspectiveCamera {
         let eye = world.transform_point3(glam::DVec3::ZERO).as_vec3();
-        let forward = world
-            .transform_vector3(glam::DVec3::NEG_Z)
-            .normalize()
-            .as_vec3();
-        let up = world
-            .transform_vector3(glam::DVec3::Y)
-            .normalize()
-            .as_vec3();
-        PerspectiveCamera {
-            eye,
-            forward,
-            up,
-            yfov,
-            source,
-        }
+        let forward = world.transform_vector3(glam::DVec3::NEG_Z).normalize().as_vec3();
+        let up = world.transform_vector3(glam::DVec3::Y).normalize().as_vec3();
+        PerspectiveCamera { eye, forward, up, yfov, source }
     }
 
-    pub fn look_at(
-        eye: Vec3,
-        target: Vec3,
-        up: Vec3,
-        yfov: f32,
-        source: String,
-    ) -> PerspectiveCamera {
-        PerspectiveCamera {
-            eye,
-            forward: (target - eye).normalize(),
-            up,
-            yfov,
-            source,
-        }
+    pub fn look_at(eye: Vec3, target: Vec3, up: Vec3, yfov: f32, source: String) -> PerspectiveCamera {
+        PerspectiveCamera { eye, forward: (target - eye).normalize(), up, yfov, source }
     }
 
     pub fn frame(&self, width: u32, height: u32) -> CameraFrame {
@@ -67,12 +43,7 @@ impl PerspectiveCamera {
         let u = r.cross(f);
         let ty = (0.5 * self.yfov).tan();
         let tx = ty * width as f32 / height as f32;
-        CameraFrame {
-            origin: self.eye,
-            right: r * tx,
-            up: u * ty,
-            forward: f,
-        }
+        CameraFrame { origin: self.eye, right: r * tx, up: u * ty, forward: f }
     }
 }
 
@@ -102,24 +73,12 @@ mod tests {
     #[test]
     fn reference_camera_frame() {
         // The reference: tan(fov/2) = 0.3571434 on a square film, looking down -z from (0,0,3.9).
-        let c = PerspectiveCamera::look_at(
-            Vec3::new(0.0, 0.0, 3.9),
-            Vec3::ZERO,
-            Vec3::Y,
-            0.686049,
-            String::new(),
-        );
+        let c = PerspectiveCamera::look_at(Vec3::new(0.0, 0.0, 3.9), Vec3::ZERO, Vec3::Y, 0.686049, String::new());
         let f = c.frame(256, 256);
         assert!((f.up.y - 0.3571434).abs() < 1e-6);
-        assert!(
-            (f.right.x - 0.3571434).abs() < 1e-6,
-            "image right must be world +x"
-        );
+        assert!((f.right.x - 0.3571434).abs() < 1e-6, "image right must be world +x");
         assert!((f.forward.z + 1.0).abs() < 1e-6);
         let wide = c.frame(512, 256);
-        assert!(
-            (wide.right.x - 2.0 * 0.3571434).abs() < 1e-6,
-            "yfov is kept, horizontal follows the film"
-        );
+        assert!((wide.right.x - 2.0 * 0.3571434).abs() < 1e-6, "yfov is kept, horizontal follows the film");
     }
 }

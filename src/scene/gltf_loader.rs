@@ -41,23 +41,15 @@ const KNOWN_EXTENSIONS: &[&str] = &[
 
 pub fn load_gltf(path: &Path, opts: &LoadOptions) -> Result<Scene> {
     let name = path.display().to_string();
-    let bytes =
-        std::fs::read(path).map_err(|e| anyhow!("{name}: cannot read the scene file: {e}"))?;
+    let bytes = std::fs::read(path).map_err(|e| anyhow!("{name}: cannot read the scene file: {e}"))?;
     load_gltf_bytes(&bytes, &name, path.parent(), opts)
 }
 
 /// Load from memory. `base_dir` resolves external buffers (None: only embedded/GLB buffers).
-pub fn load_gltf_bytes(
-    bytes: &[u8],
-    name: &str,
-    base_dir: Option<&Path>,
-    opts: &LoadOptions,
-) -> Result<Scene> {
+pub fn load_gltf_bytes(bytes: &[u8], name: &str, base_dir: Option<&Path>, opts: &LoadOptions) -> Result<Scene> {
     // The gltf crate indexes slices in a few places a hostile file can reach; the explicit checks below
     // should make that impossible, and this turns any case they miss into an error, not a crash.
-    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        load_inner(bytes, name, base_dir, opts)
-    }));
+    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| load_inner(bytes, name, base_dir, opts)));
     match result {
         Ok(r) => r,
         Err(_) => {
@@ -85,54 +77,55 @@ impl Warnings {
             .into_iter()
             .map(|(feature, places)| {
                 let shown: Vec<_> = places.iter().take(4).cloned().collect();
-                let more = if places.len() > 4 {
-                    format!(" and {} more", places.len() - 4)
-                } else {
-                    String::new()
-                };
+                let more = if places.len() > 4 { format!(" and {} more", places.len() - 4) } else { String::new() };
                 format!("{name}: {feature} (in {}{more})", shown.join(", "))
             })
             .collect()
     }
 }
 
-fn load_inner(
-    bytes: &[u8],
-    name: &str,
-    base_dir: Option<&Path>,
-    opts: &LoadOptions,
-) -> Result<Scene> {
-    let gltf = gltf::Gltf::from_slice(bytes)
-        .map_err(|e| anyhow!("{name}: not a valid glTF 2.0 file: {e}"))?;
+fn load_inner(bytes: &[u8], name: &str, base_dir: Option<&Path>, opts: &LoadOptions) -> Result<Scene> {
+    let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| anyhow!("{name}: not a valid glTF 2.0 file: {e}"))?;
     let doc = &gltf.document;
     for ext in doc.extensions_required() {
         if !KNOWN_EXTENSIONS.contains(&ext) {
             bail!("{name}: requires the glTF extension {ext}, which ashlight does not support");
         }
     }
-    let buffers = gltf::import_buffers(doc, base_dir, gltf.blob.clone())
-        .map_err(|e| anyhow!("{name}: cannot load its buffers: {e}"))?;
+    // gltf::import_buffers, one buffer at a time, so the error says which buffer (and file) failed.
+    let mut blob = gltf.blob.clone();
+    let mut buffers = Vec::new();
+    for b in doc.buffers() {
+        let what = match b.source() {
+            gltf::buffer::Source::Bin => format!("buffer {} (the GLB BIN chunk)", b.index()),
+            gltf::buffer::Source::Uri(u) if u.starts_with("data:") => {
+                format!("buffer {} (embedded data URI)", b.index())
+            }
+            gltf::buffer::Source::Uri(u) => format!("buffer {} '{u}'", b.index()),
+        };
+        let data = gltf::buffer::Data::from_source_and_blob(b.source(), base_dir, &mut blob)
+            .map_err(|e| anyhow!("{name}: cannot load {what}: {e}"))?;
+        if data.len() < b.length() {
+            bail!(
+                "{name}: {what} has {} bytes but its byteLength is {} (truncated or corrupt buffer)",
+                data.len(),
+                b.length()
+            );
+        }
+        buffers.push(data);
+    }
 
     let mut warnings = Warnings::default();
     for ext in doc.extensions_used() {
         if !KNOWN_EXTENSIONS.contains(&ext) {
-            warnings.add(
-                &format!("extension {ext} is not supported and is ignored"),
-                "extensionsUsed",
-            );
+            warnings.add(&format!("extension {ext} is not supported and is ignored"), "extensionsUsed");
         }
     }
     if doc.skins().next().is_some() {
-        warnings.add(
-            "skins are not supported: meshes are rendered in their bind pose",
-            "skins",
-        );
+        warnings.add("skins are not supported: meshes are rendered in their bind pose", "skins");
     }
     if doc.animations().next().is_some() {
-        warnings.add(
-            "animations are ignored: the scene is rendered at rest",
-            "animations",
-        );
+        warnings.add("animations are ignored: the scene is rendered at rest", "animations");
     }
 
     // ---- Materials ----
@@ -148,60 +141,39 @@ fn load_inner(
         let emission = Vec3::from(m.emissive_factor()) * strength;
         for (what, present) in [
             ("baseColor", pbr.base_color_texture().is_some()),
-            (
-                "metallicRoughness",
-                pbr.metallic_roughness_texture().is_some(),
-            ),
+            ("metallicRoughness", pbr.metallic_roughness_texture().is_some()),
             ("normal", m.normal_texture().is_some()),
             ("occlusion", m.occlusion_texture().is_some()),
             ("emissive", m.emissive_texture().is_some()),
         ] {
             if present {
-                warnings.add(
-                    &format!("{what} textures are not supported yet: the factor alone is used"),
-                    mname.clone(),
-                );
+                warnings
+                    .add(&format!("{what} textures are not supported yet: the factor alone is used"), mname.clone());
             }
         }
-        if (pbr.metallic_factor() > 0.0 || pbr.roughness_factor() < 1.0)
-            && m.transmission().is_none()
-        {
+        if (pbr.metallic_factor() > 0.0 || pbr.roughness_factor() < 1.0) && m.transmission().is_none() {
             warnings.add(
                 "the glTF metallic-roughness BRDF is not implemented yet: such surfaces are rendered as Lambertian with their baseColor",
                 mname.clone(),
             );
         }
         if m.transmission().is_some() {
-            warnings.add(
-                "KHR_materials_transmission is not supported yet: rendered as opaque Lambertian",
-                mname.clone(),
-            );
+            warnings
+                .add("KHR_materials_transmission is not supported yet: rendered as opaque Lambertian", mname.clone());
         }
         if m.volume().is_some() {
-            warnings.add(
-                "KHR_materials_volume is not supported yet: no absorption inside",
-                mname.clone(),
-            );
+            warnings.add("KHR_materials_volume is not supported yet: no absorption inside", mname.clone());
         }
         if m.specular().is_some() {
             warnings.add("KHR_materials_specular is not supported yet", mname.clone());
         }
         if m.alpha_mode() != gltf::material::AlphaMode::Opaque {
-            warnings.add(
-                "alphaMode MASK/BLEND is not supported yet: surfaces are opaque",
-                mname.clone(),
-            );
+            warnings.add("alphaMode MASK/BLEND is not supported yet: surfaces are opaque", mname.clone());
         }
         if m.unlit() {
-            warnings.add(
-                "KHR_materials_unlit is not supported: rendered as lit Lambertian",
-                mname.clone(),
-            );
+            warnings.add("KHR_materials_unlit is not supported: rendered as lit Lambertian", mname.clone());
         }
-        if !emission.is_finite()
-            || emission.min_element() < 0.0
-            || !Vec3::from_slice(&bc[..3]).is_finite()
-        {
+        if !emission.is_finite() || emission.min_element() < 0.0 || !Vec3::from_slice(&bc[..3]).is_finite() {
             bail!("{name}: {mname} has a non-finite or negative factor");
         }
         materials.push(Material {
@@ -230,11 +202,7 @@ fn load_inner(
             doc.nodes().filter(|n| !is_child[n.index()]).collect()
         }
     };
-    let mut stack: Vec<(gltf::Node, DMat4, usize)> = roots
-        .into_iter()
-        .rev()
-        .map(|n| (n, DMat4::IDENTITY, 0))
-        .collect();
+    let mut stack: Vec<(gltf::Node, DMat4, usize)> = roots.into_iter().rev().map(|n| (n, DMat4::IDENTITY, 0)).collect();
     let mut triangles: Vec<Triangle> = Vec::new();
     let mut cameras: Vec<PerspectiveCamera> = Vec::new();
     let mut camera_count = 0usize;
@@ -244,8 +212,7 @@ fn load_inner(
         if depth > 256 || visited > 10_000_000 {
             bail!("{name}: the node hierarchy is cyclic or absurdly deep");
         }
-        let local =
-            DMat4::from_cols_array_2d(&node.transform().matrix().map(|c| c.map(|x| x as f64)));
+        let local = DMat4::from_cols_array_2d(&node.transform().matrix().map(|c| c.map(|x| x as f64)));
         let world = parent * local;
         if !world.is_finite() {
             bail!("{name}: node {} has a non-finite transform", node.index());
@@ -262,11 +229,7 @@ fn load_inner(
                         cam.index()
                     );
                     if !(p.yfov() > 0.0 && p.yfov() < std::f32::consts::PI) {
-                        bail!(
-                            "{name}: camera {} has an invalid yfov {}",
-                            cam.index(),
-                            p.yfov()
-                        );
+                        bail!("{name}: camera {} has an invalid yfov {}", cam.index(), p.yfov());
                     }
                     cameras.push(PerspectiveCamera::from_world(&world, p.yfov(), src));
                 }
@@ -290,10 +253,7 @@ fn load_inner(
                 .map(|s| format!("mesh {} '{s}'", mesh.index()))
                 .unwrap_or_else(|| format!("mesh {}", mesh.index()));
             if mesh.weights().is_some() || node.weights().is_some() {
-                warnings.add(
-                    "morph targets are not supported: the base mesh is rendered",
-                    mesh_name.clone(),
-                );
+                warnings.add("morph targets are not supported: the base mesh is rendered", mesh_name.clone());
             }
             for prim in mesh.primitives() {
                 let where_ = format!("{mesh_name} primitive {}", prim.index());
@@ -304,16 +264,7 @@ fn load_inner(
                         default_material
                     }
                 };
-                load_primitive(
-                    name,
-                    &where_,
-                    &prim,
-                    &buffers,
-                    &world,
-                    material,
-                    &mut triangles,
-                    &mut warnings,
-                )?;
+                load_primitive(name, &where_, &prim, &buffers, &world, material, &mut triangles, &mut warnings)?;
             }
         }
         for c in node.children().collect::<Vec<_>>().into_iter().rev() {
@@ -324,10 +275,7 @@ fn load_inner(
         materials.push(Material::default_material());
     }
     if doc.lights().map(|l| l.count() > 0).unwrap_or(false) {
-        warnings.add(
-            "KHR_lights_punctual lights are not supported yet and are ignored",
-            "lights",
-        );
+        warnings.add("KHR_lights_punctual lights are not supported yet and are ignored", "lights");
     }
 
     if triangles.is_empty() {
@@ -376,27 +324,19 @@ fn check_accessor(
     buffers: &[gltf::buffer::Data],
 ) -> Result<()> {
     if acc.count() == 0 {
-        bail!(
-            "{name}: {where_}: the {what} accessor {} is empty",
-            acc.index()
-        );
+        bail!("{name}: {where_}: the {what} accessor {} is empty", acc.index());
     }
     if acc.sparse().is_some() {
-        bail!(
-            "{name}: {where_}: sparse accessors ({what}, accessor {}) are not supported",
-            acc.index()
-        );
+        bail!("{name}: {where_}: sparse accessors ({what}, accessor {}) are not supported", acc.index());
     }
-    let view = acc.view().ok_or_else(|| {
-        anyhow!(
-            "{name}: {where_}: the {what} accessor {} has no buffer view",
-            acc.index()
-        )
-    })?;
+    let view = acc
+        .view()
+        .ok_or_else(|| anyhow!("{name}: {where_}: the {what} accessor {} has no buffer view", acc.index()))?;
     let elem = acc.size();
     let stride = view.stride().unwrap_or(elem);
-    let needed = acc.offset() + stride * (acc.count() - 1) + elem;
-    if needed > view.length() {
+    // In u128: a hostile count or offset must not overflow (count >= 1 was checked above).
+    let needed = acc.offset() as u128 + stride as u128 * (acc.count() as u128 - 1) + elem as u128;
+    if needed > view.length() as u128 {
         bail!(
             "{name}: {where_}: the {what} accessor {} needs {needed} bytes but its buffer view {} holds {}",
             acc.index(),
@@ -406,11 +346,11 @@ fn check_accessor(
     }
     let buf = view.buffer();
     let have = buffers.get(buf.index()).map(|b| b.len()).unwrap_or(0);
-    if view.offset() + view.length() > have {
+    let view_end = view.offset() as u128 + view.length() as u128;
+    if view_end > have as u128 {
         bail!(
-            "{name}: {where_}: buffer view {} reaches byte {} of buffer {}, which has only {have} bytes (truncated or corrupt buffer)",
+            "{name}: {where_}: buffer view {} reaches byte {view_end} of buffer {}, which has only {have} bytes (truncated or corrupt buffer)",
             view.index(),
-            view.offset() + view.length(),
             buf.index()
         );
     }
@@ -435,9 +375,8 @@ fn load_primitive(
             bail!("{name}: {where_}: primitive mode {other:?} is not supported (only TRIANGLES)")
         }
     }
-    let pos_acc = prim
-        .get(&gltf::Semantic::Positions)
-        .ok_or_else(|| anyhow!("{name}: {where_}: has no POSITION attribute"))?;
+    let pos_acc =
+        prim.get(&gltf::Semantic::Positions).ok_or_else(|| anyhow!("{name}: {where_}: has no POSITION attribute"))?;
     check_accessor(name, where_, "POSITION", &pos_acc, buffers)?;
     let normal_acc = prim.get(&gltf::Semantic::Normals);
     if let Some(a) = &normal_acc {
@@ -448,55 +387,31 @@ fn load_primitive(
     }
     for (sem, _) in prim.attributes() {
         if let gltf::Semantic::Colors(_) = sem {
-            warnings.add(
-                "vertex colors (COLOR_n) are not supported yet and are ignored",
-                where_.to_string(),
-            );
+            warnings.add("vertex colors (COLOR_n) are not supported yet and are ignored", where_.to_string());
         }
     }
     if prim.morph_targets().next().is_some() {
-        warnings.add(
-            "morph targets are not supported: the base mesh is rendered",
-            where_.to_string(),
-        );
+        warnings.add("morph targets are not supported: the base mesh is rendered", where_.to_string());
     }
 
     let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
-    let positions: Vec<[f32; 3]> = reader
-        .read_positions()
-        .ok_or_else(|| anyhow!("{name}: {where_}: cannot read POSITION"))?
-        .collect();
-    if let Some(i) = positions
-        .iter()
-        .position(|p| !p.iter().all(|x| x.is_finite()))
-    {
-        bail!(
-            "{name}: {where_}: vertex {i} has a non-finite position {:?}",
-            positions[i]
-        );
+    let positions: Vec<[f32; 3]> =
+        reader.read_positions().ok_or_else(|| anyhow!("{name}: {where_}: cannot read POSITION"))?.collect();
+    if let Some(i) = positions.iter().position(|p| !p.iter().all(|x| x.is_finite())) {
+        bail!("{name}: {where_}: vertex {i} has a non-finite position {:?}", positions[i]);
     }
     let mut normals: Option<Vec<[f32; 3]>> = match &normal_acc {
-        Some(_) => Some(
-            reader
-                .read_normals()
-                .ok_or_else(|| anyhow!("{name}: {where_}: cannot read NORMAL"))?
-                .collect(),
-        ),
+        Some(_) => {
+            Some(reader.read_normals().ok_or_else(|| anyhow!("{name}: {where_}: cannot read NORMAL"))?.collect())
+        }
         None => None,
     };
     if let Some(n) = &normals {
         if n.len() != positions.len() {
-            bail!(
-                "{name}: {where_}: NORMAL has {} entries but POSITION has {}",
-                n.len(),
-                positions.len()
-            );
+            bail!("{name}: {where_}: NORMAL has {} entries but POSITION has {}", n.len(), positions.len());
         }
         if n.iter().any(|v| !v.iter().all(|x| x.is_finite())) {
-            warnings.add(
-                "non-finite vertex normals: face normals are used instead",
-                where_.to_string(),
-            );
+            warnings.add("non-finite vertex normals: face normals are used instead", where_.to_string());
             normals = None;
         }
     }
@@ -505,20 +420,10 @@ fn load_primitive(
         None => (0..positions.len() as u32).collect(),
     };
     if indices.len() % 3 != 0 {
-        bail!(
-            "{name}: {where_}: {} indices is not a multiple of 3 for TRIANGLES",
-            indices.len()
-        );
+        bail!("{name}: {where_}: {} indices is not a multiple of 3 for TRIANGLES", indices.len());
     }
-    if let Some((k, &i)) = indices
-        .iter()
-        .enumerate()
-        .find(|(_, &i)| i as usize >= positions.len())
-    {
-        bail!(
-            "{name}: {where_}: index {i} at position {k} is out of range ({} vertices)",
-            positions.len()
-        );
+    if let Some((k, &i)) = indices.iter().enumerate().find(|(_, &i)| i as usize >= positions.len()) {
+        bail!("{name}: {where_}: index {i} at position {k} is out of range ({} vertices)", positions.len());
     }
 
     // World transform in f64; normals by the inverse transpose; winding reversed when the transform
@@ -526,14 +431,8 @@ fn load_primitive(
     let m3 = DMat3::from_mat4(*world);
     let normal_matrix = m3.inverse().transpose();
     let flip = m3.determinant() < 0.0;
-    let wp: Vec<Vec3> = positions
-        .iter()
-        .map(|p| {
-            world
-                .transform_point3(DVec3::from(p.map(|x| x as f64)))
-                .as_vec3()
-        })
-        .collect();
+    let wp: Vec<Vec3> =
+        positions.iter().map(|p| world.transform_point3(DVec3::from(p.map(|x| x as f64))).as_vec3()).collect();
     if let Some(i) = wp.iter().position(|p| !p.is_finite()) {
         bail!("{name}: {where_}: vertex {i} is not finite after the node transform");
     }
@@ -551,11 +450,7 @@ fn load_primitive(
         if flip {
             idx.swap(1, 2);
         }
-        out.push(Triangle {
-            p: idx.map(|i| wp[i]),
-            n: wn.as_ref().map(|n| idx.map(|i| n[i])),
-            material,
-        });
+        out.push(Triangle { p: idx.map(|i| wp[i]), n: wn.as_ref().map(|n| idx.map(|i| n[i])), material });
     }
     Ok(())
 }

@@ -79,10 +79,7 @@ impl Scene {
     }
 
     pub fn emissive_triangle_count(&self) -> usize {
-        self.triangles
-            .iter()
-            .filter(|t| self.materials[t.material as usize].is_emissive() && t.area() > 0.0)
-            .count()
+        self.triangles.iter().filter(|t| self.materials[t.material as usize].is_emissive() && t.area() > 0.0).count()
     }
 
     /// The camera for a film of `width` x `height`, and a line saying where it came from.

@@ -27,9 +27,7 @@ impl Buffer {
         location: MemoryLocation,
     ) -> Result<Buffer> {
         let size = size.max(16);
-        if usage.contains(vk::BufferUsageFlags::STORAGE_BUFFER)
-            && size > ctx.limits.max_storage_buffer_range
-        {
+        if usage.contains(vk::BufferUsageFlags::STORAGE_BUFFER) && size > ctx.limits.max_storage_buffer_range {
             bail!(
                 "buffer '{name}' needs {} MiB, more than this device's largest storage buffer binding ({} MiB, maxStorageBufferRange on {})",
                 size.div_ceil(1 << 20),
@@ -38,12 +36,8 @@ impl Buffer {
             );
         }
         let device = &ctx.device;
-        let info = vk::BufferCreateInfo::default()
-            .size(size)
-            .usage(usage)
-            .sharing_mode(vk::SharingMode::EXCLUSIVE);
-        let raw = unsafe { device.create_buffer(&info, None) }
-            .with_context(|| format!("vkCreateBuffer '{name}'"))?;
+        let info = vk::BufferCreateInfo::default().size(size).usage(usage).sharing_mode(vk::SharingMode::EXCLUSIVE);
+        let raw = unsafe { device.create_buffer(&info, None) }.with_context(|| format!("vkCreateBuffer '{name}'"))?;
         let requirements = unsafe { device.get_buffer_memory_requirements(raw) };
         let allocation = ctx.allocator().allocate(&AllocationCreateDesc {
             name,
@@ -59,20 +53,12 @@ impl Buffer {
                 bail!("cannot allocate {size} bytes for buffer '{name}': {e}");
             }
         };
-        if let Err(e) =
-            unsafe { device.bind_buffer_memory(raw, allocation.memory(), allocation.offset()) }
-        {
+        if let Err(e) = unsafe { device.bind_buffer_memory(raw, allocation.memory(), allocation.offset()) } {
             let _ = ctx.allocator().free(allocation);
             unsafe { device.destroy_buffer(raw, None) };
             bail!("vkBindBufferMemory '{name}': {e}");
         }
-        Ok(Buffer {
-            ctx: ctx.clone(),
-            raw,
-            size,
-            name: name.to_string(),
-            allocation: Some(allocation),
-        })
+        Ok(Buffer { ctx: ctx.clone(), raw, size, name: name.to_string(), allocation: Some(allocation) })
     }
 
     /// A device-local storage buffer holding `data` (uploaded through a staging buffer).
@@ -101,10 +87,7 @@ impl Buffer {
                 | vk::BufferUsageFlags::TRANSFER_SRC,
             MemoryLocation::GpuOnly,
         )?;
-        ctx.one_shot(|cmd| unsafe {
-            ctx.device
-                .cmd_fill_buffer(cmd, buf.raw, 0, vk::WHOLE_SIZE, 0)
-        })?;
+        ctx.one_shot(|cmd| unsafe { ctx.device.cmd_fill_buffer(cmd, buf.raw, 0, vk::WHOLE_SIZE, 0) })?;
         Ok(buf)
     }
 
@@ -128,16 +111,10 @@ impl Buffer {
             vk::BufferUsageFlags::TRANSFER_SRC,
             MemoryLocation::CpuToGpu,
         )?;
-        staging
-            .mapped_mut()
-            .ok_or_else(|| anyhow!("staging buffer is not host visible"))?[..data.len()]
+        staging.mapped_mut().ok_or_else(|| anyhow!("staging buffer is not host visible"))?[..data.len()]
             .copy_from_slice(data);
         let region = [vk::BufferCopy::default().size(data.len() as u64)];
-        self.ctx.one_shot(|cmd| unsafe {
-            self.ctx
-                .device
-                .cmd_copy_buffer(cmd, staging.raw, self.raw, &region)
-        })
+        self.ctx.one_shot(|cmd| unsafe { self.ctx.device.cmd_copy_buffer(cmd, staging.raw, self.raw, &region) })
     }
 
     /// Read the first `len` bytes back to the host. The caller has waited for all writes (one_shot
@@ -165,16 +142,11 @@ impl Buffer {
                 &[],
                 &[],
             );
-            self.ctx
-                .device
-                .cmd_copy_buffer(cmd, self.raw, staging.raw, &region);
+            self.ctx.device.cmd_copy_buffer(cmd, self.raw, staging.raw, &region);
         })?;
         // The fence wait in one_shot makes device writes available; GpuToCpu memory is host-coherent
         // or gpu-allocator maps it as such, so the mapped slice is up to date.
-        Ok(staging
-            .mapped()
-            .ok_or_else(|| anyhow!("readback buffer is not host visible"))?[..len as usize]
-            .to_vec())
+        Ok(staging.mapped().ok_or_else(|| anyhow!("readback buffer is not host visible"))?[..len as usize].to_vec())
     }
 }
 

@@ -62,12 +62,7 @@ impl DeviceInfo {
 
     pub fn api_version_string(&self) -> String {
         let v = self.api_version;
-        format!(
-            "{}.{}.{}",
-            vk::api_version_major(v),
-            vk::api_version_minor(v),
-            vk::api_version_patch(v)
-        )
+        format!("{}.{}.{}", vk::api_version_major(v), vk::api_version_minor(v), vk::api_version_patch(v))
     }
 
     /// Driver version in the vendor's encoding (NVIDIA packs 10.8.8.6 bits; Mesa and most others use
@@ -75,20 +70,9 @@ impl DeviceInfo {
     pub fn driver_version_string(&self) -> String {
         let v = self.driver_version;
         if self.vendor_id == 0x10de {
-            format!(
-                "{}.{}.{}.{}",
-                (v >> 22) & 0x3ff,
-                (v >> 14) & 0xff,
-                (v >> 6) & 0xff,
-                v & 0x3f
-            )
+            format!("{}.{}.{}.{}", (v >> 22) & 0x3ff, (v >> 14) & 0xff, (v >> 6) & 0xff, v & 0x3f)
         } else {
-            format!(
-                "{}.{}.{}",
-                vk::api_version_major(v),
-                vk::api_version_minor(v),
-                vk::api_version_patch(v)
-            )
+            format!("{}.{}.{}", vk::api_version_major(v), vk::api_version_minor(v), vk::api_version_patch(v))
         }
     }
 
@@ -155,9 +139,7 @@ unsafe extern "system" fn debug_callback(
     let message = if data.is_null() || (*data).p_message.is_null() {
         "(no message)".to_string()
     } else {
-        CStr::from_ptr((*data).p_message)
-            .to_string_lossy()
-            .into_owned()
+        CStr::from_ptr((*data).p_message).to_string_lossy().into_owned()
     };
     let line = format!("[vulkan {severity:?}] {message}");
     eprintln!("{line}");
@@ -185,11 +167,7 @@ fn create_instance(entry: &ash::Entry, validation: bool) -> Result<ash::Instance
     let mut extensions = Vec::new();
     if validation {
         let available = unsafe { entry.enumerate_instance_layer_properties()? };
-        let found = available.iter().any(|l| {
-            l.layer_name_as_c_str()
-                .map(|n| n == VALIDATION_LAYER)
-                .unwrap_or(false)
-        });
+        let found = available.iter().any(|l| l.layer_name_as_c_str().map(|n| n == VALIDATION_LAYER).unwrap_or(false));
         if !found {
             bail!("validation was requested but VK_LAYER_KHRONOS_validation is not installed (Debian/Ubuntu: apt-get install vulkan-validationlayers)");
         }
@@ -198,11 +176,9 @@ fn create_instance(entry: &ash::Entry, validation: bool) -> Result<ash::Instance
     }
     // Let the loader report portability (non-conformant) drivers too, e.g. MoltenVK.
     let available_ext = unsafe { entry.enumerate_instance_extension_properties(None)? };
-    let has_portability = available_ext.iter().any(|e| {
-        e.extension_name_as_c_str()
-            .map(|n| n == ash::khr::portability_enumeration::NAME)
-            .unwrap_or(false)
-    });
+    let has_portability = available_ext
+        .iter()
+        .any(|e| e.extension_name_as_c_str().map(|n| n == ash::khr::portability_enumeration::NAME).unwrap_or(false));
     let mut flags = vk::InstanceCreateFlags::empty();
     if has_portability {
         extensions.push(ash::khr::portability_enumeration::NAME.as_ptr());
@@ -223,19 +199,10 @@ fn describe(instance: &ash::Instance, index: usize, pd: vk::PhysicalDevice) -> D
     let p = props2.properties;
     DeviceInfo {
         index,
-        name: p
-            .device_name_as_c_str()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_default(),
+        name: p.device_name_as_c_str().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default(),
         device_type: p.device_type,
-        driver_name: driver
-            .driver_name_as_c_str()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_default(),
-        driver_info: driver
-            .driver_info_as_c_str()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_default(),
+        driver_name: driver.driver_name_as_c_str().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default(),
+        driver_info: driver.driver_info_as_c_str().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default(),
         driver_version: p.driver_version,
         api_version: p.api_version,
         vendor_id: p.vendor_id,
@@ -243,13 +210,8 @@ fn describe(instance: &ash::Instance, index: usize, pd: vk::PhysicalDevice) -> D
 }
 
 fn enumerate(instance: &ash::Instance) -> Result<Vec<(vk::PhysicalDevice, DeviceInfo)>> {
-    let pds = unsafe { instance.enumerate_physical_devices() }
-        .context("vkEnumeratePhysicalDevices failed")?;
-    Ok(pds
-        .into_iter()
-        .enumerate()
-        .map(|(i, pd)| (pd, describe(instance, i, pd)))
-        .collect())
+    let pds = unsafe { instance.enumerate_physical_devices() }.context("vkEnumeratePhysicalDevices failed")?;
+    Ok(pds.into_iter().enumerate().map(|(i, pd)| (pd, describe(instance, i, pd))).collect())
 }
 
 /// Every Vulkan physical device, as `ashlight devices` prints them.
@@ -265,50 +227,28 @@ fn choose(devices: &[(vk::PhysicalDevice, DeviceInfo)], want: Option<&str>) -> R
     if devices.is_empty() {
         bail!("no Vulkan device found; install a driver (e.g. mesa-vulkan-drivers for lavapipe)");
     }
-    let listing = || {
-        devices
-            .iter()
-            .map(|(_, d)| format!("  {d}"))
-            .collect::<Vec<_>>()
-            .join("\n")
-    };
+    let listing = || devices.iter().map(|(_, d)| format!("  {d}")).collect::<Vec<_>>().join("\n");
     match want {
-        None => Ok((0..devices.len())
-            .min_by_key(|&i| (devices[i].1.rank(), i))
-            .unwrap()),
+        None => Ok((0..devices.len()).min_by_key(|&i| (devices[i].1.rank(), i)).unwrap()),
         Some(w) => {
             if let Ok(i) = w.parse::<usize>() {
                 if i < devices.len() {
                     return Ok(i);
                 }
-                bail!(
-                    "--device {i}: no such device index; available devices:\n{}",
-                    listing()
-                );
+                bail!("--device {i}: no such device index; available devices:\n{}", listing());
             }
             let lw = w.to_lowercase();
             devices
                 .iter()
-                .position(|(_, d)| {
-                    d.name.to_lowercase().contains(&lw)
-                        || d.driver_name.to_lowercase().contains(&lw)
-                })
-                .ok_or_else(|| {
-                    anyhow!(
-                        "--device {w:?}: no device name matches; available devices:\n{}",
-                        listing()
-                    )
-                })
+                .position(|(_, d)| d.name.to_lowercase().contains(&lw) || d.driver_name.to_lowercase().contains(&lw))
+                .ok_or_else(|| anyhow!("--device {w:?}: no device name matches; available devices:\n{}", listing()))
         }
     }
 }
 
 impl Context {
     pub fn new(desc: &ContextDesc) -> Result<Arc<Context>> {
-        let validation = desc.validation
-            || std::env::var("ASHLIGHT_VALIDATION")
-                .map(|v| v == "1")
-                .unwrap_or(false);
+        let validation = desc.validation || std::env::var("ASHLIGHT_VALIDATION").map(|v| v == "1").unwrap_or(false);
         let entry = load_entry()?;
         let instance = create_instance(&entry, validation)?;
         // From here on, failures must destroy the instance: build the rest in a closure.
@@ -334,8 +274,7 @@ impl Context {
             let du = ash::ext::debug_utils::Instance::new(&entry, &instance);
             let info = vk::DebugUtilsMessengerCreateInfoEXT::default()
                 .message_severity(
-                    vk::DebugUtilsMessageSeverityFlagsEXT::WARNING
-                        | vk::DebugUtilsMessageSeverityFlagsEXT::ERROR,
+                    vk::DebugUtilsMessageSeverityFlagsEXT::WARNING | vk::DebugUtilsMessageSeverityFlagsEXT::ERROR,
                 )
                 .message_type(
                     vk::DebugUtilsMessageTypeFlagsEXT::GENERAL
@@ -348,12 +287,11 @@ impl Context {
             debug = Some((du, messenger));
             validation_log = Some(log);
         }
-        let destroy_debug =
-            |debug: &Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>| {
-                if let Some((du, m)) = debug {
-                    unsafe { du.destroy_debug_utils_messenger(*m, None) };
-                }
-            };
+        let destroy_debug = |debug: &Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>| {
+            if let Some((du, m)) = debug {
+                unsafe { du.destroy_debug_utils_messenger(*m, None) };
+            }
+        };
 
         let devices = match enumerate(&instance) {
             Ok(d) => d,
@@ -371,20 +309,15 @@ impl Context {
         };
         let (physical_device, info) = devices[chosen].clone();
 
-        let families =
-            unsafe { instance.get_physical_device_queue_family_properties(physical_device) };
-        let Some(queue_family) = families
-            .iter()
-            .position(|f| f.queue_flags.contains(vk::QueueFlags::COMPUTE))
-        else {
+        let families = unsafe { instance.get_physical_device_queue_family_properties(physical_device) };
+        let Some(queue_family) = families.iter().position(|f| f.queue_flags.contains(vk::QueueFlags::COMPUTE)) else {
             destroy_debug(&debug);
             bail!("device {} has no compute queue", info.name);
         };
         let queue_family = queue_family as u32;
         let props = unsafe { instance.get_physical_device_properties(physical_device) };
         let l = props.limits;
-        let timestamp_valid =
-            families[queue_family as usize].timestamp_valid_bits > 0 && l.timestamp_period > 0.0;
+        let timestamp_valid = families[queue_family as usize].timestamp_valid_bits > 0 && l.timestamp_period > 0.0;
         let limits = Limits {
             max_storage_buffer_range: l.max_storage_buffer_range as u64,
             max_compute_work_group_count: l.max_compute_work_group_count,
@@ -393,9 +326,8 @@ impl Context {
         };
 
         let priorities = [1.0f32];
-        let queue_info = [vk::DeviceQueueCreateInfo::default()
-            .queue_family_index(queue_family)
-            .queue_priorities(&priorities)];
+        let queue_info =
+            [vk::DeviceQueueCreateInfo::default().queue_family_index(queue_family).queue_priorities(&priorities)];
         let device_info = vk::DeviceCreateInfo::default().queue_create_infos(&queue_info);
         let device = match unsafe { instance.create_device(physical_device, &device_info, None) } {
             Ok(d) => d,
@@ -445,10 +377,7 @@ impl Context {
 
     /// Validation messages so far (empty when validation is off).
     pub fn validation_messages(&self) -> Vec<String> {
-        self.validation_log
-            .as_ref()
-            .map(|l| l.messages())
-            .unwrap_or_default()
+        self.validation_log.as_ref().map(|l| l.messages()).unwrap_or_default()
     }
 
     pub fn validation_enabled(&self) -> bool {
@@ -479,8 +408,7 @@ impl Context {
             unsafe {
                 self.device.begin_command_buffer(
                     cmd,
-                    &vk::CommandBufferBeginInfo::default()
-                        .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT),
+                    &vk::CommandBufferBeginInfo::default().flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT),
                 )?;
             }
             f(cmd);
@@ -493,10 +421,7 @@ impl Context {
 
     /// Submit one command buffer and block until the device has finished it.
     pub fn submit_and_wait(&self, cmd: vk::CommandBuffer) -> Result<()> {
-        let fence = unsafe {
-            self.device
-                .create_fence(&vk::FenceCreateInfo::default(), None)?
-        };
+        let fence = unsafe { self.device.create_fence(&vk::FenceCreateInfo::default(), None)? };
         let cmds = [cmd];
         let submit = [vk::SubmitInfo::default().command_buffers(&cmds)];
         let r = unsafe {

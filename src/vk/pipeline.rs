@@ -32,10 +32,8 @@ impl ComputePipeline {
         push_constant_size: u32,
     ) -> Result<ComputePipeline> {
         let device = &ctx.device;
-        let module = unsafe {
-            device.create_shader_module(&vk::ShaderModuleCreateInfo::default().code(spirv), None)
-        }
-        .with_context(|| format!("vkCreateShaderModule '{name}'"))?;
+        let module = unsafe { device.create_shader_module(&vk::ShaderModuleCreateInfo::default().code(spirv), None) }
+            .with_context(|| format!("vkCreateShaderModule '{name}'"))?;
 
         let layout_bindings: Vec<_> = bindings
             .iter()
@@ -69,14 +67,11 @@ impl ComputePipeline {
             .stage(vk::ShaderStageFlags::COMPUTE)
             .module(module)
             .name(entry);
-        let info = [vk::ComputePipelineCreateInfo::default()
-            .stage(stage)
-            .layout(layout)];
+        let info = [vk::ComputePipelineCreateInfo::default().stage(stage).layout(layout)];
         let t0 = std::time::Instant::now();
-        let raw =
-            unsafe { device.create_compute_pipelines(vk::PipelineCache::null(), &info, None) }
-                .map_err(|(_, e)| e)
-                .with_context(|| format!("vkCreateComputePipelines '{name}'"))?[0];
+        let raw = unsafe { device.create_compute_pipelines(vk::PipelineCache::null(), &info, None) }
+            .map_err(|(_, e)| e)
+            .with_context(|| format!("vkCreateComputePipelines '{name}'"))?[0];
         let creation_time = t0.elapsed();
 
         let pool_sizes = [vk::DescriptorPoolSize::default()
@@ -84,27 +79,18 @@ impl ComputePipeline {
             .descriptor_count(bindings.len().max(1) as u32)];
         let pool = unsafe {
             device.create_descriptor_pool(
-                &vk::DescriptorPoolCreateInfo::default()
-                    .max_sets(1)
-                    .pool_sizes(&pool_sizes),
+                &vk::DescriptorPoolCreateInfo::default().max_sets(1).pool_sizes(&pool_sizes),
                 None,
             )?
         };
         let set = unsafe {
             device.allocate_descriptor_sets(
-                &vk::DescriptorSetAllocateInfo::default()
-                    .descriptor_pool(pool)
-                    .set_layouts(&set_layouts),
+                &vk::DescriptorSetAllocateInfo::default().descriptor_pool(pool).set_layouts(&set_layouts),
             )?
         }[0];
         let infos: Vec<[vk::DescriptorBufferInfo; 1]> = bindings
             .iter()
-            .map(|(_, buf)| {
-                [vk::DescriptorBufferInfo::default()
-                    .buffer(buf.raw)
-                    .offset(0)
-                    .range(vk::WHOLE_SIZE)]
-            })
+            .map(|(_, buf)| [vk::DescriptorBufferInfo::default().buffer(buf.raw).offset(0).range(vk::WHOLE_SIZE)])
             .collect();
         let writes: Vec<_> = bindings
             .iter()
@@ -137,14 +123,7 @@ impl ComputePipeline {
         let d = &self.ctx.device;
         unsafe {
             d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, self.raw);
-            d.cmd_bind_descriptor_sets(
-                cmd,
-                vk::PipelineBindPoint::COMPUTE,
-                self.layout,
-                0,
-                &[self.set],
-                &[],
-            );
+            d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::COMPUTE, self.layout, 0, &[self.set], &[]);
             if !push.is_empty() {
                 d.cmd_push_constants(cmd, self.layout, vk::ShaderStageFlags::COMPUTE, 0, push);
             }
@@ -177,14 +156,9 @@ impl TimestampPool {
         if ctx.limits.timestamp_period_ns.is_none() {
             return Ok(None);
         }
-        let info = vk::QueryPoolCreateInfo::default()
-            .query_type(vk::QueryType::TIMESTAMP)
-            .query_count(2);
+        let info = vk::QueryPoolCreateInfo::default().query_type(vk::QueryType::TIMESTAMP).query_count(2);
         let raw = unsafe { ctx.device.create_query_pool(&info, None)? };
-        Ok(Some(TimestampPool {
-            ctx: ctx.clone(),
-            raw,
-        }))
+        Ok(Some(TimestampPool { ctx: ctx.clone(), raw }))
     }
 
     pub fn record_reset(&self, cmd: vk::CommandBuffer) {
@@ -192,11 +166,7 @@ impl TimestampPool {
     }
 
     pub fn record(&self, cmd: vk::CommandBuffer, index: u32, stage: vk::PipelineStageFlags) {
-        unsafe {
-            self.ctx
-                .device
-                .cmd_write_timestamp(cmd, stage, self.raw, index)
-        };
+        unsafe { self.ctx.device.cmd_write_timestamp(cmd, stage, self.raw, index) };
     }
 
     /// Seconds between the two timestamps (after the command buffer completed).

@@ -1,0 +1,58 @@
+//! Host side of the test entry points in `shaders/tests/`: they run pieces of the real GLSL (the same
+//! include files the megakernel uses) on the device so tests can compare them with CPU twins.
+
+use std::sync::Arc;
+
+use anyhow::{bail, Result};
+
+use crate::gpu_scene::GpuScene;
+use crate::gpu_types::{binding, TestRay};
+use crate::shaders;
+use crate::vk::{Buffer, ComputePipeline, Context};
+
+/// One result of `tests/bvh_trace.comp`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TraceResult {
+    /// Hit distance, +inf on a miss.
+    pub t: f32,
+    /// Triangle (BVH slot), None on a miss.
+    pub tri: Option<u32>,
+    /// The traversal hit its iteration or stack bound.
+    pub capped: bool,
+}
+
+/// Trace `rays` through the scene's CWBVH with the GLSL traversal (closest hit, or any hit).
+pub fn trace_rays(ctx: &Arc<Context>, gpu: &GpuScene, rays: &[TestRay], any_hit: bool) -> Result<Vec<TraceResult>> {
+    const GROUP: usize = 64; // local_size_x of tests/bvh_trace.comp
+    if rays.is_empty() {
+        return Ok(Vec::new());
+    }
+    if rays.len().div_ceil(GROUP) > ctx.limits.max_compute_work_group_count[0] as usize {
+        bail!("too many rays for one dispatch");
+    }
+    let compiled = shaders::compile("tests/bvh_trace.comp", &[])?;
+    let input = Buffer::storage_with_data(ctx, "test rays", bytemuck::cast_slice(rays))?;
+    let output = Buffer::storage_zeroed(ctx, "test hits", (rays.len() * 16) as u64)?;
+    let pipeline = ComputePipeline::new(
+        ctx,
+        "bvh_trace",
+        &compiled.spirv,
+        &[
+            (binding::BVH_NODES, &gpu.bvh_nodes),
+            (binding::TRI_VERTS, &gpu.tri_verts),
+            (binding::TEST_IN, &input),
+            (binding::TEST_OUT, &output),
+        ],
+        8,
+    )?;
+    let push: [u32; 2] = [rays.len() as u32, any_hit as u32];
+    ctx.one_shot(|cmd| {
+        pipeline.record_dispatch(cmd, bytemuck::bytes_of(&push), [rays.len().div_ceil(GROUP) as u32, 1, 1])
+    })?;
+    let bytes = output.read_back((rays.len() * 16) as u64)?;
+    let raw: &[[u32; 4]] = bytemuck::cast_slice(&bytes);
+    Ok(raw
+        .iter()
+        .map(|h| TraceResult { t: f32::from_bits(h[0]), tri: (h[1] != u32::MAX).then_some(h[1]), capped: h[2] != 0 })
+        .collect())
+}

@@ -1,0 +1,63 @@
+//! The default scene against the 32768-spp Mitsuba 3 reference (`../shared/refs/cornell`), rendered
+//! with the reference's conventions (256x256, box filter, max_depth 8, rr_depth 5).
+//!
+//! Tolerances:
+//! - image-mean bias per channel within 1% of the reference mean (the bound). At 64 spp the
+//!   image mean's own standard error is about 0.05% (printed), so 1% is ~20 standard errors: a real
+//!   bias of 1% cannot hide in the noise, and the noise cannot fail the test.
+//! - relMSE at 64 spp within 1.25x of what Mitsuba 3 reaches with the same spp (0.00426, reference
+//!   README). relMSE's run-to-run spread at 64 spp is about 2% (Mitsuba: 0.00423..0.00426 over
+//!   variants), far inside the 25% margin, which leaves room for our estimator (NEE without MIS) to be
+//!   slightly noisier, not for a wrong one: a 1% bias alone adds (0.01 * 0.24)^2 / (0.24^2 + 0.01)
+//!   ~ 8.6e-5 per channel on average, while a camera or filter mismatch adds far more than 1e-3.
+
+mod common;
+
+use ashlight::integrator::{render_scene, RenderSettings};
+use ashlight::output::Image;
+use ashlight::scene::{default_scene, LoadOptions};
+
+const MITSUBA_RELMSE_64SPP: f64 = 0.00426;
+
+#[test]
+fn default_scene_matches_mitsuba_reference() {
+    let reference = Image::read_exr(&common::shared().join("refs/cornell/ref_cornell_256.exr")).unwrap();
+    let ctx = common::validated_context();
+    let scene = default_scene(&LoadOptions::default()).unwrap();
+    let settings = RenderSettings { width: 256, height: 256, spp: 64, seed: 7, ..Default::default() };
+    let r = render_scene(&ctx, &scene, &settings).unwrap();
+    assert_eq!(r.counters.nonfinite_samples, 0);
+    assert_eq!(r.counters.traversal_capped, 0);
+
+    let mean = r.image.mean();
+    let ref_mean = reference.mean();
+    // Standard error of the image mean from the noise alone: the spread of the per-pixel differences
+    // to the (nearly noise-free) reference, over the square root of the pixel count.
+    let n = r.image.pixels.len() as f64;
+    let se: Vec<f64> = (0..3)
+        .map(|c| {
+            let d: Vec<f64> = r.image.pixels.iter().zip(&reference.pixels).map(|(a, b)| (a[c] - b[c]) as f64).collect();
+            let m = d.iter().sum::<f64>() / n;
+            (d.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0) / n).sqrt()
+        })
+        .collect();
+    for c in 0..3 {
+        let rel_bias = (mean[c] - ref_mean[c]) / ref_mean[c];
+        eprintln!(
+            "channel {c}: mean {:.6} reference {:.6} bias {:+.4}% ({:+.2} standard errors of {:.2e})",
+            mean[c],
+            ref_mean[c],
+            100.0 * rel_bias,
+            (mean[c] - ref_mean[c]) / se[c],
+            se[c]
+        );
+        assert!(rel_bias.abs() < 0.01, "channel {c}: image-mean bias {:.3}% exceeds 1%", 100.0 * rel_bias);
+    }
+    let rel = common::rel_mse(&r.image, &reference);
+    eprintln!(
+        "relMSE {rel:.5} (Mitsuba 3 at 64 spp: {MITSUBA_RELMSE_64SPP}; bound {:.5})",
+        1.25 * MITSUBA_RELMSE_64SPP
+    );
+    assert!(rel < 1.25 * MITSUBA_RELMSE_64SPP, "relMSE {rel} is over 1.25x Mitsuba's {MITSUBA_RELMSE_64SPP}");
+    common::assert_no_validation_messages(&ctx);
+}
