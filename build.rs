@@ -19,7 +19,10 @@ const FEATURES: &[&str] = &["FEATURE_EMISSIVE_TRIANGLES", "FEATURE_BACKGROUND", 
 const ENTRIES: &[(&str, bool)] = &[("pathtrace.comp", true), ("tests/bvh_trace.comp", false)];
 
 fn main() {
-    let lib_dir = "/usr/lib/x86_64-linux-gnu";
+    // Debian/Ubuntu multiarch folder, or SHADERC_LIB_DIR (which shaderc-sys also honours).
+    println!("cargo:rerun-if-env-changed=SHADERC_LIB_DIR");
+    let arch = std::env::var("CARGO_CFG_TARGET_ARCH").unwrap();
+    let lib_dir = std::env::var("SHADERC_LIB_DIR").unwrap_or_else(|_| format!("/usr/lib/{arch}-linux-gnu"));
     println!("cargo:rustc-link-search=native={lib_dir}");
     for lib in [
         "glslang",
@@ -33,7 +36,10 @@ fn main() {
         "SPIRV-Tools-opt",
         "SPIRV-Tools",
     ] {
-        println!("cargo:rustc-link-lib=static={lib}");
+        // Newer glslang releases fold OGLCompiler/OSDependent/HLSL into glslang: link what exists.
+        if Path::new(&lib_dir).join(format!("lib{lib}.a")).exists() {
+            println!("cargo:rustc-link-lib=static={lib}");
+        }
     }
 
     let root = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").unwrap());

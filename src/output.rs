@@ -47,8 +47,10 @@ impl Image {
         // Increasing line order: blocks are written in a fixed order, so equal pixels give equal files
         // (the default, unspecified order lets parallel compression write blocks as they finish).
         let encoding = Encoding { line_order: LineOrder::Increasing, ..Encoding::SMALL_LOSSLESS };
-        let mut attributes = LayerAttributes::default();
-        attributes.software_name = Some(Text::from(concat!("ashlight ", env!("CARGO_PKG_VERSION"))));
+        let attributes = LayerAttributes {
+            software_name: Some(Text::from(concat!("ashlight ", env!("CARGO_PKG_VERSION")))),
+            ..LayerAttributes::default()
+        };
         let layer = Layer::new((self.width as usize, self.height as usize), attributes, encoding, channels);
         let mut image = exr::prelude::Image::from_layer(layer);
         let mut record = Vec::new();

@@ -17,17 +17,32 @@ const TIMEOUT: Duration = Duration::from_secs(120);
 // Running the binary
 // ---------------------------------------------------------------------------------------------
 
-/// A fresh, empty folder for one test's inputs and outputs.
-fn temp_dir(test: &str) -> PathBuf {
-    static N: AtomicUsize = AtomicUsize::new(0);
-    let dir = std::env::temp_dir().join(format!(
-        "ashlight-bad-input-{}-{}-{test}",
-        std::process::id(),
-        N.fetch_add(1, Ordering::SeqCst)
-    ));
+/// A fresh, empty folder for one test's inputs and outputs; removed when the test passes, kept (for
+/// a look at the files and the captured output) when it fails.
+struct TestDir(PathBuf);
+
+impl std::ops::Deref for TestDir {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl Drop for TestDir {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            eprintln!("test files kept in {}", self.0.display());
+        } else {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+}
+
+fn temp_dir(test: &str) -> TestDir {
+    let dir = std::env::temp_dir().join(format!("ashlight-bad-input-{}-{}-{test}", std::process::id(), unique()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
-    dir
+    TestDir(dir)
 }
 
 struct Run {
@@ -213,7 +228,7 @@ impl Model {
             }));
             primitive["indices"] = json!(1);
         }
-        while bin.len() % 4 != 0 {
+        while !bin.len().is_multiple_of(4) {
             bin.push(0);
         }
         if let Some(mode) = self.mode {
@@ -239,6 +254,9 @@ impl Model {
     }
 }
 
+/// An edit injecting one defect into a valid glTF document.
+type Edit = Box<dyn Fn(&mut Value)>;
+
 fn data_uri(bin: &[u8]) -> String {
     format!("data:application/octet-stream;base64,{}", base64::engine::general_purpose::STANDARD.encode(bin))
 }
@@ -252,11 +270,11 @@ fn write_gltf_embedded(path: &Path, mut doc: Value, bin: &[u8]) {
 /// The GLB container: 12-byte header, a JSON chunk padded with spaces, a BIN chunk padded with zeros.
 fn glb_bytes(doc: &Value, bin: &[u8]) -> Vec<u8> {
     let mut json_bytes = serde_json::to_vec(doc).unwrap();
-    while json_bytes.len() % 4 != 0 {
+    while !json_bytes.len().is_multiple_of(4) {
         json_bytes.push(b' ');
     }
     let mut bin = bin.to_vec();
-    while bin.len() % 4 != 0 {
+    while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
     let total = 12 + 8 + json_bytes.len() + 8 + bin.len();
@@ -402,7 +420,7 @@ fn glb_bin_chunk_cut_short() {
     bytes.truncate(bytes.len() - 16);
     let path = dir.join("truncated-file.glb");
     std::fs::write(&path, &bytes).unwrap();
-    render(&dir, Some(&path), &[]).assert_error(&[&shown(&path)]);
+    render(&dir, Some(&path), &[]).assert_error(&[&shown(&path), "not a valid glTF", "truncated"]);
 
     // (ii) A well-formed container whose BIN chunk holds fewer bytes than buffers[0].byteLength.
     let path = dir.join("short-chunk.glb");
@@ -436,7 +454,7 @@ fn accessor_reaches_past_its_buffer_view() {
     let dir = temp_dir("accessor-past-view");
     let (doc, bin) = Model::triangle().build();
 
-    let cases: Vec<(&str, Box<dyn Fn(&mut Value)>)> = vec![
+    let cases: Vec<(&str, Edit)> = vec![
         ("byteOffset", Box::new(|d: &mut Value| d["accessors"][0]["byteOffset"] = json!(8))),
         ("count", Box::new(|d: &mut Value| d["accessors"][0]["count"] = json!(4))),
         ("index-count", Box::new(|d: &mut Value| d["accessors"][1]["count"] = json!(6))),
@@ -453,6 +471,48 @@ fn accessor_reaches_past_its_buffer_view() {
         let path = dir.join(format!("{what}.gltf"));
         write_gltf_embedded(&path, d, &bin);
         render(&dir, Some(&path), &[]).assert_error(&[&shown(&path), "mesh 0 'tri' primitive 0"]);
+    }
+}
+
+#[test]
+fn accessor_with_an_unsupported_layout() {
+    let dir = temp_dir("accessor-layout");
+    let (doc, bin) = Model::triangle().build();
+    let cases: Vec<(&str, Edit, &[&str])> = vec![
+        // Quantized positions (KHR_mesh_quantization layouts) are read by the gltf crate only as f32.
+        (
+            "position-u16",
+            Box::new(|d: &mut Value| d["accessors"][0]["componentType"] = json!(5123)),
+            &["mesh 0 'tri' primitive 0", "POSITION"],
+        ),
+        (
+            "position-vec2",
+            Box::new(|d: &mut Value| {
+                d["accessors"][0]["type"] = json!("VEC2");
+                d["accessors"][0]["min"] = json!([-1.0, -1.0]);
+                d["accessors"][0]["max"] = json!([1.0, 1.0]);
+            }),
+            &["POSITION"],
+        ),
+        (
+            "indices-float",
+            Box::new(|d: &mut Value| d["accessors"][1]["componentType"] = json!(5126)),
+            &["mesh 0 'tri' primitive 0", "indices"],
+        ),
+        (
+            "indices-vec2",
+            Box::new(|d: &mut Value| d["accessors"][1]["type"] = json!("VEC2")),
+            &["mesh 0 'tri' primitive 0", "indices"],
+        ),
+    ];
+    for (what, edit, needles) in cases {
+        let mut d = doc.clone();
+        edit(&mut d);
+        let path = dir.join(format!("{what}.gltf"));
+        write_gltf_embedded(&path, d, &bin);
+        let mut all = vec![shown(&path)];
+        all.extend(needles.iter().map(|s| s.to_string()));
+        render(&dir, Some(&path), &[]).assert_error(&all.iter().map(|s| s.as_str()).collect::<Vec<_>>());
     }
 }
 

@@ -36,7 +36,6 @@ const KNOWN_EXTENSIONS: &[&str] = &[
     "KHR_texture_transform",
     "KHR_xmp",
     "KHR_xmp_json_ld",
-    "KHR_mesh_quantization",
 ];
 
 pub fn load_gltf(path: &Path, opts: &LoadOptions) -> Result<Scene> {
@@ -85,7 +84,17 @@ impl Warnings {
 }
 
 fn load_inner(bytes: &[u8], name: &str, base_dir: Option<&Path>, opts: &LoadOptions) -> Result<Scene> {
-    let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| anyhow!("{name}: not a valid glTF 2.0 file: {e}"))?;
+    let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| {
+        // The gltf crate says "could not completely read the object" for a cut-off GLB; say so.
+        let declared = bytes.get(8..12).map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize);
+        match declared {
+            Some(n) if bytes.starts_with(b"glTF") && n > bytes.len() => anyhow!(
+                "{name}: not a valid glTF 2.0 file: the GLB is truncated (its header declares {n} bytes, the file has {}): {e}",
+                bytes.len()
+            ),
+            _ => anyhow!("{name}: not a valid glTF 2.0 file: {e}"),
+        }
+    })?;
     let doc = &gltf.document;
     for ext in doc.extensions_required() {
         if !KNOWN_EXTENSIONS.contains(&ext) {
@@ -332,6 +341,28 @@ fn check_accessor(
     let view = acc
         .view()
         .ok_or_else(|| anyhow!("{name}: {where_}: the {what} accessor {} has no buffer view", acc.index()))?;
+    // The gltf crate's readers assume these layouts (a mismatch trips its debug assertions, or reads
+    // the bytes as the wrong type in release builds).
+    use gltf::accessor::{DataType, Dimensions};
+    let (layout_ok, expected) = match what {
+        "indices" => (
+            acc.dimensions() == Dimensions::Scalar
+                && matches!(acc.data_type(), DataType::U8 | DataType::U16 | DataType::U32),
+            "SCALAR UNSIGNED_BYTE/SHORT/INT",
+        ),
+        _ => (
+            acc.dimensions() == Dimensions::Vec3 && acc.data_type() == DataType::F32,
+            "VEC3 FLOAT (quantized attributes are not supported)",
+        ),
+    };
+    if !layout_ok {
+        bail!(
+            "{name}: {where_}: the {what} accessor {} is {:?} {:?}, but ashlight reads only {expected}",
+            acc.index(),
+            acc.dimensions(),
+            acc.data_type()
+        );
+    }
     let elem = acc.size();
     let stride = view.stride().unwrap_or(elem);
     // In u128: a hostile count or offset must not overflow (count >= 1 was checked above).
@@ -419,7 +450,7 @@ fn load_primitive(
         Some(r) => r.into_u32().collect(),
         None => (0..positions.len() as u32).collect(),
     };
-    if indices.len() % 3 != 0 {
+    if !indices.len().is_multiple_of(3) {
         bail!("{name}: {where_}: {} indices is not a multiple of 3 for TRIANGLES", indices.len());
     }
     if let Some((k, &i)) = indices.iter().enumerate().find(|(_, &i)| i as usize >= positions.len()) {

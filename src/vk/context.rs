@@ -118,8 +118,8 @@ pub struct Context {
     pub entry: ash::Entry,
     pub instance: ash::Instance,
     debug: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
-    /// Boxed so the messenger's user-data pointer stays valid for the context's life.
-    validation_log: Option<Box<Arc<ValidationLog>>>,
+    /// The messenger's user data points at this log: it lives (in its Arc) until after the messenger.
+    validation_log: Option<Arc<ValidationLog>>,
     pub physical_device: vk::PhysicalDevice,
     pub device: ash::Device,
     pub queue: vk::Queue,
@@ -144,7 +144,7 @@ unsafe extern "system" fn debug_callback(
     let line = format!("[vulkan {severity:?}] {message}");
     eprintln!("{line}");
     if !user.is_null() {
-        let log = &*(user as *const Arc<ValidationLog>);
+        let log = &*(user as *const ValidationLog);
         log.messages.lock().unwrap().push(line);
     }
     vk::FALSE
@@ -270,7 +270,7 @@ impl Context {
         let mut validation_log = None;
         let mut debug = None;
         if validation {
-            let log: Box<Arc<ValidationLog>> = Box::new(Arc::new(ValidationLog::default()));
+            let log = Arc::new(ValidationLog::default());
             let du = ash::ext::debug_utils::Instance::new(&entry, &instance);
             let info = vk::DebugUtilsMessengerCreateInfoEXT::default()
                 .message_severity(
@@ -282,7 +282,7 @@ impl Context {
                         | vk::DebugUtilsMessageTypeFlagsEXT::PERFORMANCE,
                 )
                 .pfn_user_callback(Some(debug_callback))
-                .user_data(&*log as *const Arc<ValidationLog> as *mut c_void);
+                .user_data(Arc::as_ptr(&log) as *mut c_void);
             let messenger = unsafe { du.create_debug_utils_messenger(&info, None)? };
             debug = Some((du, messenger));
             validation_log = Some(log);
