@@ -13,7 +13,8 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 /// Feature defines; keep in sync with `src/shaders.rs::Feature::ALL`.
-const FEATURES: &[&str] = &["FEATURE_EMISSIVE_TRIANGLES", "FEATURE_BACKGROUND", "FEATURE_VERTEX_NORMALS"];
+const FEATURES: &[&str] =
+    &["FEATURE_EMISSIVE_TRIANGLES", "FEATURE_BACKGROUND", "FEATURE_VERTEX_NORMALS", "FEATURE_AOV"];
 
 /// Entry points: (file under shaders/, whether it takes the scene feature defines).
 const ENTRIES: &[(&str, bool)] = &[("pathtrace.comp", true), ("tests/bvh_trace.comp", false)];
@@ -43,6 +44,7 @@ fn main() {
     }
 
     let root = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").unwrap());
+    git_revision(&root);
     let shader_dir = root.join("shaders");
     println!("cargo:rerun-if-changed=shaders");
     println!("cargo:rerun-if-changed=build.rs");
@@ -63,9 +65,14 @@ fn main() {
     let glslc = std::env::var("GLSLC").unwrap_or_else(|_| "glslc".into());
     let mut failures = Vec::new();
     for (entry, takes_features) in ENTRIES {
-        let variants: Vec<Vec<&str>> = if *takes_features { vec![vec![], FEATURES.to_vec()] } else { vec![vec![]] };
+        // No features; all features; all features with the other estimator switches (BSDF sampling only,
+        // constant-probability roulette). Defines are NAME=VALUE.
+        let all: Vec<String> = FEATURES.iter().map(|f| format!("{f}=1")).collect();
+        let mut other = all.clone();
+        other.extend(["INTEGRATOR_LIGHT_SAMPLING=0".to_string(), "INTEGRATOR_RR_MODE=1".to_string()]);
+        let variants: Vec<Vec<String>> = if *takes_features { vec![vec![], all, other] } else { vec![vec![]] };
         for defines in variants {
-            let spv = out.join(format!("{}-{}.spv", entry.replace('/', "_"), defines.len()));
+            let spv = out.join(format!("{}-{}.spv", entry.replace('/', "_"), define_tag(&defines)));
             let mut cmd = Command::new(&glslc);
             cmd.arg("-Werror")
                 .arg("--target-env=vulkan1.2")
@@ -75,7 +82,7 @@ fn main() {
                 .arg(&spv)
                 .arg(shader_dir.join(entry));
             for d in &defines {
-                cmd.arg(format!("-D{d}=1"));
+                cmd.arg(format!("-D{d}"));
             }
             match cmd.output() {
                 Ok(o) if o.status.success() => {}
@@ -105,4 +112,44 @@ fn collect(dir: &Path, out: &mut Vec<PathBuf>) {
             out.push(p);
         }
     }
+}
+
+/// A short distinct file tag for a define list (no hashing crate in the build script).
+fn define_tag(defines: &[String]) -> String {
+    let mut h: u64 = 0xcbf29ce484222325;
+    for b in defines.join(",").bytes() {
+        h = (h ^ b as u64).wrapping_mul(0x100000001b3);
+    }
+    format!("{h:016x}")
+}
+
+/// ASHLIGHT_GIT_REVISION for `bench` reports: the commit, "-dirty" with uncommitted changes to tracked
+/// files, "unknown" outside a git checkout.
+fn git_revision(root: &Path) {
+    let git = |args: &[&str]| {
+        Command::new("git")
+            .args(args)
+            .current_dir(root)
+            .output()
+            .ok()
+            .filter(|o| o.status.success())
+            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+    };
+    let rev = match git(&["rev-parse", "--short=12", "HEAD"]) {
+        Some(rev) => {
+            let dirty = git(&["status", "--porcelain", "--untracked-files=no"]).map(|s| !s.is_empty()).unwrap_or(false);
+            for p in [".git/HEAD", ".git/index", ".git/refs"] {
+                if root.join(p).exists() {
+                    println!("cargo:rerun-if-changed={p}");
+                }
+            }
+            if dirty {
+                format!("{rev}-dirty")
+            } else {
+                rev
+            }
+        }
+        None => "unknown".to_string(),
+    };
+    println!("cargo:rustc-env=ASHLIGHT_GIT_REVISION={rev}");
 }

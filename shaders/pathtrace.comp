@@ -1,17 +1,36 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
 // Role: the path-tracing megakernel: one invocation per pixel, `push.sample_count` samples each,
-// accumulated into the pixel's running sum.
+// accumulated into the pixel's running sums.
 //
 // Specialised per scene: the host defines FEATURE_* for what the scene uses (see src/shaders.rs).
 //   FEATURE_EMISSIVE_TRIANGLES  next-event estimation on emissive triangles
 //   FEATURE_BACKGROUND          a constant environment radiance
 //   FEATURE_VERTEX_NORMALS      interpolated shading normals
+//   FEATURE_AOV                 auxiliary layers (per-bounce radiance, albedo, normal, depth, moments)
+// and the estimator variant (src/integrator.rs, IntegratorOptions):
+//   INTEGRATOR_LIGHT_SAMPLING   1: next-event estimation; 0: BSDF sampling only (emission on every hit)
+//   INTEGRATOR_RR_MODE          Russian roulette: 0 off, 1 constant survival INTEGRATOR_RR_Q,
+//                               2 survival min(max(beta), 0.95) (throughput-driven)
 #version 460
 #extension GL_GOOGLE_include_directive : require
 
 #ifndef WORKGROUP_SIZE_X
 #define WORKGROUP_SIZE_X 8
 #define WORKGROUP_SIZE_Y 8
+#endif
+#ifndef INTEGRATOR_LIGHT_SAMPLING
+#define INTEGRATOR_LIGHT_SAMPLING 1
+#endif
+#ifndef INTEGRATOR_RR_MODE
+#define INTEGRATOR_RR_MODE 2
+#endif
+#ifndef INTEGRATOR_RR_Q
+#define INTEGRATOR_RR_Q 0.5
+#endif
+#if defined(FEATURE_EMISSIVE_TRIANGLES) && INTEGRATOR_LIGHT_SAMPLING
+#define USE_LIGHT_SAMPLING 1
+#else
+#define USE_LIGHT_SAMPLING 0
 #endif
 layout(local_size_x = WORKGROUP_SIZE_X, local_size_y = WORKGROUP_SIZE_Y, local_size_z = 1) in;
 
@@ -21,6 +40,7 @@ layout(local_size_x = WORKGROUP_SIZE_X, local_size_y = WORKGROUP_SIZE_Y, local_s
 #include "scene/surface.glsl"
 #include "bsdf/common.glsl"
 #include "integrator/next_event.glsl"
+#include "integrator/path_sample.glsl"
 
 struct RayCounts {
     uint extension;
@@ -31,8 +51,9 @@ struct RayCounts {
 // Unidirectional path tracing with next-event estimation (the lecture's iterative form).
 // Path length convention (Mitsuba's max_depth): `depth` is the index of the path segment being traced,
 // the camera ray being segment 1, so max_depth = 1 shows emitters only and 2 is direct lighting.
-vec3 Li(Ray ray, inout Rng rng, inout RayCounts counts) {
-    vec3 L = vec3(0.0);     // radiance gathered along the path
+// Each contribution is tagged with its number of bounces (scattering vertices between the camera and
+// the light) for the per-bounce layers.
+void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
     vec3 beta = vec3(1.0);  // path throughput: product of f cos / pdf (and 1/q for roulette)
     uint max_depth = globals.dims.z;
     uint rr_depth = globals.dims.w;
@@ -48,15 +69,19 @@ vec3 Li(Ray ray, inout Rng rng, inout RayCounts counts) {
         // ---- Escaped: environment radiance (no environment sampling yet, so every miss counts) ----
         if (!found) {
 #ifdef FEATURE_BACKGROUND
-            L += beta * globals.background.rgb;
+            add_contribution(ps, beta * globals.background.rgb, depth - 1u);
 #endif
             break;
         }
         SurfaceInteraction si = surface_interaction(ray, hit);
-
-        // ---- Emission: only when no light sampling could have found it, i.e. on the camera ray ----
         if (depth == 1u) {
-            L += beta * surface_emission(si);
+            record_first_hit(ps, si, hit.t);
+        }
+
+        // ---- Emission: where light sampling could not have found it (the camera ray), or always
+        //      when light sampling is off ----
+        if (depth == 1u || USE_LIGHT_SAMPLING == 0) {
+            add_contribution(ps, beta * surface_emission(si), depth - 1u);
         }
         if (!si.scatters || depth == max_depth) {
             break;  // back face of a one-sided surface is black; or the path is at its length limit
@@ -65,8 +90,8 @@ vec3 Li(Ray ray, inout Rng rng, inout RayCounts counts) {
         Frame frame = frame_from_normal(si.ns);
 
         // ---- Light sampling (next-event estimation): adds segment depth + 1 ----
-#ifdef FEATURE_EMISSIVE_TRIANGLES
-        L += beta * estimate_direct(si, frame, m, rng, counts.shadow, counts.capped);
+#if USE_LIGHT_SAMPLING
+        add_contribution(ps, beta * estimate_direct(si, frame, m, rng, counts.shadow, counts.capped), depth);
 #endif
 
         // ---- BSDF sampling: the next direction ----
@@ -79,20 +104,25 @@ vec3 Li(Ray ray, inout Rng rng, inout RayCounts counts) {
         }
         beta *= weight;
 
-        // ---- Russian roulette, driven by the throughput, from vertex rr_depth on ----
+        // ---- Russian roulette from vertex rr_depth on: survive with probability q, divide by q ----
+#if INTEGRATOR_RR_MODE != 0
         if (depth >= rr_depth) {
+#if INTEGRATOR_RR_MODE == 1
+            float q = INTEGRATOR_RR_Q;
+#else
             float q = min(max(beta.r, max(beta.g, beta.b)), 0.95);
+#endif
             if (!(rng_next(rng) < q)) {
                 break;
             }
             beta /= q;
         }
+#endif
 
         // ---- State update: the extension ray ----
         ray = Ray(offset_ray_origin(si.p, si.ng), 0.0, wi, FLOAT_INF);
         counts.extension += 1u;
     }
-    return L;
 }
 
 void main() {
@@ -107,22 +137,26 @@ void main() {
 
     RayCounts counts = RayCounts(0u, 0u, 0u);
     uint nonfinite = 0u;
-    // The running sum continues from the previous dispatches, one sample at a time, so the additions
+    // The running sums continue from the previous dispatches, one sample at a time, so the additions
     // happen in the same order whatever the dispatch chunking: the image is bit-identical for a given
     // seed and sample range. (Adding a per-dispatch partial sum instead would regroup them.)
     vec3 sum = accum[pixel_index].rgb;
+    PixelSums sums = load_pixel_sums(pixel_index);
     for (uint s = 0u; s < push.sample_count; ++s) {
         Rng rng = rng_init(pixel_index, push.sample_base + s, seed);
         Ray ray = camera_ray(globals, pixel, rng_next2(rng));
-        vec3 L = Li(ray, rng, counts);
-        // A NaN or Inf sample is dropped (counted, not written into the image).
-        if (any(isnan(L)) || any(isinf(L))) {
+        PathSample ps = path_sample_init();
+        Li(ray, rng, counts, ps);
+        // A NaN or Inf sample is dropped (counted, not written into the image or any layer).
+        if (any(isnan(ps.L)) || any(isinf(ps.L))) {
             nonfinite += 1u;
         } else {
-            sum += L;
+            sum += ps.L;
+            accumulate_pixel_sums(sums, ps);
         }
     }
     accum[pixel_index] = vec4(sum, 0.0);
+    store_pixel_sums(pixel_index, sums);
 
     atomicAdd(stats[STAT_CAMERA_RAYS], push.sample_count);
     atomicAdd(stats[STAT_EXTENSION_RAYS], counts.extension);

@@ -14,6 +14,7 @@ pub mod binding {
     pub const EMITTERS: u32 = 5;
     pub const ACCUM: u32 = 6;
     pub const STATS: u32 = 7;
+    pub const AOV: u32 = 10;
     pub const TEST_IN: u32 = 8;
     pub const TEST_OUT: u32 = 9;
 }
@@ -27,6 +28,13 @@ pub mod stat {
     pub const NONFINITE_SAMPLES: usize = 4;
     pub const COUNT: usize = 8;
 }
+
+/// Auxiliary layers (shaders/common/types.glsl AOV_*): vec4 running sums per pixel.
+pub const AOV_BOUNCE_BINS: usize = 5;
+pub const AOV_ALBEDO: usize = 5;
+pub const AOV_NORMAL: usize = 6;
+pub const AOV_SECOND_MOMENT: usize = 7;
+pub const AOV_STRIDE: usize = 8;
 
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]

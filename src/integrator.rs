@@ -1,5 +1,6 @@
-//! The path-tracing pass: specialises and builds the megakernel for a scene, then renders samples
-//! progressively in dispatches short enough for a GPU watchdog, accumulating on the device.
+//! The path-tracing pass: specialises and builds the megakernel for a scene and an estimator variant,
+//! then renders samples progressively in dispatches short enough for a GPU watchdog, accumulating on
+//! the device.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -11,11 +12,22 @@ use glam::Vec3;
 use gpu_allocator::MemoryLocation;
 
 use crate::gpu_scene::GpuScene;
-use crate::gpu_types::{binding, stat, Globals, PathPush};
-use crate::output::Image;
+use crate::gpu_types::{binding, stat, Globals, PathPush, AOV_STRIDE};
+use crate::output::{AovImages, Image};
 use crate::scene::Scene;
-use crate::shaders::{self, WORKGROUP_SIZE};
+use crate::shaders::{self, Feature, WORKGROUP_SIZE};
 use crate::vk::{Buffer, ComputePipeline, Context, TimestampPool};
+
+/// Russian roulette: how a path decides to stop early (unbiased: survivors are divided by q).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum RussianRoulette {
+    /// Never: paths run to max_depth.
+    Off,
+    /// Survive with this constant probability.
+    Constant(f32),
+    /// Survive with min(max component of the throughput, 0.95) (Mitsuba's and pbrt's rule).
+    Throughput,
+}
 
 #[derive(Clone, Debug)]
 pub struct RenderSettings {
@@ -29,10 +41,17 @@ pub struct RenderSettings {
     pub max_depth: u32,
     /// Russian roulette from this vertex on (Mitsuba's rr_depth).
     pub rr_depth: u32,
+    pub rr: RussianRoulette,
+    /// Next-event estimation on emissive triangles; false: BSDF sampling only.
+    pub light_sampling: bool,
+    /// Auxiliary layers: per-bounce radiance, albedo, normal, depth, variance.
+    pub aov: bool,
     /// Constant environment radiance.
     pub background: Vec3,
     /// Target device time per dispatch, seconds.
     pub dispatch_seconds: f64,
+    /// Reuse compiled SPIR-V from the disk cache (benchmarks turn this off to time the compile).
+    pub shader_cache: bool,
 }
 
 impl Default for RenderSettings {
@@ -45,13 +64,34 @@ impl Default for RenderSettings {
             seed: 0,
             max_depth: 8,
             rr_depth: 5,
+            rr: RussianRoulette::Throughput,
+            light_sampling: true,
+            aov: false,
             background: Vec3::ZERO,
             dispatch_seconds: 0.25,
+            shader_cache: true,
         }
     }
 }
 
-/// Device counters summed over all dispatches.
+impl RenderSettings {
+    /// The estimator switches as shader defines (see shaders/pathtrace.comp).
+    pub fn integrator_defines(&self) -> Vec<(String, String)> {
+        let (mode, q) = match self.rr {
+            RussianRoulette::Off => (0, 1.0),
+            RussianRoulette::Constant(q) => (1, q),
+            RussianRoulette::Throughput => (2, 0.95),
+        };
+        vec![
+            ("INTEGRATOR_LIGHT_SAMPLING".into(), (self.light_sampling as u32).to_string()),
+            ("INTEGRATOR_RR_MODE".into(), mode.to_string()),
+            // A float literal with enough digits to round-trip.
+            ("INTEGRATOR_RR_Q".into(), format!("{q:.9e}")),
+        ]
+    }
+}
+
+/// Device counters summed over dispatches.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Counters {
     pub camera_rays: u64,
@@ -61,8 +101,33 @@ pub struct Counters {
     pub nonfinite_samples: u64,
 }
 
+impl Counters {
+    pub fn add(&mut self, o: &Counters) {
+        self.camera_rays += o.camera_rays;
+        self.extension_rays += o.extension_rays;
+        self.shadow_rays += o.shadow_rays;
+        self.traversal_capped += o.traversal_capped;
+        self.nonfinite_samples += o.nonfinite_samples;
+    }
+    pub fn total_rays(&self) -> u64 {
+        self.camera_rays + self.extension_rays + self.shadow_rays
+    }
+}
+
+/// One dispatch: its timestamped device time (None without timestamps), wall time around the
+/// submission and fence wait, and its counters.
+#[derive(Clone, Copy, Debug)]
+pub struct DispatchTiming {
+    pub samples_per_pixel: u32,
+    pub gpu_seconds: Option<f64>,
+    pub wall_seconds: f64,
+    pub counters: Counters,
+}
+
 pub struct RenderResult {
     pub image: Image,
+    /// With `aov`: the auxiliary layers.
+    pub aov: Option<AovImages>,
     /// Samples per pixel actually rendered (less than asked when cancelled).
     pub spp_done: u32,
     pub cancelled: bool,
@@ -82,13 +147,15 @@ pub fn check_limits(ctx: &Context, s: &RenderSettings) -> Result<()> {
         bail!("resolution {}x{} is empty", s.width, s.height);
     }
     let pixels = s.width as u64 * s.height as u64;
-    let accum_bytes = pixels * 16;
-    if accum_bytes > ctx.limits.max_storage_buffer_range {
+    let per_pixel = if s.aov { 16 * AOV_STRIDE as u64 } else { 16 };
+    let bytes = pixels * per_pixel;
+    if bytes > ctx.limits.max_storage_buffer_range {
         bail!(
-            "resolution {}x{} needs a {} MiB accumulation buffer, beyond this device's {} MiB storage buffer limit (maxStorageBufferRange on {}); render tiles or a lower resolution",
+            "resolution {}x{}{} needs a {} MiB accumulation buffer, beyond this device's {} MiB storage buffer limit (maxStorageBufferRange on {}); render tiles or a lower resolution",
             s.width,
             s.height,
-            accum_bytes.div_ceil(1 << 20),
+            if s.aov { " with --aov" } else { "" },
+            bytes.div_ceil(1 << 20),
             ctx.limits.max_storage_buffer_range >> 20,
             ctx.info.name
         );
@@ -112,6 +179,11 @@ pub fn check_limits(ctx: &Context, s: &RenderSettings) -> Result<()> {
     if s.max_depth == 0 {
         bail!("--max-depth must be at least 1 (1 = emitters seen directly)");
     }
+    if let RussianRoulette::Constant(q) = s.rr {
+        if !(q > 0.0 && q <= 1.0) {
+            bail!("constant Russian roulette survival probability {q} must be in (0, 1]");
+        }
+    }
     if !s.background.is_finite() || s.background.min_element() < 0.0 {
         bail!("--background must be finite and non-negative");
     }
@@ -122,10 +194,16 @@ pub struct PathTracer {
     ctx: Arc<Context>,
     pipeline: ComputePipeline,
     accum: Buffer,
+    aov: Option<Buffer>,
     stats: Buffer,
     _globals: Buffer,
     timestamps: Option<TimestampPool>,
+    cmd: vk::CommandBuffer,
+    fence: vk::Fence,
     settings: RenderSettings,
+    /// Samples per pixel accumulated so far.
+    pub samples_done: u32,
+    pub features: crate::shaders::FeatureSet,
     pub shader_compile_time: Duration,
     pub shader_from_cache: bool,
 }
@@ -147,6 +225,11 @@ impl PathTracer {
         let globals_buf = Buffer::storage_with_data(ctx, "globals", bytemuck::bytes_of(&globals))?;
         let pixels = settings.width as u64 * settings.height as u64;
         let accum = Buffer::storage_zeroed(ctx, "accumulation", pixels * 16)?;
+        let aov = if settings.aov {
+            Some(Buffer::storage_zeroed(ctx, "auxiliary layers", pixels * 16 * AOV_STRIDE as u64)?)
+        } else {
+            None
+        };
         let stats = Buffer::new(
             ctx,
             "device counters",
@@ -155,7 +238,13 @@ impl PathTracer {
             MemoryLocation::GpuToCpu,
         )?;
 
-        let compiled = shaders::compile("pathtrace.comp", &shaders::megakernel_defines(&gpu.features))?;
+        let mut features = gpu.features.clone();
+        if settings.aov {
+            features.insert(Feature::Aov);
+        }
+        let mut defines = shaders::megakernel_defines(&features);
+        defines.extend(settings.integrator_defines());
+        let compiled = shaders::compile_with_cache("pathtrace.comp", &defines, settings.shader_cache)?;
         let mut bindings: Vec<(u32, &Buffer)> = vec![
             (binding::GLOBALS, &globals_buf),
             (binding::BVH_NODES, &gpu.bvh_nodes),
@@ -170,16 +259,26 @@ impl PathTracer {
         if let Some(e) = &gpu.emitters {
             bindings.push((binding::EMITTERS, e));
         }
+        if let Some(a) = &aov {
+            bindings.push((binding::AOV, a));
+        }
         let pipeline =
             ComputePipeline::new(ctx, "pathtrace", &compiled.spirv, &bindings, std::mem::size_of::<PathPush>() as u32)?;
+        let cmd = ctx.allocate_command_buffer()?;
+        let fence = unsafe { ctx.device.create_fence(&vk::FenceCreateInfo::default(), None)? };
         Ok(PathTracer {
             ctx: ctx.clone(),
             pipeline,
             accum,
+            aov,
             stats,
             _globals: globals_buf,
             timestamps: TimestampPool::new(ctx)?,
+            cmd,
+            fence,
             settings: settings.clone(),
+            samples_done: 0,
+            features,
             shader_compile_time: compiled.compile_time,
             shader_from_cache: compiled.from_cache,
         })
@@ -189,136 +288,181 @@ impl PathTracer {
         self.pipeline.creation_time
     }
 
-    /// Render `settings.spp` samples progressively. `on_progress(samples_done)` is called after each
-    /// dispatch; `cancel` is checked between dispatches (what has accumulated is kept).
-    pub fn render(&mut self, cancel: &AtomicBool, mut on_progress: impl FnMut(u32)) -> Result<RenderResult> {
-        let s = self.settings.clone();
+    pub fn settings(&self) -> &RenderSettings {
+        &self.settings
+    }
+
+    /// Run one dispatch of `count` samples per pixel (the next ones after those already accumulated)
+    /// and wait for it.
+    pub fn dispatch(&mut self, count: u32) -> Result<DispatchTiming> {
+        let s = &self.settings;
+        if s.spp_offset as u64 + self.samples_done as u64 + count as u64 > u32::MAX as u64 {
+            bail!("sample index overflow");
+        }
         let d = &self.ctx.device;
-        let t0 = Instant::now();
+        let cmd = self.cmd;
         let groups = [s.width.div_ceil(WORKGROUP_SIZE[0]), s.height.div_ceil(WORKGROUP_SIZE[1]), 1];
-        let cmd = self.ctx.allocate_command_buffer()?;
-        let fence = unsafe { d.create_fence(&vk::FenceCreateInfo::default(), None)? };
-        let mut done = 0u32;
-        let mut chunk = 1u32;
-        let mut counters = Counters::default();
-        let mut gpu_time = self.timestamps.as_ref().map(|_| 0.0);
-        let mut dispatches = 0usize;
-        let mut cancelled = false;
-
-        let result = (|| -> Result<()> {
-            while done < s.spp {
-                if cancel.load(Ordering::SeqCst) {
-                    cancelled = true;
-                    break;
-                }
-                let n = chunk.min(s.spp - done);
-                let push = PathPush { sample_base: s.spp_offset + done, sample_count: n };
-                unsafe {
-                    d.reset_command_buffer(cmd, vk::CommandBufferResetFlags::empty())?;
-                    d.begin_command_buffer(
-                        cmd,
-                        &vk::CommandBufferBeginInfo::default().flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT),
-                    )?;
-                    if let Some(ts) = &self.timestamps {
-                        ts.record_reset(cmd);
-                    }
-                    d.cmd_fill_buffer(cmd, self.stats.raw, 0, vk::WHOLE_SIZE, 0);
-                    // Previous use: the counter clear (transfer write) and the previous dispatch's
-                    // accumulation (shader write). Next use: this dispatch's reads and writes.
-                    let barrier = [vk::MemoryBarrier::default()
-                        .src_access_mask(vk::AccessFlags::TRANSFER_WRITE | vk::AccessFlags::SHADER_WRITE)
-                        .dst_access_mask(vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE)];
-                    d.cmd_pipeline_barrier(
-                        cmd,
-                        vk::PipelineStageFlags::TRANSFER | vk::PipelineStageFlags::COMPUTE_SHADER,
-                        vk::PipelineStageFlags::COMPUTE_SHADER,
-                        vk::DependencyFlags::empty(),
-                        &barrier,
-                        &[],
-                        &[],
-                    );
-                    if let Some(ts) = &self.timestamps {
-                        ts.record(cmd, 0, vk::PipelineStageFlags::TOP_OF_PIPE);
-                    }
-                    self.pipeline.record_dispatch(cmd, bytemuck::bytes_of(&push), groups);
-                    if let Some(ts) = &self.timestamps {
-                        ts.record(cmd, 1, vk::PipelineStageFlags::BOTTOM_OF_PIPE);
-                    }
-                    // Previous use: shader writes of the counters. Next use: host reads after the fence.
-                    let to_host = [vk::MemoryBarrier::default()
-                        .src_access_mask(vk::AccessFlags::SHADER_WRITE)
-                        .dst_access_mask(vk::AccessFlags::HOST_READ)];
-                    d.cmd_pipeline_barrier(
-                        cmd,
-                        vk::PipelineStageFlags::COMPUTE_SHADER,
-                        vk::PipelineStageFlags::HOST,
-                        vk::DependencyFlags::empty(),
-                        &to_host,
-                        &[],
-                        &[],
-                    );
-                    d.end_command_buffer(cmd)?;
-                    let cmds = [cmd];
-                    let submit = [vk::SubmitInfo::default().command_buffers(&cmds)];
-                    let wall = Instant::now();
-                    d.queue_submit(self.ctx.queue, &submit, fence)
-                        .map_err(|e| anyhow!("dispatch submission failed: {e}"))?;
-                    d.wait_for_fences(&[fence], true, u64::MAX)
-                        .map_err(|e| anyhow!("waiting for the dispatch failed (device lost?): {e}"))?;
-                    d.reset_fences(&[fence])?;
-                    let wall = wall.elapsed().as_secs_f64();
-                    let dt = match &self.timestamps {
-                        Some(ts) => {
-                            let t = ts.elapsed_seconds()?;
-                            *gpu_time.as_mut().unwrap() += t;
-                            t
-                        }
-                        None => wall,
-                    };
-                    let raw: &[u32] = bytemuck::cast_slice(&self.stats.mapped().unwrap()[..stat::COUNT * 4]);
-                    counters.camera_rays += raw[stat::CAMERA_RAYS] as u64;
-                    counters.extension_rays += raw[stat::EXTENSION_RAYS] as u64;
-                    counters.shadow_rays += raw[stat::SHADOW_RAYS] as u64;
-                    counters.traversal_capped += raw[stat::TRAVERSAL_CAPPED] as u64;
-                    counters.nonfinite_samples += raw[stat::NONFINITE_SAMPLES] as u64;
-                    done += n;
-                    dispatches += 1;
-                    // Size the next dispatch to the target time (at most doubling, to stay safe).
-                    let per_sample = (dt.max(1e-6)) / n as f64;
-                    let ideal = (s.dispatch_seconds / per_sample).floor().max(1.0);
-                    chunk = (ideal.min(2.0 * n as f64).min(65536.0) as u32).max(1);
-                }
-                on_progress(done);
+        let push = PathPush { sample_base: s.spp_offset + self.samples_done, sample_count: count };
+        unsafe {
+            d.reset_command_buffer(cmd, vk::CommandBufferResetFlags::empty())?;
+            d.begin_command_buffer(
+                cmd,
+                &vk::CommandBufferBeginInfo::default().flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT),
+            )?;
+            if let Some(ts) = &self.timestamps {
+                ts.record_reset(cmd);
             }
-            Ok(())
-        })();
-        unsafe { d.destroy_fence(fence, None) };
-        self.ctx.free_command_buffer(cmd);
-        result?;
+            d.cmd_fill_buffer(cmd, self.stats.raw, 0, vk::WHOLE_SIZE, 0);
+            // Previous use: the counter clear (transfer write) and the previous dispatch's
+            // accumulation (shader write). Next use: this dispatch's reads and writes.
+            let barrier = [vk::MemoryBarrier::default()
+                .src_access_mask(vk::AccessFlags::TRANSFER_WRITE | vk::AccessFlags::SHADER_WRITE)
+                .dst_access_mask(vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE)];
+            d.cmd_pipeline_barrier(
+                cmd,
+                vk::PipelineStageFlags::TRANSFER | vk::PipelineStageFlags::COMPUTE_SHADER,
+                vk::PipelineStageFlags::COMPUTE_SHADER,
+                vk::DependencyFlags::empty(),
+                &barrier,
+                &[],
+                &[],
+            );
+            if let Some(ts) = &self.timestamps {
+                ts.record(cmd, 0, vk::PipelineStageFlags::TOP_OF_PIPE);
+            }
+            self.pipeline.record_dispatch(cmd, bytemuck::bytes_of(&push), groups);
+            if let Some(ts) = &self.timestamps {
+                ts.record(cmd, 1, vk::PipelineStageFlags::BOTTOM_OF_PIPE);
+            }
+            // Previous use: shader writes of the counters. Next use: host reads after the fence.
+            let to_host = [vk::MemoryBarrier::default()
+                .src_access_mask(vk::AccessFlags::SHADER_WRITE)
+                .dst_access_mask(vk::AccessFlags::HOST_READ)];
+            d.cmd_pipeline_barrier(
+                cmd,
+                vk::PipelineStageFlags::COMPUTE_SHADER,
+                vk::PipelineStageFlags::HOST,
+                vk::DependencyFlags::empty(),
+                &to_host,
+                &[],
+                &[],
+            );
+            d.end_command_buffer(cmd)?;
+            let cmds = [cmd];
+            let submit = [vk::SubmitInfo::default().command_buffers(&cmds)];
+            let wall = Instant::now();
+            d.queue_submit(self.ctx.queue, &submit, self.fence)
+                .map_err(|e| anyhow!("dispatch submission failed: {e}"))?;
+            d.wait_for_fences(&[self.fence], true, u64::MAX)
+                .map_err(|e| anyhow!("waiting for the dispatch failed (device lost?): {e}"))?;
+            d.reset_fences(&[self.fence])?;
+            let wall_seconds = wall.elapsed().as_secs_f64();
+            let gpu_seconds = match &self.timestamps {
+                Some(ts) => Some(ts.elapsed_seconds()?),
+                None => None,
+            };
+            let raw: &[u32] = bytemuck::cast_slice(&self.stats.mapped().unwrap()[..stat::COUNT * 4]);
+            let counters = Counters {
+                camera_rays: raw[stat::CAMERA_RAYS] as u64,
+                extension_rays: raw[stat::EXTENSION_RAYS] as u64,
+                shadow_rays: raw[stat::SHADOW_RAYS] as u64,
+                traversal_capped: raw[stat::TRAVERSAL_CAPPED] as u64,
+                nonfinite_samples: raw[stat::NONFINITE_SAMPLES] as u64,
+            };
+            self.samples_done += count;
+            Ok(DispatchTiming { samples_per_pixel: count, gpu_seconds, wall_seconds, counters })
+        }
+    }
 
+    /// Render until `target_spp` samples per pixel are accumulated, in dispatches sized to
+    /// `dispatch_seconds` of device time. `on_progress(samples_done)` runs after each dispatch;
+    /// `cancel` is checked between dispatches. Returns the dispatches run.
+    pub fn render_until(
+        &mut self,
+        target_spp: u32,
+        cancel: &AtomicBool,
+        mut on_progress: impl FnMut(u32),
+    ) -> Result<Vec<DispatchTiming>> {
+        let mut chunk = 1u32;
+        let mut timings = Vec::new();
+        while self.samples_done < target_spp {
+            if cancel.load(Ordering::SeqCst) {
+                break;
+            }
+            let n = chunk.min(target_spp - self.samples_done);
+            let t = self.dispatch(n)?;
+            // Size the next dispatch to the target time (at most doubling, to stay safe).
+            let dt = t.gpu_seconds.unwrap_or(t.wall_seconds).max(1e-6);
+            let ideal = (self.settings.dispatch_seconds * n as f64 / dt).floor().max(1.0);
+            chunk = (ideal.min(2.0 * n as f64).min(65536.0) as u32).max(1);
+            timings.push(t);
+            on_progress(self.samples_done);
+        }
+        Ok(timings)
+    }
+
+    /// The image of the samples accumulated so far (the per-pixel mean).
+    pub fn image(&self) -> Result<Image> {
+        let s = &self.settings;
         let bytes = self.accum.read_back(s.width as u64 * s.height as u64 * 16)?;
         let sums: &[[f32; 4]] = bytemuck::cast_slice(&bytes);
-        let inv = if done > 0 { 1.0 / done as f32 } else { 0.0 };
-        let pixels = sums.iter().map(|p| [p[0] * inv, p[1] * inv, p[2] * inv]).collect();
+        let inv = if self.samples_done > 0 { 1.0 / self.samples_done as f32 } else { 0.0 };
+        Ok(Image {
+            width: s.width,
+            height: s.height,
+            pixels: sums.iter().map(|p| [p[0] * inv, p[1] * inv, p[2] * inv]).collect(),
+            spp: Some(self.samples_done as u64),
+            spp_offset: Some(s.spp_offset as u64),
+            seed: Some(s.seed),
+        })
+    }
+
+    /// The auxiliary layers of the samples so far (None without `aov`).
+    pub fn aov_images(&self, beauty: &Image) -> Result<Option<AovImages>> {
+        let Some(buf) = &self.aov else { return Ok(None) };
+        let s = &self.settings;
+        let bytes = buf.read_back(s.width as u64 * s.height as u64 * 16 * AOV_STRIDE as u64)?;
+        let raw: &[[f32; 4]] = bytemuck::cast_slice(&bytes);
+        Ok(Some(AovImages::from_sums(raw, beauty, self.samples_done)))
+    }
+
+    /// Render `settings.spp` samples progressively and return the images and figures.
+    pub fn render(&mut self, cancel: &AtomicBool, on_progress: impl FnMut(u32)) -> Result<RenderResult> {
+        let t0 = Instant::now();
+        let timings = self.render_until(self.settings.spp, cancel, on_progress)?;
+        let mut counters = Counters::default();
+        let mut gpu_time = self.timestamps.as_ref().map(|_| 0.0);
+        for t in &timings {
+            counters.add(&t.counters);
+            if let (Some(total), Some(g)) = (gpu_time.as_mut(), t.gpu_seconds) {
+                *total += g;
+            }
+        }
+        let image = self.image()?;
+        let aov = self.aov_images(&image)?;
         Ok(RenderResult {
-            image: Image {
-                width: s.width,
-                height: s.height,
-                pixels,
-                spp: Some(done as u64),
-                spp_offset: Some(s.spp_offset as u64),
-                seed: Some(s.seed),
-            },
-            spp_done: done,
-            cancelled,
+            image,
+            aov,
+            spp_done: self.samples_done,
+            cancelled: self.samples_done < self.settings.spp,
             wall_time: t0.elapsed(),
             gpu_time,
-            dispatches,
+            dispatches: timings.len(),
             counters,
             shader_compile_time: self.shader_compile_time,
             shader_from_cache: self.shader_from_cache,
             pipeline_creation_time: self.pipeline.creation_time,
         })
+    }
+}
+
+impl Drop for PathTracer {
+    fn drop(&mut self) {
+        unsafe {
+            let _ = self.ctx.device.device_wait_idle();
+            self.ctx.device.destroy_fence(self.fence, None);
+        }
+        self.ctx.free_command_buffer(self.cmd);
     }
 }
 

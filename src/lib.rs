@@ -4,11 +4,14 @@
 //! [`gpu_scene::GpuScene`] (device buffers, feature set) → [`integrator::PathTracer`] (the megakernel,
 //! specialised per scene) → [`output::Image`] (EXR/PNG).
 
+pub mod bench;
 pub mod bvh;
+pub mod converge;
 pub mod gpu_scene;
 pub mod gpu_types;
 pub mod integrator;
 pub mod lights;
+pub mod metrics;
 pub mod output;
 pub mod scene;
 pub mod shaders;

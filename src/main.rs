@@ -9,8 +9,10 @@ use anyhow::{anyhow, bail, Context as _, Result};
 use clap::{Args, Parser, Subcommand};
 use glam::Vec3;
 
+use ashlight::bench::{self, BenchOptions};
+use ashlight::converge::{self, ConvergeOptions, ExtraPoint, Metric, VARIANTS};
 use ashlight::gpu_scene::GpuScene;
-use ashlight::integrator::{check_limits, PathTracer, RenderSettings};
+use ashlight::integrator::{check_limits, PathTracer, RenderSettings, RussianRoulette};
 use ashlight::output::{merge, Image};
 use ashlight::scene::{self, LoadOptions, Scene};
 use ashlight::shaders::feature_list;
@@ -41,12 +43,102 @@ enum Command {
     },
     /// List the Vulkan devices with their drivers.
     Devices,
+    /// Frame-time benchmark: GPU-timestamped frames, throughput, optional JSON report.
+    Bench(BenchArgs),
+    /// Error against a reference as a function of time, per estimator variant: CSV + chart.
+    Converge(ConvergeArgs),
+}
+
+/// Scene, film and estimator options shared by render, bench and converge.
+#[derive(Args, Clone)]
+struct Common {
+    /// A .gltf or .glb file; omitted: the built-in Cornell box.
+    scene: Option<PathBuf>,
+    /// Random seed (with the pixel, sample index and dimension, it keys every random number).
+    #[arg(long, default_value_t = 0)]
+    seed: u32,
+    /// Maximum path segments including the camera ray: 1 = emitters seen directly, 2 = direct light.
+    #[arg(long = "max-depth", default_value_t = 8)]
+    max_depth: u32,
+    /// Russian roulette from this path vertex on.
+    #[arg(long = "rr-depth", default_value_t = 5)]
+    rr_depth: u32,
+    /// Russian roulette: "throughput" (survive with min(max(beta), 0.95)), "off", or a constant survival
+    /// probability such as "0.5".
+    #[arg(long, default_value = "throughput", value_parser = parse_rr)]
+    rr: RussianRoulette,
+    /// Turn next-event estimation off: emitters are found by BSDF sampling only.
+    #[arg(long = "no-light-sampling")]
+    no_light_sampling: bool,
+    /// Constant environment radiance R,G,B (or one value for grey), linear; default black.
+    #[arg(long, value_parser = parse_rgb)]
+    background: Option<Vec3>,
+    /// Use the N-th perspective camera in depth-first node order.
+    #[arg(long)]
+    camera: Option<usize>,
+    /// Device index or name substring (see `ashlight devices`); default prefers discrete GPUs.
+    #[arg(long)]
+    device: Option<String>,
+    /// Enable the Vulkan validation layer (also ASHLIGHT_VALIDATION=1).
+    #[arg(long)]
+    validation: bool,
+}
+
+#[derive(Args)]
+struct BenchArgs {
+    #[command(flatten)]
+    common: Common,
+    /// Film resolution, WIDTHxHEIGHT.
+    #[arg(long, default_value = "256x256", value_parser = parse_res)]
+    res: (u32, u32),
+    /// Measured frames.
+    #[arg(long, default_value_t = 20)]
+    frames: u32,
+    /// Samples per pixel per frame (one dispatch).
+    #[arg(long = "spp-per-frame", default_value_t = 1)]
+    spp_per_frame: u32,
+    /// Warm-up frames, run first and excluded.
+    #[arg(long, default_value_t = 3)]
+    warmup: u32,
+    /// Also write the report as JSON (schema in the README).
+    #[arg(long)]
+    json: Option<PathBuf>,
+}
+
+#[derive(Args)]
+struct ConvergeArgs {
+    #[command(flatten)]
+    common: Common,
+    /// The reference EXR; its resolution is the render's.
+    #[arg(long = "ref")]
+    reference: PathBuf,
+    /// Variants to compare (comma-separated), or "all"; see --list-variants.
+    #[arg(long, default_value = "default,rr-off,rr-const-0.5,rr-start-1,max-depth-3,bsdf-only")]
+    variants: String,
+    /// Print the known variants and exit.
+    #[arg(long = "list-variants")]
+    list_variants: bool,
+    /// Largest spp of the doubling series 1, 2, 4, ...
+    #[arg(long = "max-spp", default_value_t = 256)]
+    max_spp: u32,
+    /// Instead of --max-spp: double each variant's spp until its time passes this many seconds.
+    #[arg(long = "time-budget")]
+    time_budget: Option<f64>,
+    /// Error on the chart's y axis: relmse or rmse (RMSE of both images clamped to [0,1]).
+    #[arg(long, default_value = "relmse")]
+    metric: String,
+    /// An extra point "LABEL,TIME_S,ERROR" for the chart (repeatable), e.g. another renderer's figures.
+    #[arg(long = "point")]
+    points: Vec<ExtraPoint>,
+    /// Output folder for converge.csv, converge.png, converge.svg.
+    #[arg(short, long, default_value = "out/converge")]
+    out: PathBuf,
 }
 
 #[derive(Args)]
 struct RenderArgs {
-    /// A .gltf or .glb file; omitted: the built-in Cornell box.
-    scene: Option<PathBuf>,
+    #[command(flatten)]
+    common: Common,
     /// Film resolution, WIDTHxHEIGHT.
     #[arg(long, default_value = "256x256", value_parser = parse_res)]
     res: (u32, u32),
@@ -56,36 +148,19 @@ struct RenderArgs {
     /// First sample index: renders samples K..K+spp, so shards of one render can be merged.
     #[arg(long = "spp-offset", default_value_t = 0)]
     spp_offset: u32,
-    /// Random seed (with the pixel, sample index and dimension, it keys every random number).
-    #[arg(long, default_value_t = 0)]
-    seed: u32,
-    /// Maximum path segments including the camera ray: 1 = emitters seen directly, 2 = direct light.
-    #[arg(long = "max-depth", default_value_t = 8)]
-    max_depth: u32,
-    /// Russian roulette from this path vertex on (survival min(max(throughput), 0.95)).
-    #[arg(long = "rr-depth", default_value_t = 5)]
-    rr_depth: u32,
-    /// Constant environment radiance R,G,B (or one value for grey), linear; default black.
-    #[arg(long, value_parser = parse_rgb)]
-    background: Option<Vec3>,
-    /// Use the N-th perspective camera in depth-first node order.
-    #[arg(long)]
-    camera: Option<usize>,
     /// Output EXR path (linear float32 RGB); the PNG preview gets the same name with .png.
     #[arg(short, long, default_value = "out/render.exr")]
     out: PathBuf,
     /// PNG preview exposure in stops (the EXR is never scaled).
     #[arg(long, default_value_t = 0.0)]
     exposure: f32,
-    /// Device index or name substring (see `ashlight devices`); default prefers discrete GPUs.
-    #[arg(long)]
-    device: Option<String>,
     /// Print the feature set, timings and counters.
     #[arg(short, long)]
     verbose: bool,
-    /// Enable the Vulkan validation layer (also ASHLIGHT_VALIDATION=1).
+    /// Also write auxiliary layers into the EXR: per-bounce radiance (bounce0..bounce3, bounce4+),
+    /// albedo, normal, depth, and the variance of the pixel mean.
     #[arg(long)]
-    validation: bool,
+    aov: bool,
     /// Target device time per dispatch in seconds (keeps each dispatch under GPU watchdogs).
     #[arg(long = "dispatch-seconds", default_value_t = 0.25)]
     dispatch_seconds: f64,
@@ -99,6 +174,17 @@ fn parse_res(s: &str) -> Result<(u32, u32), String> {
         return Err("width and height must be positive".into());
     }
     Ok((w, h))
+}
+
+fn parse_rr(s: &str) -> Result<RussianRoulette, String> {
+    match s {
+        "throughput" => Ok(RussianRoulette::Throughput),
+        "off" => Ok(RussianRoulette::Off),
+        q => match q.parse::<f32>() {
+            Ok(q) if q > 0.0 && q <= 1.0 => Ok(RussianRoulette::Constant(q)),
+            _ => Err(format!("'{s}': expected throughput, off, or a survival probability in (0, 1]")),
+        },
+    }
 }
 
 fn parse_rgb(s: &str) -> Result<Vec3, String> {
@@ -123,6 +209,8 @@ fn main() -> ExitCode {
         Command::Render(a) => render(a),
         Command::Merge { inputs, out, exposure } => merge_cmd(&inputs, &out, exposure),
         Command::Devices => devices(),
+        Command::Bench(a) => bench_cmd(a),
+        Command::Converge(a) => converge_cmd(a),
     };
     match r {
         Ok(()) => ExitCode::SUCCESS,
@@ -165,39 +253,144 @@ fn load_scene(path: Option<&Path>, opts: &LoadOptions) -> Result<Scene> {
     }
 }
 
-fn render(a: RenderArgs) -> Result<()> {
-    let ext = a.out.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
-    if ext != "exr" {
-        bail!("--out {}: the output must be an .exr path (the PNG preview is written beside it)", a.out.display());
-    }
-    let opts = LoadOptions { camera: a.camera };
-    let scene = load_scene(a.scene.as_deref(), &opts)?;
+/// Load the scene, open the device, and build the render settings from the shared options
+/// (`customise` fills in the command's own); prints the scene's warnings and the camera.
+fn prepare(
+    c: &Common,
+    res: (u32, u32),
+    customise: impl FnOnce(&mut RenderSettings),
+) -> Result<(Scene, std::sync::Arc<Context>, RenderSettings)> {
+    let scene = load_scene(c.scene.as_deref(), &LoadOptions { camera: c.camera })?;
     for w in &scene.warnings {
         eprintln!("warning: {w}");
     }
-    let background = a.background.unwrap_or(Vec3::ZERO);
-    let settings = RenderSettings {
-        width: a.res.0,
-        height: a.res.1,
-        spp: a.spp,
-        spp_offset: a.spp_offset,
-        seed: a.seed,
-        max_depth: a.max_depth,
-        rr_depth: a.rr_depth,
-        background,
-        dispatch_seconds: a.dispatch_seconds,
+    let mut settings = RenderSettings {
+        width: res.0,
+        height: res.1,
+        seed: c.seed,
+        max_depth: c.max_depth,
+        rr_depth: c.rr_depth,
+        rr: c.rr,
+        light_sampling: !c.no_light_sampling,
+        background: c.background.unwrap_or(Vec3::ZERO),
+        ..RenderSettings::default()
     };
-    if scene.emissive_triangle_count() == 0 && background.max_element() <= 0.0 {
+    customise(&mut settings);
+    if scene.emissive_triangle_count() == 0 && settings.background.max_element() <= 0.0 {
         eprintln!(
             "warning: {}: the scene has no emitters and the background is black, so the image is black (light it with --background R,G,B)",
             scene.name
         );
     }
-
-    let ctx = Context::new(&ContextDesc { validation: a.validation, device: a.device.clone() })?;
+    let ctx = Context::new(&ContextDesc { validation: c.validation, device: c.device.clone() })?;
     check_limits(&ctx, &settings)?;
     let (_, camera_source) = scene.camera_frame(settings.width, settings.height);
     eprintln!("camera: {camera_source}");
+    Ok((scene, ctx, settings))
+}
+
+fn fail_on_validation(ctx: &Context) -> Result<()> {
+    let messages = ctx.validation_messages();
+    if !messages.is_empty() {
+        bail!("{} Vulkan validation messages (see above)", messages.len());
+    }
+    Ok(())
+}
+
+fn bench_cmd(a: BenchArgs) -> Result<()> {
+    if a.frames == 0 || a.spp_per_frame == 0 {
+        bail!("--frames and --spp-per-frame must be at least 1");
+    }
+    let (scene, ctx, settings) = prepare(&a.common, a.res, |_| {})?;
+    let opts = BenchOptions { frames: a.frames, warmup: a.warmup, spp_per_frame: a.spp_per_frame };
+    let report = bench::run(&ctx, &scene, &settings, &opts)?;
+    print!("{}", report.table());
+    if let Some(path) = &a.json {
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        }
+        let json = serde_json::to_string_pretty(&report)?;
+        std::fs::write(path, json + "\n").with_context(|| format!("cannot write {}", path.display()))?;
+        eprintln!("wrote {}", path.display());
+    }
+    fail_on_validation(&ctx)
+}
+
+fn converge_cmd(a: ConvergeArgs) -> Result<()> {
+    if a.list_variants {
+        for v in VARIANTS {
+            println!("{:<14} {}", v.name, v.description);
+        }
+        return Ok(());
+    }
+    let metric = match a.metric.as_str() {
+        "relmse" => Metric::RelMse,
+        "rmse" => Metric::RmseClamped,
+        m => bail!("--metric {m}: expected relmse or rmse"),
+    };
+    let variants: Vec<_> = if a.variants == "all" {
+        VARIANTS.iter().collect()
+    } else {
+        a.variants.split(',').map(|n| converge::find_variant(n.trim())).collect::<Result<_>>()?
+    };
+    if a.max_spp == 0 {
+        bail!("--max-spp must be at least 1");
+    }
+    let reference = Image::read_exr(&a.reference)?;
+    let (scene, ctx, settings) = prepare(&a.common, (reference.width, reference.height), |_| {})?;
+    let opts = ConvergeOptions { max_spp: a.max_spp, time_budget: a.time_budget };
+    let points = converge::run(&ctx, &scene, &reference, &settings, &variants, &opts, |p| {
+        eprintln!(
+            "{:<14} {:>7} spp  {:>9.3} s (GPU {})  relMSE {:.5}  RMSE-clamped {:.5}",
+            p.variant,
+            p.spp,
+            p.wall_s,
+            p.gpu_s.map(|g| format!("{g:.3} s")).unwrap_or("n/a".into()),
+            p.relmse,
+            p.rmse_clamped
+        )
+    })?;
+    std::fs::create_dir_all(&a.out).with_context(|| format!("cannot create {}", a.out.display()))?;
+    let (csv, png, svg) = (a.out.join("converge.csv"), a.out.join("converge.png"), a.out.join("converge.svg"));
+    converge::write_csv(&points, &csv)?;
+    let title = format!(
+        "{} {}x{}: {} vs time",
+        scene.name.rsplit('/').next().unwrap_or(""),
+        settings.width,
+        settings.height,
+        metric.name()
+    );
+    converge::chart(&points, &a.points, metric, &title, &png, &svg)?;
+
+    let (t, rows) = converge::equal_time_table(&points, metric);
+    println!("equal time ({t:.3} s): {}", metric.name());
+    for (name, e) in rows {
+        println!("  {name:<14} {}", e.map(|e| format!("{e:.5}")).unwrap_or("-".into()));
+    }
+    let (e, rows) = converge::equal_error_table(&points, metric);
+    println!("equal error ({} = {e:.5}): time", metric.name());
+    for (name, t) in rows {
+        println!("  {name:<14} {}", t.map(|t| format!("{t:.3} s")).unwrap_or("not reached".into()));
+    }
+    for p in &a.points {
+        println!("  point {:<22} {:.3} s, {} {:.5}", p.label, p.time, metric.name(), p.error);
+    }
+    eprintln!("wrote {}, {}, {}", csv.display(), png.display(), svg.display());
+    fail_on_validation(&ctx)
+}
+
+fn render(a: RenderArgs) -> Result<()> {
+    let ext = a.out.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    if ext != "exr" {
+        bail!("--out {}: the output must be an .exr path (the PNG preview is written beside it)", a.out.display());
+    }
+    let (scene, ctx, settings) = prepare(&a.common, a.res, |s| {
+        s.spp = a.spp;
+        s.spp_offset = a.spp_offset;
+        s.aov = a.aov;
+        s.dispatch_seconds = a.dispatch_seconds;
+    })?;
+    let background = settings.background;
 
     let gpu = GpuScene::upload(&ctx, &scene, background)?;
     if a.verbose {
@@ -243,7 +436,10 @@ fn render(a: RenderArgs) -> Result<()> {
     bar.finish_and_clear();
     let result = result?;
 
-    result.image.write_exr(&a.out)?;
+    match &result.aov {
+        Some(aov) => result.image.write_exr_with_layers(&a.out, &aov.channels())?,
+        None => result.image.write_exr(&a.out)?,
+    }
     let png = png_path(&a.out);
     result.image.write_png(&png, a.exposure)?;
     if result.cancelled {
@@ -282,9 +478,5 @@ fn render(a: RenderArgs) -> Result<()> {
     if c.traversal_capped > 0 {
         eprintln!("warning: {} rays hit the BVH traversal cap and were cut short", c.traversal_capped);
     }
-    let messages = ctx.validation_messages();
-    if !messages.is_empty() {
-        bail!("{} Vulkan validation messages (see above)", messages.len());
-    }
-    Ok(())
+    fail_on_validation(&ctx)
 }

@@ -1,6 +1,7 @@
 //! Output: linear float32 RGB EXR (with spp, sample offset and seed as header attributes), an sRGB
 //! PNG preview, and merging of sample-range shards weighted by their spp.
 
+use std::collections::BTreeMap;
 use std::path::Path;
 
 use anyhow::{anyhow, bail, Context as _, Result};
@@ -35,15 +36,29 @@ impl Image {
     }
 
     pub fn write_exr(&self, path: &Path) -> Result<()> {
+        self.write_exr_with_layers(path, &[])
+    }
+
+    /// Write the image as R, G, B plus extra channels (full EXR channel names such as "bounce1.R"),
+    /// each a plane of width * height samples, all in one part.
+    pub fn write_exr_with_layers(&self, path: &Path, extra: &[(String, Vec<f32>)]) -> Result<()> {
         use exr::prelude::{
-            AttributeValue, Encoding, Layer, LayerAttributes, LineOrder, SpecificChannels, Text, Vec2, WritableImage,
+            AnyChannel, AnyChannels, AttributeValue, Encoding, FlatSamples, Layer, LayerAttributes, LineOrder, Text,
+            WritableImage,
         };
-        let w = self.width as usize;
-        let pixels = &self.pixels;
-        let channels = SpecificChannels::rgb(|pos: Vec2<usize>| {
-            let p = pixels[pos.y() * w + pos.x()];
-            (p[0], p[1], p[2])
-        });
+        let n = self.pixels.len();
+        let mut channels: Vec<AnyChannel<FlatSamples>> = (0..3)
+            .map(|c| {
+                let name = ["R", "G", "B"][c];
+                AnyChannel::new(name, FlatSamples::F32(self.pixels.iter().map(|p| p[c]).collect()))
+            })
+            .collect();
+        for (name, plane) in extra {
+            if plane.len() != n {
+                bail!("layer {name} has {} samples for {n} pixels", plane.len());
+            }
+            channels.push(AnyChannel::new(name.as_str(), FlatSamples::F32(plane.clone())));
+        }
         // Increasing line order: blocks are written in a fixed order, so equal pixels give equal files
         // (the default, unspecified order lets parallel compression write blocks as they finish).
         let encoding = Encoding { line_order: LineOrder::Increasing, ..Encoding::SMALL_LOSSLESS };
@@ -51,7 +66,12 @@ impl Image {
             software_name: Some(Text::from(concat!("ashlight ", env!("CARGO_PKG_VERSION")))),
             ..LayerAttributes::default()
         };
-        let layer = Layer::new((self.width as usize, self.height as usize), attributes, encoding, channels);
+        let layer = Layer::new(
+            (self.width as usize, self.height as usize),
+            attributes,
+            encoding,
+            AnyChannels::sort(channels.into()),
+        );
         let mut image = exr::prelude::Image::from_layer(layer);
         let mut record = Vec::new();
         if let Some(spp) = self.spp {
@@ -75,6 +95,26 @@ impl Image {
             }
         }
         image.write().to_file(path).map_err(|e| anyhow!("cannot write {}: {e}", path.display()))
+    }
+
+    /// Every channel of the first part of an EXR, by name, as f32 planes (for tests and tools).
+    pub fn read_exr_channels(path: &Path) -> Result<BTreeMap<String, Vec<f32>>> {
+        use exr::prelude::{read, ReadChannels, ReadLayers};
+        let image = read()
+            .no_deep_data()
+            .largest_resolution_level()
+            .all_channels()
+            .first_valid_layer()
+            .all_attributes()
+            .from_file(path)
+            .map_err(|e| anyhow!("{}: cannot read as an EXR image: {e}", path.display()))?;
+        Ok(image
+            .layer_data
+            .channel_data
+            .list
+            .iter()
+            .map(|c| (c.name.to_string(), c.sample_data.values_as_f32().collect()))
+            .collect())
     }
 
     /// Read the R, G, B channels of the first layer, and ashlight's render record when present.
@@ -147,6 +187,81 @@ impl Image {
         let mut writer = enc.write_header().with_context(|| format!("cannot write {}", path.display()))?;
         writer.write_image_data(&bytes).with_context(|| format!("cannot write {}", path.display()))?;
         Ok(())
+    }
+}
+
+/// Auxiliary layers of a render (`--aov`), each per pixel, row 0 at the top.
+#[derive(Clone, Debug)]
+pub struct AovImages {
+    /// Radiance by number of bounces: 0 (emitters seen directly), 1 (direct light), 2, 3, 4 or more.
+    /// Their sum is the beauty image (the same samples, summed in a different order).
+    pub bounce: Vec<Vec<[f32; 3]>>,
+    /// First-hit albedo, averaged over the samples whose camera ray hit (0 where none did).
+    pub albedo: Vec<[f32; 3]>,
+    /// First-hit shading normal (world space), averaged and renormalised.
+    pub normal: Vec<[f32; 3]>,
+    /// First-hit distance along the camera ray, averaged over hits (0 where no sample hit).
+    pub depth: Vec<f32>,
+    /// Variance of the per-pixel mean, from the per-sample second moments: s^2 / n with
+    /// s^2 = (sum x^2 - n mean^2) / (n - 1); 0 with fewer than 2 samples.
+    pub variance: Vec<[f32; 3]>,
+}
+
+impl AovImages {
+    pub const BOUNCE_LAYERS: [&'static str; 5] = ["bounce0", "bounce1", "bounce2", "bounce3", "bounce4+"];
+
+    /// From the device's running sums (crate::gpu_types::AOV_* layout) over `n` samples per pixel.
+    pub fn from_sums(raw: &[[f32; 4]], beauty: &Image, n: u32) -> AovImages {
+        use crate::gpu_types::{AOV_ALBEDO, AOV_BOUNCE_BINS, AOV_NORMAL, AOV_SECOND_MOMENT, AOV_STRIDE};
+        let pixels = beauty.pixels.len();
+        let nf = n.max(1) as f64;
+        let mut out = AovImages {
+            bounce: vec![Vec::with_capacity(pixels); AOV_BOUNCE_BINS],
+            albedo: Vec::with_capacity(pixels),
+            normal: Vec::with_capacity(pixels),
+            depth: Vec::with_capacity(pixels),
+            variance: Vec::with_capacity(pixels),
+        };
+        for p in 0..pixels {
+            let v = &raw[p * AOV_STRIDE..(p + 1) * AOV_STRIDE];
+            for (k, layer) in out.bounce.iter_mut().enumerate() {
+                layer.push([0, 1, 2].map(|c| (v[k][c] as f64 / nf) as f32));
+            }
+            let hits = v[AOV_NORMAL][3] as f64;
+            let inv_hits = if hits > 0.0 { 1.0 / hits } else { 0.0 };
+            out.albedo.push([0, 1, 2].map(|c| (v[AOV_ALBEDO][c] as f64 * inv_hits) as f32));
+            out.depth.push((v[AOV_ALBEDO][3] as f64 * inv_hits) as f32);
+            let nrm = glam::Vec3::new(v[AOV_NORMAL][0], v[AOV_NORMAL][1], v[AOV_NORMAL][2]).normalize_or_zero();
+            out.normal.push(nrm.to_array());
+            out.variance.push([0, 1, 2].map(|c| {
+                if n < 2 {
+                    return 0.0;
+                }
+                let mean = beauty.pixels[p][c] as f64;
+                let s2 = ((v[AOV_SECOND_MOMENT][c] as f64 - nf * mean * mean) / (nf - 1.0)).max(0.0);
+                (s2 / nf) as f32
+            }));
+        }
+        out
+    }
+
+    /// The layers as EXR channels: bounceK.{R,G,B}, albedo.{R,G,B}, normal.{X,Y,Z}, depth.Z,
+    /// variance.{R,G,B}.
+    pub fn channels(&self) -> Vec<(String, Vec<f32>)> {
+        let mut out = Vec::new();
+        let mut rgb = |name: &str, names: [&str; 3], v: &[[f32; 3]]| {
+            for (c, suffix) in names.iter().enumerate() {
+                out.push((format!("{name}.{suffix}"), v.iter().map(|p| p[c]).collect()));
+            }
+        };
+        for (name, layer) in Self::BOUNCE_LAYERS.iter().zip(&self.bounce) {
+            rgb(name, ["R", "G", "B"], layer);
+        }
+        rgb("albedo", ["R", "G", "B"], &self.albedo);
+        rgb("normal", ["X", "Y", "Z"], &self.normal);
+        rgb("variance", ["R", "G", "B"], &self.variance);
+        out.push(("depth.Z".to_string(), self.depth.clone()));
+        out
     }
 }
 

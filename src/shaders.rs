@@ -20,16 +20,20 @@ pub enum Feature {
     Background,
     /// Interpolated vertex normals (some primitive has NORMAL).
     VertexNormals,
+    /// Auxiliary output layers (`--aov`): per-bounce radiance, albedo, normal, depth, second moments.
+    Aov,
 }
 
 impl Feature {
-    pub const ALL: [Feature; 3] = [Feature::EmissiveTriangles, Feature::Background, Feature::VertexNormals];
+    pub const ALL: [Feature; 4] =
+        [Feature::EmissiveTriangles, Feature::Background, Feature::VertexNormals, Feature::Aov];
 
     pub fn define(self) -> &'static str {
         match self {
             Feature::EmissiveTriangles => "FEATURE_EMISSIVE_TRIANGLES",
             Feature::Background => "FEATURE_BACKGROUND",
             Feature::VertexNormals => "FEATURE_VERTEX_NORMALS",
+            Feature::Aov => "FEATURE_AOV",
         }
     }
 
@@ -38,6 +42,7 @@ impl Feature {
             Feature::EmissiveTriangles => "emissive-triangles",
             Feature::Background => "background",
             Feature::VertexNormals => "vertex-normals",
+            Feature::Aov => "aov",
         }
     }
 }
@@ -90,6 +95,11 @@ pub struct CompiledShader {
 /// Compile `entry` (a path under shaders/) with `defines` (NAME, value) to SPIR-V, using the disk
 /// cache when the same sources and defines were compiled before.
 pub fn compile(entry: &str, defines: &[(String, String)]) -> Result<CompiledShader> {
+    compile_with_cache(entry, defines, true)
+}
+
+/// [`compile`], optionally ignoring the cache on read (benchmarks time the real compile).
+pub fn compile_with_cache(entry: &str, defines: &[(String, String)], read_cache: bool) -> Result<CompiledShader> {
     let t0 = std::time::Instant::now();
     let main_src = source(entry).ok_or_else(|| anyhow!("no shader entry point '{entry}' in the embedded tree"))?;
 
@@ -108,7 +118,7 @@ pub fn compile(entry: &str, defines: &[(String, String)]) -> Result<CompiledShad
     }
     let key = hasher.finalize().to_hex();
     let cache_path = cache_dir().map(|d| d.join("spirv").join(format!("{}.spv", &key[..32])));
-    if let Some(path) = &cache_path {
+    if let Some(path) = cache_path.as_ref().filter(|_| read_cache) {
         if let Ok(bytes) = std::fs::read(path) {
             if bytes.len() % 4 == 0 && bytes.len() >= 20 && bytes[..4] == 0x0723_0203u32.to_le_bytes() {
                 let spirv = bytemuck::pod_collect_to_vec::<u8, u32>(&bytes);
@@ -147,7 +157,7 @@ pub fn compile(entry: &str, defines: &[(String, String)]) -> Result<CompiledShad
     Ok(CompiledShader { spirv, from_cache: false, compile_time: t0.elapsed() })
 }
 
-/// Defines for the megakernel with the given features.
+/// Defines for the megakernel with the given features (the integrator adds its own switches).
 pub fn megakernel_defines(features: &FeatureSet) -> Vec<(String, String)> {
     let mut d = vec![
         ("WORKGROUP_SIZE_X".to_string(), WORKGROUP_SIZE[0].to_string()),

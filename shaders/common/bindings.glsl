@@ -16,6 +16,9 @@ layout(std430, set = 0, binding = BINDING_EMITTERS) readonly buffer Emitters { E
 #endif
 layout(std430, set = 0, binding = BINDING_ACCUM) buffer Accum { vec4 accum[]; };
 layout(std430, set = 0, binding = BINDING_STATS) buffer Stats { uint stats[]; };
+#ifdef FEATURE_AOV
+layout(std430, set = 0, binding = BINDING_AOV) buffer Aov { vec4 aov[]; };
+#endif
 
 layout(push_constant) uniform Push {
     uint sample_base;   // first sample index of this dispatch

@@ -21,6 +21,7 @@
 #define BINDING_EMITTERS 5
 #define BINDING_ACCUM 6
 #define BINDING_STATS 7
+#define BINDING_AOV 10
 // Test entry points only.
 #define BINDING_TEST_IN 8
 #define BINDING_TEST_OUT 9
@@ -32,6 +33,18 @@
 #define STAT_TRAVERSAL_CAPPED 3
 #define STAT_NONFINITE_SAMPLES 4
 #define STAT_COUNT 8
+
+// Auxiliary layers (FEATURE_AOV): AOV_STRIDE vec4 per pixel, running sums over samples:
+//   [0, AOV_BOUNCE_BINS)  radiance by number of bounces: 0 (emitters seen directly), 1 (direct light),
+//                         2, 3, and 4 or more; their sum is the beauty image
+//   AOV_ALBEDO            rgb: first-hit albedo, w: first-hit distance along the camera ray
+//   AOV_NORMAL            xyz: first-hit shading normal (world), w: number of samples whose camera ray hit
+//   AOV_SECOND_MOMENT     rgb: sum of the squared sample radiance (for the variance of the mean)
+#define AOV_BOUNCE_BINS 5
+#define AOV_ALBEDO 5
+#define AOV_NORMAL 6
+#define AOV_SECOND_MOMENT 7
+#define AOV_STRIDE 8
 
 // Hard cap on BVH traversal iterations per ray: lavapipe has no watchdog, so an unbounded loop would
 // hang the process. A ray that hits the cap is counted in STAT_TRAVERSAL_CAPPED and treated as a miss.

@@ -5,7 +5,9 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use ashlight::output::Image;
+use ashlight::scene::{Material, PerspectiveCamera, Scene, Triangle};
 use ashlight::vk::{Context, ContextDesc};
+use glam::Vec3;
 
 /// A context on the default device (lavapipe here) with the validation layer on.
 pub fn validated_context() -> Arc<Context> {
@@ -27,18 +29,28 @@ pub fn shared() -> PathBuf {
     repo_root().join("..").join("shared")
 }
 
-/// relMSE as the reference's README defines it: mean over pixels and channels of
-/// (x - ref)^2 / (ref^2 + 0.01).
+/// relMSE as the reference's README defines it (the library's metric).
 pub fn rel_mse(test: &Image, reference: &Image) -> f64 {
-    assert_eq!((test.width, test.height), (reference.width, reference.height));
-    let mut sum = 0.0;
-    for (a, b) in test.pixels.iter().zip(&reference.pixels) {
-        for c in 0..3 {
-            let (x, r) = (a[c] as f64, b[c] as f64);
-            sum += (x - r).powi(2) / (r * r + 0.01);
+    ashlight::metrics::rel_mse(test, reference).unwrap()
+}
+
+/// Box-downsample by an integer factor: with a box pixel filter, the mean of a k x k block of pixel
+/// means is exactly the coarser pixel's box-filtered value, so a reference can be compared at a lower
+/// resolution without bias.
+pub fn downsample(img: &Image, k: u32) -> Image {
+    assert!(img.width % k == 0 && img.height % k == 0);
+    let (w, h) = (img.width / k, img.height / k);
+    let mut pixels = vec![[0f32; 3]; (w * h) as usize];
+    for y in 0..img.height {
+        for x in 0..img.width {
+            let p = img.pixels[(y * img.width + x) as usize];
+            let q = &mut pixels[((y / k) * w + x / k) as usize];
+            for c in 0..3 {
+                q[c] += p[c] / (k * k) as f32;
+            }
         }
     }
-    sum / (3.0 * test.pixels.len() as f64)
+    Image { width: w, height: h, pixels, spp: img.spp, spp_offset: img.spp_offset, seed: img.seed }
 }
 
 /// Per-channel mean and its standard error from the spread of pixel values (pixels are independent
@@ -60,4 +72,85 @@ pub fn temp_dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("ashlight-test-{name}-{}", std::process::id()));
     std::fs::create_dir_all(&d).unwrap();
     d
+}
+
+/// Icosphere of unit radius, `levels` subdivisions, winding facing INWARD (front faces seen from inside).
+pub fn inward_icosphere(levels: u32) -> Vec<[Vec3; 3]> {
+    let t = (1.0 + 5f32.sqrt()) / 2.0;
+    let v: Vec<Vec3> = [
+        (-1.0, t, 0.0),
+        (1.0, t, 0.0),
+        (-1.0, -t, 0.0),
+        (1.0, -t, 0.0),
+        (0.0, -1.0, t),
+        (0.0, 1.0, t),
+        (0.0, -1.0, -t),
+        (0.0, 1.0, -t),
+        (t, 0.0, -1.0),
+        (t, 0.0, 1.0),
+        (-t, 0.0, -1.0),
+        (-t, 0.0, 1.0),
+    ]
+    .iter()
+    .map(|&(x, y, z)| Vec3::new(x, y, z).normalize())
+    .collect();
+    let idx = [
+        [0, 11, 5],
+        [0, 5, 1],
+        [0, 1, 7],
+        [0, 7, 10],
+        [0, 10, 11],
+        [1, 5, 9],
+        [5, 11, 4],
+        [11, 10, 2],
+        [10, 7, 6],
+        [7, 1, 8],
+        [3, 9, 4],
+        [3, 4, 2],
+        [3, 2, 6],
+        [3, 6, 8],
+        [3, 8, 9],
+        [4, 9, 5],
+        [2, 4, 11],
+        [6, 2, 10],
+        [8, 6, 7],
+        [9, 8, 1],
+    ];
+    let mut tris: Vec<[Vec3; 3]> = idx.iter().map(|f| [v[f[0]], v[f[1]], v[f[2]]]).collect();
+    for _ in 0..levels {
+        let mut next = Vec::new();
+        for [a, b, c] in tris {
+            let (ab, bc, ca) = ((a + b).normalize(), (b + c).normalize(), (c + a).normalize());
+            next.extend([[a, ab, ca], [b, bc, ab], [c, ca, bc], [ab, bc, ca]]);
+        }
+        tris = next;
+    }
+    // The icosahedron above winds counter-clockwise seen from outside; reverse it to face inward.
+    tris.into_iter().map(|[a, b, c]| [a, c, b]).collect()
+}
+
+/// A closed unit sphere seen from its centre, faces inward, albedo 0.5, emission 1 (tests/furnace.rs).
+pub fn furnace_scene() -> Scene {
+    let triangles: Vec<Triangle> =
+        inward_icosphere(2).into_iter().map(|p| Triangle { p, n: None, material: 0 }).collect();
+    for t in &triangles {
+        let centroid = (t.p[0] + t.p[1] + t.p[2]) / 3.0;
+        assert!(t.normal_scaled().dot(centroid) < 0.0, "faces must point inward");
+    }
+    Scene {
+        name: "furnace sphere".into(),
+        triangles,
+        materials: vec![Material {
+            name: "furnace".into(),
+            base_color: Vec3::splat(0.5),
+            metallic: 0.0,
+            roughness: 1.0,
+            emission: Vec3::ONE,
+            double_sided: false,
+        }],
+        camera: Some(PerspectiveCamera::look_at(Vec3::ZERO, Vec3::NEG_Z, Vec3::Y, 1.2, "test".into())),
+        warnings: vec![],
+        bounds_min: Vec3::splat(-1.0),
+        bounds_max: Vec3::splat(1.0),
+    }
 }

@@ -1,0 +1,694 @@
+#!/usr/bin/env python3
+"""Generate assets/stability/*.gltf: small scenes built where sampling methods fail.
+
+Each scene is a glTF 2.0 file with one embedded base64 buffer, one mesh per shape (one indexed
+TRIANGLES primitive with POSITION + NORMAL), one node per shape (world-space vertices, no
+transform) and one perspective camera node. Materials are Lambertian by the project's convention:
+pbrMetallicRoughness with metallicFactor 0, roughnessFactor 1, baseColorFactor = albedo,
+doubleSided false; emission is emissiveFactor (max component 1) x KHR_materials_emissive_strength.
+
+The Cornell-box scenes reuse the numbers of assets/cornell/make_cornell.py (imported, so there is
+one copy of them), and cornell_unit.gltf is checked to hold exactly the geometry of
+assets/cornell/cornell.gltf.
+
+Every triangle is checked, on the data read back from the written file:
+  * non-degenerate triangles: the CCW face normal (v1-v0)x(v2-v0) agrees with all three vertex
+    normals (dot > 0.9999) and faces where the shape must face (into the room, out of a box, down
+    for a ceiling light, ...);
+  * the triangles that are meant to be degenerate (cornell_slivers) have exactly zero area in the
+    float32 positions, and no other triangle has.
+
+Scenes (see README.md and manifest.json for what each stresses and what it must equal):
+  cornell_unit, tiny_light, huge_dim_light, occluded_light, grazing_plane, cornell_scale_1e-3,
+  cornell_scale_1e4, cornell_slivers, cornell_coincident, small_opening
+
+Usage (from the repository root):
+    python3 assets/stability/make_scenes.py [OUTPUT_DIR]     (default: this script's folder)
+
+Standard library only.
+"""
+
+import base64
+import importlib.util
+import json
+import math
+import os
+import struct
+import sys
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+CORNELL_DIR = os.path.join(HERE, "..", "cornell")
+
+
+def _load_make_cornell():
+    spec = importlib.util.spec_from_file_location("make_cornell", os.path.join(CORNELL_DIR, "make_cornell.py"))
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+MC = _load_make_cornell()
+
+# ---------------------------------------------------------------------------
+# Vector helpers
+# ---------------------------------------------------------------------------
+
+
+def sub(a, b):
+    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+
+
+def add(a, b):
+    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
+
+
+def mul(a, s):
+    return (a[0] * s, a[1] * s, a[2] * s)
+
+
+def dot(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def cross(a, b):
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def length(a):
+    return math.sqrt(dot(a, a))
+
+
+def normalize(a):
+    n = length(a)
+    return (a[0] / n, a[1] / n, a[2] / n)
+
+
+def f32(x):
+    return struct.unpack("<f", struct.pack("<f", x))[0]
+
+
+def f32v(v):
+    return tuple(f32(c) for c in v)
+
+
+def centroid(pts):
+    n = float(len(pts))
+    return (sum(p[0] for p in pts) / n, sum(p[1] for p in pts) / n, sum(p[2] for p in pts) / n)
+
+
+# ---------------------------------------------------------------------------
+# Shapes
+#
+# A shape is a dict: name, material, vertices, normals, triangles, facing, degenerate.
+#   facing: ("dir", n)     every face normal equals the unit vector n (dot > 0.9999)
+#           ("toward", p)  every face normal points towards the point p (rooms)
+#           ("away", p)    every face normal points away from p (closed boxes)
+#   degenerate: indices of the triangles that are meant to have zero area
+# ---------------------------------------------------------------------------
+
+
+def quad(name, material, corners, normal):
+    """A planar quad from 4 corners in CCW order seen from the front (the side `normal` points
+    to): triangles (0,1,2), (0,2,3)."""
+    n = normalize(normal)
+    return {
+        "name": name, "material": material, "vertices": [tuple(c) for c in corners],
+        "normals": [n] * 4, "triangles": [(0, 1, 2), (0, 2, 3)],
+        "facing": ("dir", n), "degenerate": set(),
+    }
+
+
+def cornell_shapes():
+    """The Cornell box of make_cornell.py as shapes with a facing rule each."""
+    out = []
+    for s in MC.SHAPES:
+        tris, flipped = MC.oriented_triangles(s)
+        assert flipped == 0, s["name"]
+        name = s["name"]
+        if name in ("floor", "ceiling", "back", "green-wall", "red-wall"):
+            facing = ("toward", (0.0, 0.0, 0.0))
+        elif name in ("small-box", "large-box"):
+            facing = ("away", centroid(s["vertices"]))
+        elif name == MC.LIGHT_SHAPE:
+            facing = ("dir", (0.0, -1.0, 0.0))
+        else:
+            raise AssertionError(name)
+        out.append({
+            "name": name,
+            "material": "light" if name == MC.LIGHT_SHAPE else s["material"],
+            "vertices": [tuple(v) for v in s["vertices"]],
+            "normals": [tuple(n) for n in s["normals"]],
+            "triangles": [tuple(t) for t in tris],
+            "facing": facing, "degenerate": set(),
+        })
+    return out
+
+
+def cornell_materials(light_radiance=MC.LIGHT_RADIANCE):
+    mats = {m: {"albedo": MC.MATERIALS[m], "radiance": None} for m in ("white", "green", "red")}
+    mats["light"] = {"albedo": MC.MATERIALS[MC.LIGHT_REFLECTANCE], "radiance": tuple(light_radiance)}
+    return mats
+
+
+def cornell_camera(scale=1.0):
+    return {
+        "origin": mul(MC.CAMERA_ORIGIN, scale), "target": mul(MC.CAMERA_TARGET, scale), "up": MC.CAMERA_UP,
+        "yfov": math.radians(MC.CAMERA_FOV_DEG), "aspect": MC.CAMERA_ASPECT,
+        "znear": MC.CAMERA_ZNEAR * scale, "zfar": MC.CAMERA_ZFAR * scale,
+    }
+
+
+def shape_by_name(shapes, name):
+    (s,) = [s for s in shapes if s["name"] == name]
+    return s
+
+
+def scaled(shapes, k):
+    out = []
+    for s in shapes:
+        kind, v = s["facing"]
+        facing = (kind, v) if kind == "dir" else (kind, mul(v, k))
+        out.append({**s, "vertices": [mul(p, k) for p in s["vertices"]], "facing": facing,
+                    "degenerate": set(s["degenerate"])})
+    return out
+
+
+def copy_shape(s, name):
+    return {**s, "name": name, "vertices": list(s["vertices"]), "normals": list(s["normals"]),
+            "triangles": list(s["triangles"]), "degenerate": set(s["degenerate"])}
+
+
+def add_degenerate(shape, points, normal, tris_local):
+    """Append points (with one normal) to shape and the triangles tris_local (indices into
+    points) as intentionally degenerate triangles."""
+    base = len(shape["vertices"])
+    shape["vertices"].extend(tuple(p) for p in points)
+    shape["normals"].extend([normalize(normal)] * len(points))
+    for t in tris_local:
+        shape["degenerate"].add(len(shape["triangles"]))
+        shape["triangles"].append(tuple(base + i for i in t))
+
+
+# ---------------------------------------------------------------------------
+# The scenes
+# ---------------------------------------------------------------------------
+
+SCENES = []
+
+
+def scene(fn):
+    SCENES.append(fn)
+    return fn
+
+
+@scene
+def cornell_unit():
+    return {"name": "cornell_unit", "shapes": cornell_shapes(), "materials": cornell_materials(),
+            "camera": cornell_camera()}
+
+
+LIGHT_SHRINK = 1e-3  # each side 1000x smaller
+
+
+@scene
+def tiny_light():
+    shapes = cornell_shapes()
+    light = shape_by_name(shapes, "light")
+    c = centroid(light["vertices"])  # (0, 0.99, 0.01)
+    light["vertices"] = [add(c, mul(sub(p, c), LIGHT_SHRINK)) for p in light["vertices"]]
+    k = 1.0 / (LIGHT_SHRINK * LIGHT_SHRINK)  # radiance x 1e6: the same power
+    return {"name": "tiny_light", "shapes": shapes,
+            "materials": cornell_materials(mul(MC.LIGHT_RADIANCE, k)), "camera": cornell_camera()}
+
+
+@scene
+def huge_dim_light():
+    grey = "grey"
+    shapes = [quad("floor", grey, [(-2, 0, 2), (2, 0, 2), (2, 0, -2), (-2, 0, -2)], (0, 1, 0))]
+    # A 0.6 box standing on the floor, turned 30 degrees about +y; faces point outwards. It has
+    # no bottom face: that would lie on the floor, back to back with it, and nothing sees it.
+    h, a = 0.3, math.radians(30.0)
+    ca, sa = math.cos(a), math.sin(a)
+
+    def P(x, y, z):
+        return (ca * x + sa * z, y, -sa * x + ca * z)
+
+    def N(x, y, z):
+        return P(x, y, z)
+
+    box = {"name": "box", "material": grey, "vertices": [], "normals": [], "triangles": [],
+           "facing": ("away", (0.0, h, 0.0)), "degenerate": set()}
+    faces = [  # (normal, 4 corners CCW seen from outside)
+        ((0, 1, 0), [(-h, 2 * h, h), (h, 2 * h, h), (h, 2 * h, -h), (-h, 2 * h, -h)]),
+        ((0, 0, 1), [(-h, 0, h), (h, 0, h), (h, 2 * h, h), (-h, 2 * h, h)]),
+        ((0, 0, -1), [(h, 0, -h), (-h, 0, -h), (-h, 2 * h, -h), (h, 2 * h, -h)]),
+        ((1, 0, 0), [(h, 0, h), (h, 0, -h), (h, 2 * h, -h), (h, 2 * h, h)]),
+        ((-1, 0, 0), [(-h, 0, -h), (-h, 0, h), (-h, 2 * h, h), (-h, 2 * h, -h)]),
+    ]
+    for n, quad_pts in faces:
+        b = len(box["vertices"])
+        box["vertices"].extend(P(*p) for p in quad_pts)
+        box["normals"].extend([N(*n)] * 4)
+        box["triangles"].extend([(b, b + 1, b + 2), (b, b + 2, b + 3)])
+    shapes.append(box)
+    H, S = 50.0, 500.0
+    shapes.append(quad("sky-light", "light", [(-S, H, -S), (S, H, -S), (S, H, S), (-S, H, S)], (0, -1, 0)))
+    mats = {grey: {"albedo": (0.5, 0.5, 0.5), "radiance": None},
+            "light": {"albedo": (0.0, 0.0, 0.0), "radiance": (0.01, 0.01, 0.01)}}
+    cam = {"origin": (0.0, 2.5, 4.5), "target": (0.0, 0.2, 0.0), "up": (0.0, 1.0, 0.0),
+           "yfov": math.radians(40.0), "aspect": 1.0, "znear": 1e-3, "zfar": 1e3}
+    return {"name": "huge_dim_light", "shapes": shapes, "materials": mats, "camera": cam}
+
+
+OCCLUDER_Y = 0.989
+OCCLUDER_MARGIN = 0.01  # the occluder overhangs the light by this much on every side
+
+
+@scene
+def occluded_light():
+    shapes = cornell_shapes()
+    light = shape_by_name(shapes, "light")
+    xs = [p[0] for p in light["vertices"]]
+    zs = [p[2] for p in light["vertices"]]
+    assert all(abs(p[1] - 0.99) < 1e-12 for p in light["vertices"])
+    x0, x1 = min(xs) - OCCLUDER_MARGIN, max(xs) + OCCLUDER_MARGIN
+    z0, z1 = min(zs) - OCCLUDER_MARGIN, max(zs) + OCCLUDER_MARGIN
+    y = OCCLUDER_Y
+    shapes.append(quad("occluder", "white", [(x0, y, z0), (x1, y, z0), (x1, y, z1), (x0, y, z1)], (0, -1, 0)))
+    return {"name": "occluded_light", "shapes": shapes, "materials": cornell_materials(),
+            "camera": cornell_camera()}
+
+
+GRAZING_HEIGHT = 0.01
+GRAZING_PITCH_DEG = 1.0
+GRAZING_YFOV_DEG = 20.0
+
+
+@scene
+def grazing_plane():
+    S = 1000.0
+    shapes = [quad("plane", "grey", [(-S, 0, S), (S, 0, S), (S, 0, -S), (-S, 0, -S)], (0, 1, 0))]
+    p = math.radians(GRAZING_PITCH_DEG)
+    o = (0.0, GRAZING_HEIGHT, 0.0)
+    cam = {"origin": o, "target": add(o, (0.0, -math.sin(p), -math.cos(p))), "up": (0.0, 1.0, 0.0),
+           "yfov": math.radians(GRAZING_YFOV_DEG), "aspect": 1.0, "znear": 1e-3, "zfar": 1e4}
+    return {"name": "grazing_plane", "shapes": shapes,
+            "materials": {"grey": {"albedo": (0.5, 0.5, 0.5), "radiance": None}}, "camera": cam,
+            "emitters_expected": 0}
+
+
+def cornell_scaled(k, name):
+    return {"name": name, "shapes": scaled(cornell_shapes(), k), "materials": cornell_materials(),
+            "camera": cornell_camera(k)}
+
+
+@scene
+def cornell_scale_1em3():
+    return cornell_scaled(1e-3, "cornell_scale_1e-3")
+
+
+@scene
+def cornell_scale_1e4():
+    return cornell_scaled(1e4, "cornell_scale_1e4")
+
+
+SLIVER_SEGMENTS = 200  # per edge: 2 x 200 = 400 fan triangles
+
+
+@scene
+def cornell_slivers():
+    shapes = cornell_shapes()
+    back = shape_by_name(shapes, "back")
+    # The back wall (z = -1, facing +z) as a fan of 400 slivers from the corner (-1,-1,-1) to
+    # 401 points along the top edge (left to right) and the right edge (top to bottom).
+    z, n = -1.0, (0.0, 0.0, 1.0)
+    C = (-1.0, -1.0, z)
+    rim = [(-1.0 + 2.0 * i / SLIVER_SEGMENTS, 1.0, z) for i in range(SLIVER_SEGMENTS + 1)]
+    rim += [(1.0, 1.0 - 2.0 * i / SLIVER_SEGMENTS, z) for i in range(1, SLIVER_SEGMENTS + 1)]
+    back["vertices"] = [C] + rim
+    back["normals"] = [n] * len(back["vertices"])
+    # CCW seen from +z: centre, next rim point, this rim point.
+    back["triangles"] = [(0, i + 2, i + 1) for i in range(len(rim) - 1)]
+    assert len(back["triangles"]) == 2 * SLIVER_SEGMENTS
+
+    # 50 degenerate triangles (exactly zero area in float32: repeated indices, coincident
+    # vertices, collinear points on lines along which the float32 coordinates are exact).
+    # Back wall: 10 that reuse the fan's vertices (repeated indices).
+    for k in range(5):
+        i = 1 + 37 * k
+        back["degenerate"].update({len(back["triangles"]), len(back["triangles"]) + 1})
+        back["triangles"] += [(0, i, i), (i, i, i)]
+    # Floor (y = -1, +y): 10 collinear, along x, along z and along the diagonal.
+    floor = shape_by_name(shapes, "floor")
+    for k in range(10):
+        t = -0.75 + 0.125 * k
+        if k % 3 == 0:
+            pts = [(-0.5, -1.0, t), (0.25, -1.0, t), (0.75, -1.0, t)]        # along x
+        elif k % 3 == 1:
+            pts = [(t, -1.0, -0.5), (t, -1.0, 0.0), (t, -1.0, 0.625)]       # along z
+        else:
+            pts = [(t, -1.0, t), (t + 0.125, -1.0, t + 0.125), (t + 0.25, -1.0, t + 0.25)]  # diagonal
+        add_degenerate(floor, pts, (0, 1, 0), [(0, 1, 2)])
+    # Red wall (x = -1, +x) and green wall (x = 1, -x): 5 each, collinear or two coincident points.
+    for wall, x, nrm in (("red-wall", -1.0, (1, 0, 0)), ("green-wall", 1.0, (-1, 0, 0))):
+        s = shape_by_name(shapes, wall)
+        for k in range(5):
+            y = -0.5 + 0.25 * k
+            if k % 2 == 0:
+                pts = [(x, y, -0.5), (x, y + 0.25, -0.25), (x, y + 0.5, 0.0)]
+            else:
+                pts = [(x, y, 0.5), (x, y, 0.5), (x, y + 0.25, 0.25)]
+            add_degenerate(s, pts, nrm, [(0, 1, 2)])
+    # The light's own primitive (emissive material): 20 degenerate triangles, on the light quad,
+    # on the ceiling, on the back wall and on the floor. Keeping them in the light's primitive
+    # keeps one emitter per shape; their area, and so their emitted power, is zero.
+    light = shape_by_name(shapes, "light")
+    for k in range(6):  # on the light quad itself (y = 0.99), collinear along x or z
+        t = -0.125 + 0.0625 * k
+        pts = [(-0.125, 0.99, t), (0.0, 0.99, t), (0.125, 0.99, t)] if k % 2 else \
+              [(t, 0.99, -0.125), (t, 0.99, 0.0), (t, 0.99, 0.125)]
+        add_degenerate(light, pts, (0, -1, 0), [(0, 1, 2)])
+    for k in range(5):  # ceiling (y = 1): three coincident points
+        p = (-0.75 + 0.375 * k, 1.0, 0.5)
+        add_degenerate(light, [p, p, p], (0, -1, 0), [(0, 1, 2)])
+    for k in range(5):  # back wall (z = -1): repeated index + collinear
+        y = -0.75 + 0.25 * k
+        add_degenerate(light, [(-0.5, y, -1.0), (0.5, y, -1.0)], (0, 0, 1), [(0, 0, 1)])
+    for k in range(4):  # floor (y = -1): collinear along the diagonal, reversed order
+        t = 0.25 + 0.125 * k
+        add_degenerate(light, [(t + 0.25, -1.0, -t - 0.25), (t, -1.0, -t), (t + 0.125, -1.0, -t - 0.125)],
+                       (0, 1, 0), [(0, 1, 2)])
+    ndeg = sum(len(s["degenerate"]) for s in shapes)
+    assert ndeg == 50, ndeg
+    return {"name": "cornell_slivers", "shapes": shapes, "materials": cornell_materials(),
+            "camera": cornell_camera()}
+
+
+@scene
+def cornell_coincident():
+    shapes = cornell_shapes()
+    shapes.append(copy_shape(shape_by_name(shapes, "floor"), "floor-copy"))
+    shapes.append(copy_shape(shape_by_name(shapes, "small-box"), "small-box-copy"))
+    return {"name": "cornell_coincident", "shapes": shapes, "materials": cornell_materials(),
+            "camera": cornell_camera()}
+
+
+HOLE = 0.1
+
+
+@scene
+def small_opening():
+    w = "wall"
+    c = (0.0, 0.0, 0.0)
+    shapes = [
+        quad("floor", w, [(-1, -1, 1), (1, -1, 1), (1, -1, -1), (-1, -1, -1)], (0, 1, 0)),
+        quad("back", w, [(-1, -1, -1), (1, -1, -1), (1, 1, -1), (-1, 1, -1)], (0, 0, 1)),
+        quad("front", w, [(1, -1, 1), (-1, -1, 1), (-1, 1, 1), (1, 1, 1)], (0, 0, -1)),
+        quad("left", w, [(-1, -1, 1), (-1, -1, -1), (-1, 1, -1), (-1, 1, 1)], (1, 0, 0)),
+        quad("right", w, [(1, -1, -1), (1, -1, 1), (1, 1, 1), (1, 1, -1)], (-1, 0, 0)),
+    ]
+    # Ceiling (y = 1, facing -y) with a HOLE x HOLE square hole at its centre, as 4 rectangles
+    # (8 triangles) around the hole.
+    h = HOLE / 2
+    ceil = {"name": "ceiling", "material": w, "vertices": [], "normals": [], "triangles": [],
+            "facing": ("dir", (0.0, -1.0, 0.0)), "degenerate": set()}
+    # CCW seen from below: (x0,z0), (x1,z0), (x1,z1), (x0,z1) with x1 > x0, z1 > z0.
+    for (x0, x1, z0, z1) in ((-1, 1, h, 1), (-1, 1, -1, -h), (-1, -h, -h, h), (h, 1, -h, h)):
+        b = len(ceil["vertices"])
+        ceil["vertices"] += [(x0, 1.0, z0), (x1, 1.0, z0), (x1, 1.0, z1), (x0, 1.0, z1)]
+        ceil["normals"] += [(0.0, -1.0, 0.0)] * 4
+        ceil["triangles"] += [(b, b + 1, b + 2), (b, b + 2, b + 3)]
+    shapes.append(ceil)
+    for s in shapes:
+        if s["facing"][0] == "dir":
+            # also: every wall faces into the cube
+            s["facing_also"] = ("toward", c)
+    cam = {"origin": (0.0, 0.2, 0.9), "target": (0.0, -1.0, 0.0), "up": (0.0, 1.0, 0.0),
+           "yfov": math.radians(60.0), "aspect": 1.0, "znear": 1e-3, "zfar": 100.0}
+    return {"name": "small_opening", "shapes": shapes,
+            "materials": {w: {"albedo": (0.8, 0.8, 0.8), "radiance": None}}, "camera": cam,
+            "emitters_expected": 0}
+
+
+# ---------------------------------------------------------------------------
+# Checks on shapes (float32 positions, as they will be stored)
+# ---------------------------------------------------------------------------
+
+
+def tri_normal(v, t):
+    return cross(sub(v[t[1]], v[t[0]]), sub(v[t[2]], v[t[0]]))
+
+
+def check_facing(rule, fn, tri_pts, where):
+    kind, x = rule
+    if kind == "dir":
+        assert dot(fn, normalize(x)) > 0.9999, ("faces the wrong way", where, fn, x)
+    elif kind == "toward":
+        assert dot(fn, sub(x, centroid(tri_pts))) > 0.0, ("does not face towards", where, fn, x)
+    elif kind == "away":
+        assert dot(fn, sub(centroid(tri_pts), x)) > 0.0, ("does not face away from", where, fn, x)
+    else:
+        raise AssertionError(kind)
+
+
+def check_triangles(name, verts, norms, tris, degenerate, rules):
+    """verts are float32-rounded positions. Returns (#non-degenerate, #degenerate, area)."""
+    nd, area = 0, 0.0
+    for k, t in enumerate(tris):
+        where = (name, k, t)
+        assert len(set(t)) == 3 or k in degenerate, ("repeated index", where)
+        assert all(0 <= i < len(verts) for i in t), where
+        fn = tri_normal(verts, t)
+        if k in degenerate:
+            assert fn == (0.0, 0.0, 0.0), ("meant to be degenerate but has area", where, fn)
+            nd += 1
+            continue
+        a = length(fn)
+        assert a > 0.0, ("unexpected degenerate triangle", where)
+        area += 0.5 * a
+        fn = mul(fn, 1.0 / a)
+        for i in t:
+            assert abs(length(norms[i]) - 1.0) < 1e-6, ("normal not unit", where)
+            assert dot(fn, norms[i]) > 0.9999, ("winding disagrees with NORMAL", where, fn, norms[i])
+        for rule in rules:
+            check_facing(rule, fn, [verts[i] for i in t], where)
+    return len(tris) - nd, nd, area
+
+
+# ---------------------------------------------------------------------------
+# glTF writer
+# ---------------------------------------------------------------------------
+
+FLOAT, UNSIGNED_SHORT, ARRAY_BUFFER, ELEMENT_ARRAY_BUFFER, TRIANGLES = 5126, 5123, 34962, 34963, 4
+DATA_PREFIX = "data:application/octet-stream;base64,"
+
+
+def material_json(name, m):
+    r, g, b = m["albedo"]
+    out = {"name": name,
+           "pbrMetallicRoughness": {"baseColorFactor": [r, g, b, 1.0], "metallicFactor": 0.0,
+                                    "roughnessFactor": 1.0},
+           "doubleSided": False}
+    if m["radiance"] is not None:
+        L = m["radiance"]
+        s = max(L)
+        assert s > 0
+        out["emissiveFactor"] = [c / s for c in L]
+        assert max(out["emissiveFactor"]) == 1.0
+        out["extensions"] = {"KHR_materials_emissive_strength": {"emissiveStrength": s}}
+        out["extras"] = {"radiance_rgb": list(L),
+                         "note": "emissiveFactor * emissiveStrength = radiance (linear RGB); front side only"}
+    return out
+
+
+def build_gltf(sc):
+    buf = bytearray()
+    views, accessors, meshes, nodes = [], [], [], []
+    mat_names = []
+    for s in sc["shapes"]:
+        if s["material"] not in mat_names:
+            mat_names.append(s["material"])
+
+    def add_view(data, target):
+        while len(buf) % 4:
+            buf.append(0)
+        views.append({"buffer": 0, "byteOffset": len(buf), "byteLength": len(data), "target": target})
+        buf.extend(data)
+        return len(views) - 1
+
+    def add_accessor(view, ctype, count, atype, vmin=None, vmax=None):
+        a = {"bufferView": view, "componentType": ctype, "count": count, "type": atype}
+        if vmin is not None:
+            a["min"], a["max"] = vmin, vmax
+        accessors.append(a)
+        return len(accessors) - 1
+
+    for s in sc["shapes"]:
+        V, N, T = s["vertices"], s["normals"], s["triangles"]
+        assert len(V) == len(N) and len(V) < 65536, s["name"]
+        v32 = [f32v(v) for v in V]
+        pmin = [min(v[k] for v in v32) for k in range(3)]
+        pmax = [max(v[k] for v in v32) for k in range(3)]
+        a_pos = add_accessor(add_view(b"".join(struct.pack("<3f", *v) for v in V), ARRAY_BUFFER),
+                             FLOAT, len(V), "VEC3", pmin, pmax)
+        a_nrm = add_accessor(add_view(b"".join(struct.pack("<3f", *n) for n in N), ARRAY_BUFFER),
+                             FLOAT, len(N), "VEC3")
+        a_idx = add_accessor(add_view(b"".join(struct.pack("<3H", *t) for t in T), ELEMENT_ARRAY_BUFFER),
+                             UNSIGNED_SHORT, 3 * len(T), "SCALAR")
+        meshes.append({"name": s["name"], "primitives": [{
+            "attributes": {"POSITION": a_pos, "NORMAL": a_nrm}, "indices": a_idx,
+            "material": mat_names.index(s["material"]), "mode": TRIANGLES}]})
+        nodes.append({"name": s["name"], "mesh": len(meshes) - 1})
+    while len(buf) % 4:
+        buf.append(0)
+
+    materials = [material_json(n, sc["materials"][n]) for n in mat_names]
+    cam = sc["camera"]
+    rotation = MC.look_at_quaternion(cam["origin"], cam["target"], cam["up"])
+    nodes.append({"name": "camera", "camera": 0, "translation": list(cam["origin"]), "rotation": rotation})
+    gltf = {
+        "asset": {"version": "2.0", "generator": "ashlight assets/stability/make_scenes.py"},
+        "scene": 0,
+        "scenes": [{"name": sc["name"], "nodes": list(range(len(nodes)))}],
+        "nodes": nodes,
+        "meshes": meshes,
+        "materials": materials,
+        "cameras": [{"name": "camera", "type": "perspective",
+                     "perspective": {"yfov": cam["yfov"], "aspectRatio": cam["aspect"],
+                                     "znear": cam["znear"], "zfar": cam["zfar"]}}],
+        "accessors": accessors,
+        "bufferViews": views,
+        "buffers": [{"byteLength": len(buf),
+                     "uri": DATA_PREFIX + base64.b64encode(bytes(buf)).decode("ascii")}],
+    }
+    if any("extensions" in m for m in materials):
+        gltf["extensionsUsed"] = ["KHR_materials_emissive_strength"]
+    return gltf
+
+
+# ---------------------------------------------------------------------------
+# Reading a written file back (for the checks)
+# ---------------------------------------------------------------------------
+
+
+def read_meshes(path):
+    """{mesh name: (positions, normals, triangles, material dict)} from a file of ours."""
+    with open(path) as fh:
+        g = json.load(fh)
+    uri = g["buffers"][0]["uri"]
+    assert uri.startswith(DATA_PREFIX)
+    data = base64.b64decode(uri[len(DATA_PREFIX):])
+    assert len(data) == g["buffers"][0]["byteLength"]
+    ncomp, csize, fmt = {"SCALAR": 1, "VEC3": 3}, {FLOAT: 4, UNSIGNED_SHORT: 2}, {FLOAT: "f", UNSIGNED_SHORT: "H"}
+
+    def acc(i):
+        a = g["accessors"][i]
+        v = g["bufferViews"][a["bufferView"]]
+        off = v.get("byteOffset", 0) + a.get("byteOffset", 0)
+        n = a["count"] * ncomp[a["type"]]
+        assert off % csize[a["componentType"]] == 0
+        assert off + n * csize[a["componentType"]] <= v.get("byteOffset", 0) + v["byteLength"] <= len(data)
+        vals = struct.unpack_from("<%d%s" % (n, fmt[a["componentType"]]), data, off)
+        k = ncomp[a["type"]]
+        return [tuple(vals[j:j + k]) for j in range(0, n, k)] if k > 1 else list(vals)
+
+    out = {}
+    for mesh in g["meshes"]:
+        (prim,) = mesh["primitives"]
+        assert prim.get("mode", TRIANGLES) == TRIANGLES
+        P, Nn = acc(prim["attributes"]["POSITION"]), acc(prim["attributes"]["NORMAL"])
+        idx = acc(prim["indices"])
+        assert len(idx) % 3 == 0 and max(idx) < len(P)
+        T = [tuple(idx[j:j + 3]) for j in range(0, len(idx), 3)]
+        out[mesh["name"]] = (P, Nn, T, g["materials"][prim["material"]])
+    return g, out
+
+
+def emissive_rgb(m):
+    if "emissiveFactor" not in m:
+        return None
+    s = m.get("extensions", {}).get("KHR_materials_emissive_strength", {}).get("emissiveStrength", 1.0)
+    return tuple(c * s for c in m["emissiveFactor"])
+
+
+def verify(path, sc):
+    """Check the written file against the scene's rules; return summary numbers."""
+    g, meshes = read_meshes(path)
+    assert list(meshes) == [s["name"] for s in sc["shapes"]]
+    tot_tris = tot_deg = emit_tris = 0
+    power = [0.0, 0.0, 0.0]
+    lo, hi = [math.inf] * 3, [-math.inf] * 3
+    for s in sc["shapes"]:
+        P, Nn, T, mat = meshes[s["name"]]
+        assert P == [f32v(v) for v in s["vertices"]], s["name"]
+        assert T == [tuple(t) for t in s["triangles"]], s["name"]
+        rules = [s["facing"]] + ([s["facing_also"]] if "facing_also" in s else [])
+        good, deg, area = check_triangles(s["name"], P, Nn, T, s["degenerate"], rules)
+        tot_tris += len(T)
+        tot_deg += deg
+        L = emissive_rgb(mat)
+        if L is not None:
+            assert abs(max(mat["emissiveFactor"]) - 1.0) < 1e-12
+            emit_tris += good
+            for k in range(3):
+                power[k] += math.pi * area * L[k]
+        for p in P:
+            for k in range(3):
+                lo[k], hi[k] = min(lo[k], p[k]), max(hi[k], p[k])
+    assert (emit_tris == 0) == (sc.get("emitters_expected", 1) == 0), sc["name"]
+    for m in g["materials"]:
+        pb = m["pbrMetallicRoughness"]
+        assert pb["metallicFactor"] == 0.0 and pb["roughnessFactor"] == 1.0 and m["doubleSided"] is False
+    return {"triangles": tot_tris, "degenerate": tot_deg, "emissive_triangles": emit_tris,
+            "emitted_power_rgb": power, "bounds": (lo, hi)}
+
+
+def check_same_as_cornell(path):
+    """cornell_unit.gltf must hold exactly the geometry and materials of assets/cornell/cornell.gltf."""
+    ref_path = os.path.join(CORNELL_DIR, "cornell.gltf")
+    gr, ref = read_meshes(ref_path)
+    gu, unit = read_meshes(path)
+    assert list(ref) == list(unit), (list(ref), list(unit))
+    for name in ref:
+        P0, N0, T0, M0 = ref[name]
+        P1, N1, T1, M1 = unit[name]
+        assert (P0, N0, T0) == (P1, N1, T1), name
+        for key in ("pbrMetallicRoughness", "emissiveFactor", "extensions", "doubleSided"):
+            assert M0.get(key) == M1.get(key), (name, key)
+    assert gr["cameras"][0]["perspective"] == gu["cameras"][0]["perspective"]
+    cam = lambda g: [n for n in g["nodes"] if "camera" in n][0]
+    assert cam(gr)["translation"] == cam(gu)["translation"] and cam(gr)["rotation"] == cam(gu)["rotation"]
+
+
+def main():
+    outdir = sys.argv[1] if len(sys.argv) > 1 else HERE
+    os.makedirs(outdir, exist_ok=True)
+    unit_power = None
+    print("%-20s %6s %5s %8s %9s  %-28s %s" % ("scene", "tris", "degen", "emitTris", "bytes",
+                                                "emitted power RGB (W)", "bounds min .. max"))
+    for fn in SCENES:
+        sc = fn()
+        path = os.path.join(outdir, sc["name"] + ".gltf")
+        gltf = build_gltf(sc)
+        with open(path, "w") as fh:
+            json.dump(gltf, fh, separators=(",", ":"))
+            fh.write("\n")
+        r = verify(path, sc)
+        if sc["name"] == "cornell_unit":
+            check_same_as_cornell(path)
+            unit_power = r["emitted_power_rgb"]
+        if sc["name"] in ("tiny_light", "occluded_light", "cornell_slivers", "cornell_coincident"):
+            # Same emitted power as the unit box (tiny_light: area x 1e-6, radiance x 1e6).
+            for a, b in zip(r["emitted_power_rgb"], unit_power):
+                assert abs(a / b - 1.0) < 1e-4, (sc["name"], a, b)
+        lo, hi = r["bounds"]
+        fmt = lambda v: "(" + ", ".join("%.4g" % c for c in v) + ")"
+        print("%-20s %6d %5d %8d %9d  %-28s %s .. %s" % (
+            sc["name"], r["triangles"], r["degenerate"], r["emissive_triangles"], os.path.getsize(path),
+            fmt(r["emitted_power_rgb"]), fmt(lo), fmt(hi)))
+    print("all windings, facings, degenerate triangles and the cornell_unit == assets/cornell/cornell.gltf "
+          "check passed")
+
+
+if __name__ == "__main__":
+    main()
