@@ -23,39 +23,30 @@ pub struct Variant {
     pub name: &'static str,
     pub description: &'static str,
     pub apply: fn(&mut RenderSettings),
+    /// Why the variant converges to something else than the base settings' answer (None: unbiased).
+    pub bias: Option<&'static str>,
+}
+
+const fn variant(name: &'static str, description: &'static str, apply: fn(&mut RenderSettings)) -> Variant {
+    Variant { name, description, apply, bias: None }
+}
+
+const fn biased(name: &'static str, description: &'static str, apply: fn(&mut RenderSettings)) -> Variant {
+    Variant { name, description, apply, bias: Some(description) }
 }
 
 /// Every variant `converge` knows. Later estimators register here, one line each.
+#[rustfmt::skip]
 pub const VARIANTS: &[Variant] = &[
-    Variant {
-        name: "default",
-        description: "NEE + cosine sampling, throughput RR from vertex 5, max depth 8",
-        apply: |_| {},
-    },
-    Variant {
-        name: "rr-off",
-        description: "no Russian roulette (paths run to max depth)",
-        apply: |s| s.rr = RussianRoulette::Off,
-    },
-    Variant {
-        name: "rr-const-0.5",
-        description: "roulette with constant survival 0.5",
-        apply: |s| s.rr = RussianRoulette::Constant(0.5),
-    },
-    Variant {
-        name: "rr-const-0.8",
-        description: "roulette with constant survival 0.8",
-        apply: |s| s.rr = RussianRoulette::Constant(0.8),
-    },
-    Variant { name: "rr-start-1", description: "throughput roulette from the first vertex", apply: |s| s.rr_depth = 1 },
-    Variant { name: "rr-start-3", description: "throughput roulette from vertex 3", apply: |s| s.rr_depth = 3 },
-    Variant { name: "max-depth-3", description: "at most 3 segments (biased: 2 bounces)", apply: |s| s.max_depth = 3 },
-    Variant { name: "max-depth-16", description: "at most 16 segments", apply: |s| s.max_depth = 16 },
-    Variant {
-        name: "bsdf-only",
-        description: "no light sampling: emitters found by BSDF sampling",
-        apply: |s| s.light_sampling = false,
-    },
+    variant("default", "NEE + cosine sampling, throughput RR from vertex 5, max depth 8", |_| {}),
+    variant("rr-off", "no Russian roulette (paths run to max depth)", |s| s.rr = RussianRoulette::Off),
+    variant("rr-const-0.5", "roulette with constant survival 0.5", |s| s.rr = RussianRoulette::Constant(0.5)),
+    variant("rr-const-0.8", "roulette with constant survival 0.8", |s| s.rr = RussianRoulette::Constant(0.8)),
+    variant("rr-start-1", "throughput roulette from the first vertex", |s| s.rr_depth = 1),
+    variant("rr-start-3", "throughput roulette from vertex 3", |s| s.rr_depth = 3),
+    biased("max-depth-3", "at most 3 segments (direct light + 1 bounce): biased", |s| s.max_depth = 3),
+    biased("max-depth-16", "at most 16 segments: a longer-path answer than depth 8", |s| s.max_depth = 16),
+    variant("bsdf-only", "no light sampling: emitters found by BSDF sampling", |s| s.light_sampling = false),
 ];
 
 pub fn find_variant(name: &str) -> Result<&'static Variant> {

@@ -216,7 +216,7 @@ impl AovImages {
         let pixels = beauty.pixels.len();
         let nf = n.max(1) as f64;
         let mut out = AovImages {
-            bounce: vec![Vec::with_capacity(pixels); AOV_BOUNCE_BINS],
+            bounce: (0..AOV_BOUNCE_BINS).map(|_| Vec::with_capacity(pixels)).collect(),
             albedo: Vec::with_capacity(pixels),
             normal: Vec::with_capacity(pixels),
             depth: Vec::with_capacity(pixels),

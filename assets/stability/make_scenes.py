@@ -282,11 +282,12 @@ def occluded_light():
 GRAZING_HEIGHT = 0.01
 GRAZING_PITCH_DEG = 1.0
 GRAZING_YFOV_DEG = 20.0
+GRAZING_HALF_SIZE = 1000.0
 
 
 @scene
 def grazing_plane():
-    S = 1000.0
+    S = GRAZING_HALF_SIZE
     shapes = [quad("plane", "grey", [(-S, 0, S), (S, 0, S), (S, 0, -S), (-S, 0, -S)], (0, 1, 0))]
     p = math.radians(GRAZING_PITCH_DEG)
     o = (0.0, GRAZING_HEIGHT, 0.0)
@@ -660,6 +661,201 @@ def check_same_as_cornell(path):
     assert cam(gr)["translation"] == cam(gu)["translation"] and cam(gr)["rotation"] == cam(gu)["rotation"]
 
 
+# ---------------------------------------------------------------------------
+# Analytic numbers (film conventions of the README: box filter, row 0 at the top,
+# film point (u, v) -> camera ray normalize((2u-1) t a, (1-2v) t, -1), t = tan(yfov/2))
+# ---------------------------------------------------------------------------
+
+RES = (64, 64)
+
+
+def clip_polygon(poly, x0, x1, y0, y1):
+    """Sutherland-Hodgman clip of a convex polygon [(x, y)] to a rectangle."""
+    def clip(pts, inside, cut):
+        out = []
+        for i, p in enumerate(pts):
+            q = pts[i - 1]
+            if inside(p):
+                if not inside(q):
+                    out.append(cut(q, p))
+                out.append(p)
+            elif inside(q):
+                out.append(cut(q, p))
+        return out
+
+    def cx(xc):
+        return lambda a, b: (xc, a[1] + (b[1] - a[1]) * (xc - a[0]) / (b[0] - a[0]))
+
+    def cy(yc):
+        return lambda a, b: (a[0] + (b[0] - a[0]) * (yc - a[1]) / (b[1] - a[1]), yc)
+
+    for inside, cut in ((lambda p: p[0] >= x0, cx(x0)), (lambda p: p[0] <= x1, cx(x1)),
+                        (lambda p: p[1] >= y0, cy(y0)), (lambda p: p[1] <= y1, cy(y1))):
+        if not poly:
+            break
+        poly = clip(poly, inside, cut)
+    return poly
+
+
+def polygon_area(poly):
+    return 0.5 * abs(sum(poly[i - 1][0] * p[1] - p[0] * poly[i - 1][1] for i, p in enumerate(poly)))
+
+
+def tiny_light_direct_pixels():
+    """Expected directly-seen emission of the tiny light, per pixel: radiance x (area of the
+    light's image inside the pixel) / (pixel area). Exact: a planar quad projects to a quad and
+    the radiance is uniform. The camera of the Cornell box has no rotation."""
+    sc = tiny_light()
+    light = shape_by_name(sc["shapes"], "light")
+    L = sc["materials"]["light"]["radiance"]
+    cam = sc["camera"]
+    assert MC.look_at_quaternion(cam["origin"], cam["target"], cam["up"]) == [0.0, 0.0, 0.0, 1.0]
+    t, a = math.tan(cam["yfov"] / 2), RES[0] / RES[1]
+    W, H = RES
+    quad_px = []
+    for p in light["vertices"]:
+        c = sub(f32v(p), cam["origin"])
+        x, y = c[0] / -c[2] / (t * a), c[1] / -c[2] / t
+        quad_px.append(((x + 1) / 2 * W, (1 - y) / 2 * H))  # film position in pixel units
+    out = []
+    for j in range(int(min(q[1] for q in quad_px)), int(max(q[1] for q in quad_px)) + 1):
+        for i in range(int(min(q[0] for q in quad_px)), int(max(q[0] for q in quad_px)) + 1):
+            poly = clip_polygon(quad_px, i, i + 1, j, j + 1)
+            area = polygon_area(poly) if len(poly) >= 3 else 0.0
+            if area > 0:
+                out.append({"x": i, "y": j, "covered_fraction": area,
+                            "direct_emission_rgb": [c * area for c in L]})
+    return out
+
+
+def grazing_rows():
+    """Analytic grazing_plane image: sky 1 above the plane's edge, plane 0.5 below (a plane
+    point sees the whole upper hemisphere of sky: radiance = albedo x 1).
+
+    Camera-space ray (x, y, -1), pitch p down: world d = (x, y cos p - sin p, -(y sin p + cos p)).
+    It hits the plane within |X|, |Z| <= S iff -d_y >= (h / S) max(|d_x|, |d_z|); here |d_x| <=
+    tan(10 deg) < |d_z| always, so the condition is y <= tan(p - atan(h / S)) for every column:
+    the edge of the plane is a horizontal line in the image, 1e-5 rad (0.002 px) below the
+    true horizon."""
+    p, t = math.radians(GRAZING_PITCH_DEG), math.tan(math.radians(GRAZING_YFOV_DEG) / 2)
+    assert t < 1.0 / math.tan(p) and t * RES[0] / RES[1] < math.cos(p) - t * math.sin(p)  # |d_x| < |d_z|
+    y_edge = math.tan(p - math.atan(GRAZING_HEIGHT / GRAZING_HALF_SIZE))
+    v = (1 - y_edge / t) / 2 * RES[1]  # film row coordinate of the plane's edge
+    row = int(v)
+    f_sky = v - row
+    values = [1.0] * row + [f_sky * 1.0 + (1 - f_sky) * 0.5] + [0.5] * (RES[1] - row - 1)
+    return {"sky": 1.0, "plane": 0.5, "horizon_row": row, "horizon_row_sky_fraction": f_sky,
+            "horizon_row_value": values[row], "image_mean": sum(values) / RES[1],
+            "note": "rows 0..%d = 1, row %d = %.6f (sky above row coordinate %.6f), rows %d..%d = 0.5, "
+                    "every channel" % (row - 1, row, values[row], v, row + 1, RES[1] - 1)}
+
+
+# ---------------------------------------------------------------------------
+# manifest.json
+# ---------------------------------------------------------------------------
+
+ASHLIGHT_BASE = ["--res", "%dx%d" % RES, "--max-depth", "8", "--rr-depth", "5"]
+MITSUBA_BASE = ["--res", "%dx%d" % RES, "--max-depth", "8", "--rr-depth", "5", "--moments", "--no-png"]
+
+# name: (seed, spp, background, integrator, stresses, expected, compare_to)
+MANIFEST = {
+    "cornell_unit": (0, 16384, None, "path",
+        "nothing: the unit Cornell box (the geometry of assets/cornell/cornell.gltf), the common reference",
+        "equals its own reference; the scale, sliver and coincident scenes must equal it", "self"),
+    "tiny_light": (1000, 16384, None, "path",
+        "a 4.6e-4 x 3.8e-4 light of radiance 1.8e7 (same power as the unit light): NEE pdf conversion "
+        "with a tiny area and huge radiance, float precision of points on the light; BSDF-sampled hits "
+        "and camera hits of the light almost never happen",
+        "equals its own reference except the 2 pixels that see the light directly (hot_pixels: "
+        "expected value = reference pixel without the direct term + direct_emission_rgb; no renderer "
+        "converges them, leave them out); near-point-light lighting, a little different from cornell_unit",
+        "self"),
+    "huge_dim_light": (2000, 16384, None, "path",
+        "a 1000 x 1000 emitter of radiance 0.01 at height 50 over a 4 x 4 floor (albedo 0.5) with a box: "
+        "uniform area sampling of a huge light puts most NEE samples far away (high variance, large "
+        "1/pdf and r^2); floor irradiance ~ 0.99 pi 0.01, floor radiance ~ 0.00496 away from the box",
+        "equals its own reference", "self"),
+    "occluded_light": (3000, 262144, None, "path_exact_shadow",
+        "the unit box with a white one-sided occluder 1e-3 below the light (light y=0.99, occluder "
+        "y=0.989, 0.01 larger on every side): every NEE shadow ray from the room is blocked except from "
+        "points that see the light through the 1e-3 gap at grazing angles (a band on the walls just under "
+        "the ceiling); tests shadow-ray end epsilons (Mitsuba's own `path` leaks through the occluder "
+        "here: rendered with render_ref_exact_shadow.py) and offsets; the image is ~7500x darker than "
+        "cornell_unit",
+        "equals its own reference (noisy: compare the image mean or 4x4 block means)", "self"),
+    "grazing_plane": (4000, 16384, 1.0, "path",
+        "a 2000 x 2000 plane seen from height 0.01, 1 degree below the horizon, yfov 20: hits at up to "
+        "1000 units at grazing angles (t precision, self-intersection of the bounce ray with the plane), "
+        "lit by a constant background 1",
+        "analytic: plane pixels 0.5, sky 1, the horizon row mixed (see analytic)", "analytic"),
+    "cornell_scale_1e-3": (5000, 16384, None, "path",
+        "the unit box with every position (and the camera, znear, zfar) x 1e-3: absolute epsilons",
+        "equals cornell_unit (radiance is scale-invariant); Mitsuba's own reference of this scene is "
+        "biased (absolute ray-offset floor), compare with cornell_unit", "cornell_unit"),
+    "cornell_scale_1e4": (6000, 16384, None, "path",
+        "the unit box with every position (and the camera, znear, zfar) x 1e4: absolute epsilons, "
+        "float precision of large coordinates",
+        "equals cornell_unit", "cornell_unit"),
+    "cornell_slivers": (7000, 16384, None, "path",
+        "the back wall as a fan of 400 slivers from one corner (shared edges hit by many rays, apex "
+        "angles down to 0.004 rad) plus 50 zero-area triangles (repeated indices, coincident and "
+        "collinear vertices) on the walls, 20 of them in the light's emissive primitive: watertight "
+        "traversal, NaN-free normals, zero-area emitters in the emitter table",
+        "equals cornell_unit", "cornell_unit"),
+    "cornell_coincident": (8000, 16384, None, "path",
+        "the floor and the short box duplicated exactly (coincident faces, same material): "
+        "ties in the closest hit, self-intersection with the twin surface",
+        "equals cornell_unit", "cornell_unit"),
+    "small_opening": (9000, 262144, 10.0, "path",
+        "a closed room (cube [-1,1]^3, one-sided inward walls, albedo 0.8, no emitter) lit by a constant "
+        "background 10 through a 0.1 x 0.1 hole in the ceiling: background NEE almost always blocked, "
+        "long paths that must escape through the hole; the camera looks at the floor below the hole",
+        "equals its own reference (very noisy: compare the image mean or 4x4 block means)", "self"),
+}
+
+
+def manifest():
+    scenes = {}
+    for fn in SCENES:
+        name = fn()["name"]
+        seed, spp, bg, integ, stresses, expected, compare_to = MANIFEST[name]
+        ash = list(ASHLIGHT_BASE)
+        mit = list(MITSUBA_BASE) + ["--spp", str(spp), "--seed", str(seed)]
+        if bg is not None:
+            ash += ["--background", "%g,%g,%g" % (bg, bg, bg)]
+            mit += ["--constant-env", "%g" % bg]
+        rec = {
+            "file": name + ".gltf",
+            "resolution": list(RES),
+            "ashlight_args": ash,
+            "reference": "refs/%s.exr" % name,
+            "reference_var": "refs/%s_var.exr" % name,
+            "reference_meta": "refs/%s.json" % name,
+            "mitsuba": {
+                "script": "assets/stability/render_ref_exact_shadow.py" if integ == "path_exact_shadow"
+                          else "../shared/peers/mitsuba/render_ref.py",
+                "integrator": integ, "variant": "llvm_ad_rgb", "spp": spp, "seed": seed,
+                "passes": 16, "args": mit,
+            },
+            "stresses": stresses,
+            "expected": expected,
+            "compare_to": compare_to,
+        }
+        if name == "tiny_light":
+            rec["hot_pixels"] = tiny_light_direct_pixels()
+        if name == "grazing_plane":
+            rec["analytic"] = grazing_rows()
+        scenes[name] = rec
+    return {
+        "about": "ashlight stability suite: small glTF scenes built where sampling methods fail, each "
+                 "with a Mitsuba 3.9.1 reference (llvm_ad_rgb, box filter, max_depth 8, rr_depth 5, 16 "
+                 "passes with seeds seed..seed+15, variance of the mean in *_var.exr). Written by "
+                 "make_scenes.py; references made by make_references.sh. File paths are relative to "
+                 "this folder, mitsuba.script to the repository root; ashlight_args are to be given after `ashlight render FILE` (add --spp).",
+        "scenes": scenes,
+    }
+
+
 def main():
     outdir = sys.argv[1] if len(sys.argv) > 1 else HERE
     os.makedirs(outdir, exist_ok=True)
@@ -688,6 +884,15 @@ def main():
             fmt(r["emitted_power_rgb"]), fmt(lo), fmt(hi)))
     print("all windings, facings, degenerate triangles and the cornell_unit == assets/cornell/cornell.gltf "
           "check passed")
+    mpath = os.path.join(outdir, "manifest.json")
+    with open(mpath, "w") as fh:
+        json.dump(manifest(), fh, indent=1)
+        fh.write("\n")
+    print("wrote %s" % mpath)
+    for hp in manifest()["scenes"]["tiny_light"]["hot_pixels"]:
+        print("tiny_light: pixel (x=%d, y=%d) sees %.4g of the light: direct emission %s"
+              % (hp["x"], hp["y"], hp["covered_fraction"], ["%.4g" % c for c in hp["direct_emission_rgb"]]))
+    print("grazing_plane analytic: %s, image mean %.6f" % (grazing_rows()["note"], grazing_rows()["image_mean"]))
 
 
 if __name__ == "__main__":

@@ -38,7 +38,7 @@ pub fn rel_mse(test: &Image, reference: &Image) -> f64 {
 /// means is exactly the coarser pixel's box-filtered value, so a reference can be compared at a lower
 /// resolution without bias.
 pub fn downsample(img: &Image, k: u32) -> Image {
-    assert!(img.width % k == 0 && img.height % k == 0);
+    assert!(img.width.is_multiple_of(k) && img.height.is_multiple_of(k));
     let (w, h) = (img.width / k, img.height / k);
     let mut pixels = vec![[0f32; 3]; (w * h) as usize];
     for y in 0..img.height {

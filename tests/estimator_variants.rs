@@ -1,0 +1,44 @@
+//! Every unbiased estimator variant that `converge` offers (Russian roulette off / constant /
+//! throughput-driven, roulette start depth, BSDF sampling only) converges to the same image: the
+//! Mitsuba reference, box-downsampled from 256x256 to 32x32 (exact for a box pixel filter).
+//!
+//! Tolerance per channel: |image mean - reference mean| < 5 standard errors, the standard error of the
+//! image mean being sqrt(sum of the per-pixel variance of the mean) / pixels, from the variance layer
+//! of the same render (the reference's own error, ~4e-6, is negligible next to it).
+
+mod common;
+
+use ashlight::converge::VARIANTS;
+use ashlight::integrator::{render_scene, RenderSettings};
+use ashlight::output::Image;
+use ashlight::scene::{default_scene, LoadOptions};
+
+#[test]
+fn unbiased_variants_agree_with_the_reference_mean() {
+    let reference = Image::read_exr(&common::shared().join("refs/cornell/ref_cornell_256.exr")).unwrap();
+    let reference = common::downsample(&reference, 8);
+    let ref_mean = reference.mean();
+    let ctx = common::validated_context();
+    let scene = default_scene(&LoadOptions::default()).unwrap();
+    for v in VARIANTS.iter().filter(|v| v.bias.is_none()) {
+        let mut s = RenderSettings { width: 32, height: 32, aov: true, seed: 11, ..Default::default() };
+        (v.apply)(&mut s);
+        // BSDF-only sampling finds the small light rarely: give it more samples.
+        s.spp = if s.light_sampling { 256 } else { 2048 };
+        let r = render_scene(&ctx, &scene, &s).unwrap();
+        assert_eq!(r.counters.nonfinite_samples, 0, "{}", v.name);
+        let aov = r.aov.unwrap();
+        let mean = r.image.mean();
+        let n = r.image.pixels.len() as f64;
+        for c in 0..3 {
+            let se = aov.variance.iter().map(|p| p[c] as f64).sum::<f64>().sqrt() / n;
+            let z = (mean[c] - ref_mean[c]) / se;
+            eprintln!(
+                "{:<13} channel {c}: mean {:.5} reference {:.5} z {z:+.2} (se {se:.1e})",
+                v.name, mean[c], ref_mean[c]
+            );
+            assert!(z.abs() < 5.0, "{}: channel {c} is {z:.2} standard errors from the reference", v.name);
+        }
+    }
+    common::assert_no_validation_messages(&ctx);
+}
