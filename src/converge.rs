@@ -328,6 +328,8 @@ pub fn chart(
             .map_err(|e| anyhow!("{e:?}"))?;
         c.configure_mesh()
             .x_desc("time (s, GPU timestamps)")
+            .x_labels(12)
+            .y_labels(12)
             .y_desc(metric.name())
             .x_label_formatter(&|x| format!("{x:.3}"))
             .y_label_formatter(&|y| format!("{y:.1e}"))

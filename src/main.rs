@@ -353,13 +353,11 @@ fn converge_cmd(a: ConvergeArgs) -> Result<()> {
     std::fs::create_dir_all(&a.out).with_context(|| format!("cannot create {}", a.out.display()))?;
     let (csv, png, svg) = (a.out.join("converge.csv"), a.out.join("converge.png"), a.out.join("converge.svg"));
     converge::write_csv(&points, &csv)?;
-    let title = format!(
-        "{} {}x{}: {} vs time",
-        scene.name.rsplit('/').next().unwrap_or(""),
-        settings.width,
-        settings.height,
-        metric.name()
-    );
+    let short = match &a.common.scene {
+        Some(p) => p.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default(),
+        None => "default Cornell box".to_string(),
+    };
+    let title = format!("{short} {}x{}: {} vs time", settings.width, settings.height, metric.name());
     converge::chart(&points, &a.points, metric, &title, &png, &svg)?;
 
     let (t, rows) = converge::equal_time_table(&points, metric);
@@ -472,6 +470,10 @@ fn render(a: RenderArgs) -> Result<()> {
             result.dispatches
         );
     }
+    eprintln!(
+        "guards: {} non-finite samples dropped, {} rays cut by the traversal cap",
+        c.nonfinite_samples, c.traversal_capped
+    );
     if c.nonfinite_samples > 0 {
         eprintln!("warning: {} non-finite samples were dropped", c.nonfinite_samples);
     }
