@@ -39,8 +39,9 @@ float bvh_safe_inverse(float x) {
     return abs(x) <= eps ? s / eps : 1.0 / x;
 }
 
-uint bvh_byte(uvec2 words, uint i) {
-    return ((i < 4u ? words.x : words.y) >> ((i & 3u) * 8u)) & 0xffu;
+// The four bytes of a word as floats (exact), lowest byte first.
+vec4 bvh_bytes4(uint w) {
+    return vec4(uvec4(w, w >> 8, w >> 16, w >> 24) & 0xffu);
 }
 
 // Intersect the ray with the 8 quantised child boxes of `node`. Returns the hit mask in obvhs's encoding:
@@ -63,28 +64,32 @@ uint bvh_intersect_node(uint node, vec3 o, vec3 inv_d, float tmin, float tmax, u
     vec3 adj_inv_d = extent * inv_d;
     vec3 adj_o = (p - o) * inv_d;
 
+    // Four children at a time (children 0..3 from the low words, 4..7 from the high words), so the
+    // slab tests run as vec4 arithmetic. Byte -> float conversions are exact, as in obvhs. Empty slots
+    // (meta 0) carry no child bits, so testing their zero boxes is harmless.
+    // (Against the one-child-at-a-time loop of intersect_ray_basic: the same speed within the noise of
+    // a shared 2-core machine on lavapipe, Cornell box; kept for the vector form GPUs prefer.)
     uint hitmask = 0u;
-    for (uint i = 0u; i < 8u; ++i) {
-        uint meta = bvh_byte(q1.zw, i);
-        if (meta == 0u) {
-            continue;  // empty slot
-        }
-        vec3 lo = vec3(bvh_byte(q2.xy, i), bvh_byte(q3.xy, i), bvh_byte(q4.xy, i));
-        vec3 hi = vec3(bvh_byte(q2.zw, i), bvh_byte(q3.zw, i), bvh_byte(q4.zw, i));
-        vec3 t_lo = lo * adj_inv_d + adj_o;
-        vec3 t_hi = hi * adj_inv_d + adj_o;
+    for (uint h = 0u; h < 2u; ++h) {
+        vec4 lo_x = bvh_bytes4(h == 0u ? q2.x : q2.y), hi_x = bvh_bytes4(h == 0u ? q2.z : q2.w);
+        vec4 lo_y = bvh_bytes4(h == 0u ? q3.x : q3.y), hi_y = bvh_bytes4(h == 0u ? q3.z : q3.w);
+        vec4 lo_z = bvh_bytes4(h == 0u ? q4.x : q4.y), hi_z = bvh_bytes4(h == 0u ? q4.z : q4.w);
+        vec4 tx0 = lo_x * adj_inv_d.x + adj_o.x, tx1 = hi_x * adj_inv_d.x + adj_o.x;
+        vec4 ty0 = lo_y * adj_inv_d.y + adj_o.y, ty1 = hi_y * adj_inv_d.y + adj_o.y;
+        vec4 tz0 = lo_z * adj_inv_d.z + adj_o.z, tz1 = hi_z * adj_inv_d.z + adj_o.z;
         // min/max instead of obvhs's swap by direction sign: the same planes, as inv_d is never 0 or NaN.
-        vec3 t_near = min(t_lo, t_hi);
-        vec3 t_far = max(t_lo, t_hi);
-        float t0 = max(max(t_near.x, t_near.y), max(t_near.z, tmin));
-        float t1 = min(min(t_far.x, t_far.y), min(t_far.z, tmax));
-        if (t0 <= t1) {
-            // Inner children have meta 0b001xxxxx with xxxxx = 24 + slot: bits 3 and 4 both set.
-            bool inner = ((meta & (meta << 1)) & 0x10u) != 0u;
-            uint child_bits = (meta >> 5) & 7u;
-            uint bit_index = inner ? ((meta ^ (oct_inv4 & 0xffu)) & 0x1fu) : (meta & 0x1fu);
-            hitmask |= child_bits << bit_index;
-        }
+        vec4 t_enter = max(max(min(tx0, tx1), min(ty0, ty1)), max(min(tz0, tz1), vec4(tmin)));
+        vec4 t_exit = min(min(max(tx0, tx1), max(ty0, ty1)), min(max(tz0, tz1), vec4(tmax)));
+        bvec4 hit = lessThanEqual(t_enter, t_exit);
+
+        uint meta_word = h == 0u ? q1.z : q1.w;
+        uvec4 meta = uvec4(meta_word, meta_word >> 8, meta_word >> 16, meta_word >> 24) & 0xffu;
+        // Inner children have meta 0b001xxxxx with xxxxx = 24 + slot: bits 3 and 4 both set.
+        bvec4 inner = notEqual((meta & (meta << 1u)) & 0x10u, uvec4(0u));
+        uvec4 bit_index = mix(meta & 0x1fu, (meta ^ (oct_inv4 & 0xffu)) & 0x1fu, inner);
+        uvec4 child_bits = mix(uvec4(0u), (meta >> 5u) & 7u, hit);
+        uvec4 bits = child_bits << bit_index;
+        hitmask |= bits.x | bits.y | bits.z | bits.w;
     }
     return hitmask;
 }
