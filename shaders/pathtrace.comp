@@ -120,7 +120,7 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
 #endif
 
         // ---- State update: the extension ray ----
-        ray = Ray(offset_ray_origin(si.p, si.ng), 0.0, wi, FLOAT_INF);
+        ray = Ray(spawn_origin(si.p, si.ng), 0.0, wi, FLOAT_INF);
         counts.extension += 1u;
     }
 }

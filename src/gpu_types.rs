@@ -48,6 +48,8 @@ pub struct Globals {
     pub dims: [u32; 4],
     /// seed, emitter count, triangle count, unused
     pub params: [u32; 4],
+    /// x: largest extent of the scene bounds (scales ray offsets), yzw unused
+    pub scene: [f32; 4],
 }
 
 #[repr(C)]
@@ -89,7 +91,7 @@ pub struct TestRay {
 }
 
 const _: () = {
-    assert!(std::mem::size_of::<Globals>() == 112);
+    assert!(std::mem::size_of::<Globals>() == 128);
     assert!(std::mem::size_of::<GpuMaterial>() == 48);
     assert!(std::mem::size_of::<GpuEmitter>() == 16);
     assert!(std::mem::size_of::<PathPush>() == 8);

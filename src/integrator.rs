@@ -221,6 +221,7 @@ impl PathTracer {
             background: v4(settings.background),
             dims: [settings.width, settings.height, settings.max_depth, settings.rr_depth],
             params: [settings.seed, gpu.emitter_count, gpu.triangle_count, 0],
+            scene: [(scene.bounds_max - scene.bounds_min).max_element().max(f32::MIN_POSITIVE), 0.0, 0.0, 0.0],
         };
         let globals_buf = Buffer::storage_with_data(ctx, "globals", bytemuck::bytes_of(&globals))?;
         let pixels = settings.width as u64 * settings.height as u64;

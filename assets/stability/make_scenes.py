@@ -750,6 +750,58 @@ def grazing_rows():
                     "every channel" % (row - 1, row, values[row], v, row + 1, RES[1] - 1)}
 
 
+def view_factor_parallel_rect(h, x0, x1, z0, z1):
+    """Differential-area-to-parallel-rectangle view factor for a point at the origin facing the
+    rectangle [x0,x1] x [z0,z1] at height h (x0 < 0 < x1, z0 < 0 < z1): four corner rectangles,
+    F = sum 1/(2 pi) [X/sqrt(1+X^2) atan(Y/sqrt(1+X^2)) + Y/sqrt(1+Y^2) atan(X/sqrt(1+Y^2))]."""
+    def corner(a, b):
+        X, Y = a / h, b / h
+        return (X / math.sqrt(1 + X * X) * math.atan(Y / math.sqrt(1 + X * X))
+                + Y / math.sqrt(1 + Y * Y) * math.atan(X / math.sqrt(1 + Y * Y))) / (2 * math.pi)
+    return sum(corner(a, b) for a in (-x0, x1) for b in (-z0, z1))
+
+
+def camera_project(cam, p):
+    """World point -> film position in pixel units (x right, y down)."""
+    f = normalize(sub(cam["target"], cam["origin"]))
+    zc = mul(f, -1.0)
+    xc = normalize(cross(cam["up"], zc))
+    yc = cross(zc, xc)
+    d = sub(p, cam["origin"])
+    c = (dot(d, xc), dot(d, yc), dot(d, zc))
+    t, a = math.tan(cam["yfov"] / 2), RES[0] / RES[1]
+    return ((c[0] / -c[2] / (t * a) + 1) / 2 * RES[0], (1 - c[1] / -c[2] / t) / 2 * RES[1])
+
+
+def inside_convex(poly, q):
+    s = [(b[0] - a[0]) * (q[1] - a[1]) - (b[1] - a[1]) * (q[0] - a[0]) for a, b in zip(poly, poly[1:] + poly[:1])]
+    return all(v > 0 for v in s) or all(v < 0 for v in s)
+
+
+def huge_dim_box_top():
+    """The box top of huge_dim_light sees nothing but the light above it (and black beyond), so
+    its radiance is exactly albedo x L x F (one bounce), F = its view factor to the light quad.
+    Returns the value and the pixels whose whole footprint lies inside the top face's image."""
+    sc = huge_dim_light()
+    box = shape_by_name(sc["shapes"], "box")
+    light = shape_by_name(sc["shapes"], "sky-light")
+    top = [v for v in box["vertices"][:4]]
+    assert all(abs(v[1] - top[0][1]) < 1e-12 for v in top)
+    hy = light["vertices"][0][1] - top[0][1]
+    c = centroid(top)
+    lx = [v[0] - c[0] for v in light["vertices"]]
+    lz = [v[2] - c[2] for v in light["vertices"]]
+    F = view_factor_parallel_rect(hy, min(lx), max(lx), min(lz), max(lz))
+    albedo = sc["materials"]["grey"]["albedo"][0]
+    L = sc["materials"]["light"]["radiance"][0]
+    img = [camera_project(sc["camera"], v) for v in top]
+    pixels = [[i, j] for j in range(RES[1]) for i in range(RES[0])
+              if all(inside_convex(img, (i + dx, j + dy)) for dx in (0, 1) for dy in (0, 1))]
+    return {"box_top_radiance": albedo * L * F, "view_factor": F, "box_top_pixels": pixels,
+            "note": "pixels [x, y] that see only the box top, whose radiance is albedo x L x F exactly "
+                    "(it sees only the light); the floor away from the box is slightly below it"}
+
+
 # ---------------------------------------------------------------------------
 # manifest.json
 # ---------------------------------------------------------------------------
@@ -845,6 +897,8 @@ def manifest():
             rec["hot_pixels"] = tiny_light_direct_pixels()
         if name == "grazing_plane":
             rec["analytic"] = grazing_rows()
+        if name == "huge_dim_light":
+            rec["analytic"] = huge_dim_box_top()
         scenes[name] = rec
     return {
         "about": "ashlight stability suite: small glTF scenes built where sampling methods fail, each "
@@ -893,6 +947,9 @@ def main():
         print("tiny_light: pixel (x=%d, y=%d) sees %.4g of the light: direct emission %s"
               % (hp["x"], hp["y"], hp["covered_fraction"], ["%.4g" % c for c in hp["direct_emission_rgb"]]))
     print("grazing_plane analytic: %s, image mean %.6f" % (grazing_rows()["note"], grazing_rows()["image_mean"]))
+    bt = huge_dim_box_top()
+    print("huge_dim_light analytic: box top radiance %.7f (view factor %.6f) in %d pixels"
+          % (bt["box_top_radiance"], bt["view_factor"], len(bt["box_top_pixels"])))
 
 
 if __name__ == "__main__":

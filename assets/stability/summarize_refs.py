@@ -164,6 +164,18 @@ def main():
               % (sky[0], sky[1], plane[0], plane[1], hor[0], hor[1], an["horizon_row_value"],
                  fmt3(m - an["image_mean"], "%+.2e"), fmt3(se, "%.1e"), (np.abs(z) < 3).mean()))
 
+    if "huge_dim_light" in data:
+        hi, hv = data["huge_dim_light"]
+        an = man["huge_dim_light"]["analytic"]
+        px = np.array(an["box_top_pixels"])
+        vals, vv = hi[px[:, 1], px[:, 0], 0], hv[px[:, 1], px[:, 0], 0]
+        m, se = vals.mean(), np.sqrt(vv.sum()) / len(vals)
+        z = (vals - an["box_top_radiance"]) / np.sqrt(vv)
+        out["huge_dim_light"]["box_top"] = {"mean": float(m), "se": float(se), "analytic": an["box_top_radiance"],
+                                            "pixel_frac_lt3": float((np.abs(z) < 3).mean())}
+        print("\nhuge_dim_light box top (%d pixels): %.7f +- %.1g, analytic %.7f (%+.1f SE); pixels |z|<3: %.3f"
+              % (len(vals), m, se, an["box_top_radiance"], (m - an["box_top_radiance"]) / se, (np.abs(z) < 3).mean()))
+
     if a.json:
         with open(a.json, "w") as fh:
             json.dump(out, fh, indent=1)

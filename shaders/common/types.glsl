@@ -59,6 +59,7 @@ struct Globals {
     vec4 background;   // rgb: constant environment radiance
     uvec4 dims;        // width, height, max_depth (segments incl. camera ray), rr_depth
     uvec4 params;      // seed, emitter count, triangle count, unused
+    vec4 scene;        // x: largest extent of the scene bounds (scales ray offsets), yzw unused
 };
 
 struct Material {

@@ -35,8 +35,8 @@ vec3 estimate_direct(SurfaceInteraction si, Frame frame, Material m, inout Rng r
     }
 
     // Shadow ray between the two offset end points, so neither surface occludes itself.
-    vec3 o = offset_ray_origin(si.p, si.ng);
-    vec3 target = offset_ray_origin(ls.p, ls.n);
+    vec3 o = spawn_origin(si.p, si.ng);
+    vec3 target = spawn_origin(ls.p, ls.n);
     vec3 seg = target - o;
     float seg_len = length(seg);
     Ray shadow = Ray(o, 0.0, seg / seg_len, seg_len);

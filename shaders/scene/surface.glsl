@@ -49,6 +49,11 @@ SurfaceInteraction surface_interaction(Ray ray, Hit hit) {
     return si;
 }
 
+// A ray origin just off the surface at p, on the side of n (see geometry/ray.glsl).
+vec3 spawn_origin(vec3 p, vec3 n) {
+    return offset_ray_origin(p, n, globals.scene.x);
+}
+
 // Radiance emitted towards wo: emitters radiate from their front face only.
 vec3 surface_emission(SurfaceInteraction si) {
     return si.front ? materials[si.material].emission.rgb : vec3(0.0);
