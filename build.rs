@@ -17,7 +17,8 @@ const FEATURES: &[&str] =
     &["FEATURE_EMISSIVE_TRIANGLES", "FEATURE_BACKGROUND", "FEATURE_VERTEX_NORMALS", "FEATURE_AOV"];
 
 /// Entry points: (file under shaders/, whether it takes the scene feature defines).
-const ENTRIES: &[(&str, bool)] = &[("pathtrace.comp", true), ("tests/bvh_trace.comp", false)];
+const ENTRIES: &[(&str, bool)] =
+    &[("pathtrace.comp", true), ("tests/bvh_trace.comp", false), ("tests/sampling.comp", false)];
 
 fn main() {
     // Debian/Ubuntu multiarch folder, or SHADERC_LIB_DIR (which shaderc-sys also honours).

@@ -42,6 +42,12 @@ layout(local_size_x = WORKGROUP_SIZE_X, local_size_y = WORKGROUP_SIZE_Y, local_s
 #include "integrator/next_event.glsl"
 #include "integrator/path_sample.glsl"
 
+// Per dispatch (src/gpu_types.rs PathPush).
+layout(push_constant) uniform Push {
+    uint sample_base;   // first sample index of this dispatch
+    uint sample_count;  // samples per pixel in this dispatch
+} push;
+
 struct RayCounts {
     uint extension;
     uint shadow;

@@ -56,3 +56,53 @@ pub fn trace_rays(ctx: &Arc<Context>, gpu: &GpuScene, rays: &[TestRay], any_hit:
         .map(|h| TraceResult { t: f32::from_bits(h[0]), tri: (h[1] != u32::MAX).then_some(h[1]), capped: h[2] != 0 })
         .collect())
 }
+
+/// A sampling routine of the megakernel, as `tests/sampling.comp` exposes it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SamplingRoutine {
+    /// Lambert BSDF sampling at normal incidence: (wi.x, wi.y, wi.z, pdf); pdf is NaN where the
+    /// returned weight is not the albedo.
+    Lambert = 0,
+    /// Emitter sampling: (triangle as f32 bits, b1, b2, pdf_area); triangle is u32::MAX if the point
+    /// was on no emitter.
+    Emitter = 1,
+}
+
+/// Draw `count` samples (keyed by index and `seed`) from a GLSL sampling routine. The scene must have
+/// emitters (the routine's bindings include the emitter table).
+pub fn draw_samples(
+    ctx: &Arc<Context>,
+    gpu: &GpuScene,
+    routine: SamplingRoutine,
+    count: u32,
+    seed: u32,
+) -> Result<Vec<[f32; 4]>> {
+    const GROUP: u32 = 64; // local_size_x of tests/sampling.comp
+    let Some(emitters) = &gpu.emitters else { bail!("the sampling test scene needs emitters") };
+    let groups = count.div_ceil(GROUP);
+    if groups > ctx.limits.max_compute_work_group_count[0] {
+        bail!("too many samples for one dispatch");
+    }
+    let globals =
+        crate::gpu_types::Globals { params: [seed, gpu.emitter_count, gpu.triangle_count, 0], ..Default::default() };
+    let globals = Buffer::storage_with_data(ctx, "test globals", bytemuck::bytes_of(&globals))?;
+    let output = Buffer::storage_zeroed(ctx, "test samples", count as u64 * 16)?;
+    let compiled = shaders::compile("tests/sampling.comp", &[])?;
+    let pipeline = ComputePipeline::new(
+        ctx,
+        "sampling",
+        &compiled.spirv,
+        &[
+            (binding::GLOBALS, &globals),
+            (binding::TRI_VERTS, &gpu.tri_verts),
+            (binding::MATERIALS, &gpu.materials),
+            (binding::EMITTERS, emitters),
+            (binding::TEST_OUT, &output),
+        ],
+        12,
+    )?;
+    let push: [u32; 3] = [count, routine as u32, seed];
+    ctx.one_shot(|cmd| pipeline.record_dispatch(cmd, bytemuck::bytes_of(&push), [groups, 1, 1]))?;
+    let bytes = output.read_back(count as u64 * 16)?;
+    Ok(bytemuck::cast_slice(&bytes).to_vec())
+}

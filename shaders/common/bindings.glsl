@@ -20,9 +20,4 @@ layout(std430, set = 0, binding = BINDING_STATS) buffer Stats { uint stats[]; };
 layout(std430, set = 0, binding = BINDING_AOV) buffer Aov { vec4 aov[]; };
 #endif
 
-layout(push_constant) uniform Push {
-    uint sample_base;   // first sample index of this dispatch
-    uint sample_count;  // samples per pixel in this dispatch
-} push;
-
 #endif

@@ -1,0 +1,64 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+// Role: test entry point: draws samples from the megakernel's own sampling routines (the same include
+// files), one per invocation, so tests can run chi-square goodness-of-fit tests on the GLSL itself.
+//   mode 0: Lambert BSDF sampling (bsdf/lambert.glsl) at normal incidence: (wi.xyz, pdf)
+//   mode 1: emitter sampling (lights/emitters.glsl: alias table + uniform point on the triangle):
+//           (triangle bits, barycentric b1, barycentric b2, pdf_area)
+#version 460
+#extension GL_GOOGLE_include_directive : require
+layout(local_size_x = 64, local_size_y = 1, local_size_z = 1) in;
+
+#define FEATURE_EMISSIVE_TRIANGLES 1
+#include "common/bindings.glsl"
+#include "sampling/rng.glsl"
+#include "bsdf/common.glsl"
+#include "lights/emitters.glsl"
+
+layout(std430, set = 0, binding = BINDING_TEST_OUT) writeonly buffer SamplesOut { vec4 samples[]; };
+
+layout(push_constant) uniform TestPush {
+    uint count;
+    uint mode;
+    uint seed;
+} test_push;
+
+void main() {
+    uint i = gl_GlobalInvocationID.x;
+    if (i >= test_push.count) {
+        return;
+    }
+    Rng rng = rng_init(i, 0u, test_push.seed);
+    if (test_push.mode == 0u) {
+        Material m = Material(vec4(0.7, 0.5, 0.3, 1.0), vec4(0.0), vec4(0.0));
+        vec3 wi;
+        float pdf;
+        vec3 weight = bsdf_sample(m, vec3(0.0, 0.0, 1.0), rng_next2(rng), wi, pdf);
+        // The weight must be f cos / pdf = albedo; report a mismatch as a NaN pdf.
+        bool weight_ok = all(lessThan(abs(weight - m.base_color.rgb), vec3(1e-6)));
+        samples[i] = vec4(wi, weight_ok ? pdf : uintBitsToFloat(0x7fc00000u));
+    } else {
+        float u = rng_next(rng);
+        vec2 up = rng_next2(rng);
+        EmitterSample s = sample_emitter(u, up);
+        // Recover the chosen triangle and the barycentrics of the point by matching the alias table's
+        // triangles: the sample carries the point, the test compares it with every emitter.
+        uint tri = INVALID_INDEX;
+        vec2 bary = vec2(0.0);
+        for (uint e = 0u; e < globals.params.y; ++e) {
+            uint t = emitters[e].tri;
+            vec3 v0 = tri_vertex(t, 0u), v1 = tri_vertex(t, 1u), v2 = tri_vertex(t, 2u);
+            vec3 n = cross(v1 - v0, v2 - v0);
+            float area2 = dot(n, n);
+            vec3 d = s.p - v0;
+            float b1 = dot(cross(d, v2 - v0), n) / area2;
+            float b2 = dot(cross(v1 - v0, d), n) / area2;
+            float off_plane = abs(dot(d, n)) * inversesqrt(area2);
+            if (off_plane < 1e-5 && b1 >= -1e-5 && b2 >= -1e-5 && b1 + b2 <= 1.0 + 1e-5) {
+                tri = t;
+                bary = vec2(b1, b2);
+                break;
+            }
+        }
+        samples[i] = vec4(uintBitsToFloat(tri), bary, s.pdf_area);
+    }
+}

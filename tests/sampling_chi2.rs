@@ -1,0 +1,182 @@
+//! Chi-square goodness-of-fit tests of the megakernel's sampling routines, run from the GLSL itself
+//! (shaders/tests/sampling.comp includes the same files as pathtrace.comp), following Mitsuba's and
+//! pbrt's practice: ~1e6 samples, histograms of ~100-200 cells, expected counts from the density
+//! integrated over each cell (analytically here), cells expecting fewer than 5 samples pooled,
+//! significance alpha = 0.01 with a Sidak correction over the tests of this file.
+//!
+//! Routines: cosine-weighted hemisphere sampling of the Lambert BSDF (with its pdf and weight),
+//! emitter selection by power through the GLSL alias-table lookup, and the uniform point on the chosen
+//! triangle (with its area pdf).
+
+mod common;
+
+use ashlight::gpu_scene::GpuScene;
+use ashlight::scene::{Material, PerspectiveCamera, Scene, Triangle};
+use ashlight::test_kernels::{draw_samples, SamplingRoutine};
+use glam::Vec3;
+use statrs::distribution::{ChiSquared, ContinuousCDF};
+
+const SAMPLES: u32 = 1 << 20;
+/// Chi-square tests in this file, for the Sidak correction.
+const TESTS: i32 = 4;
+
+fn alpha() -> f64 {
+    1.0 - (1.0 - 0.01f64).powf(1.0 / TESTS as f64)
+}
+
+/// Pearson's statistic with cells of expected count < 5 pooled into one; returns (statistic, dof, p).
+fn chi_square(observed: &[f64], expected: &[f64]) -> (f64, f64, f64) {
+    let (mut stat, mut cells, mut pool_o, mut pool_e) = (0.0, 0usize, 0.0, 0.0);
+    for (&o, &e) in observed.iter().zip(expected) {
+        if e < 5.0 {
+            pool_o += o;
+            pool_e += e;
+        } else {
+            stat += (o - e).powi(2) / e;
+            cells += 1;
+        }
+    }
+    if pool_e > 0.0 || pool_o > 0.0 {
+        // Observations where nothing is expected (e.g. a non-emissive triangle chosen) make the
+        // statistic infinite: the routine fails.
+        stat += if pool_e > 0.0 { (pool_o - pool_e).powi(2) / pool_e } else { f64::INFINITY };
+        cells += 1;
+    }
+    let dof = (cells - 1) as f64;
+    let p = 1.0 - ChiSquared::new(dof).unwrap().cdf(stat);
+    (stat, dof, p)
+}
+
+/// Six emissive triangles of different areas and radiances (and one that does not emit), so the power
+/// distribution is far from uniform.
+fn emitter_scene() -> Scene {
+    let mut triangles = Vec::new();
+    let mut materials = Vec::new();
+    let specs = [(0.2f32, 1.0f32), (0.5, 3.0), (1.0, 0.5), (0.05, 40.0), (0.8, 8.0), (0.3, 0.1)];
+    for (i, &(size, radiance)) in specs.iter().enumerate() {
+        let x = i as f32 * 2.0;
+        triangles.push(Triangle {
+            p: [Vec3::new(x, 0.0, 0.0), Vec3::new(x + size, 0.0, 0.0), Vec3::new(x, size * 1.7, 0.3 * size)],
+            n: None,
+            material: i as u32,
+        });
+        materials.push(Material {
+            name: format!("e{i}"),
+            base_color: Vec3::splat(0.5),
+            metallic: 0.0,
+            roughness: 1.0,
+            emission: Vec3::new(radiance, 0.5 * radiance, 0.25 * radiance),
+            double_sided: false,
+        });
+    }
+    triangles.push(Triangle {
+        p: [Vec3::new(0.0, -3.0, 0.0), Vec3::new(1.0, -3.0, 0.0), Vec3::new(0.0, -2.0, 0.0)],
+        n: None,
+        material: 6,
+    });
+    materials.push(Material { name: "dark".into(), emission: Vec3::ZERO, ..materials[0].clone() });
+    Scene {
+        name: "emitter test".into(),
+        triangles,
+        materials,
+        camera: Some(PerspectiveCamera::look_at(
+            Vec3::new(5.0, 1.0, 10.0),
+            Vec3::new(5.0, 0.0, 0.0),
+            Vec3::Y,
+            0.8,
+            "test".into(),
+        )),
+        warnings: vec![],
+        bounds_min: Vec3::new(0.0, -3.0, 0.0),
+        bounds_max: Vec3::new(12.0, 2.0, 1.0),
+    }
+}
+
+#[test]
+fn lambert_cosine_sampling_chi_square() {
+    let ctx = common::validated_context();
+    let scene = emitter_scene();
+    let gpu = GpuScene::upload(&ctx, &scene, Vec3::ZERO).unwrap();
+    let samples = draw_samples(&ctx, &gpu, SamplingRoutine::Lambert, SAMPLES, 1).unwrap();
+    // 10 cells in cos(theta) x 20 in phi over the hemisphere; the cosine density mu / pi integrates over
+    // a cell to (mu1^2 - mu0^2) / 2 * dphi / pi.
+    let (nm, np) = (10usize, 20usize);
+    let mut observed = vec![0.0; nm * np];
+    for s in &samples {
+        let wi = Vec3::new(s[0], s[1], s[2]);
+        assert!((wi.length() - 1.0).abs() < 1e-5, "non-unit direction {wi}");
+        assert!(wi.z >= 0.0, "direction below the surface {wi}");
+        assert!(!s[3].is_nan(), "the sample weight is not the albedo");
+        let pdf = wi.z / std::f32::consts::PI;
+        assert!((s[3] - pdf).abs() <= 1e-5 * pdf.max(1.0), "pdf {} vs cos/pi {pdf}", s[3]);
+        let mu = ((wi.z * nm as f32) as usize).min(nm - 1);
+        let phi = wi.y.atan2(wi.x).rem_euclid(std::f32::consts::TAU);
+        let p = ((phi / std::f32::consts::TAU * np as f32) as usize).min(np - 1);
+        observed[mu * np + p] += 1.0;
+    }
+    let n = SAMPLES as f64;
+    let expected: Vec<f64> = (0..nm * np)
+        .map(|i| {
+            let (m0, m1) = ((i / np) as f64 / nm as f64, (i / np + 1) as f64 / nm as f64);
+            n * (m1 * m1 - m0 * m0) / 2.0 * (std::f64::consts::TAU / np as f64) / std::f64::consts::PI
+        })
+        .collect();
+    let (stat, dof, p) = chi_square(&observed, &expected);
+    eprintln!("Lambert: chi2 {stat:.1} with {dof} dof, p = {p:.4} (alpha {:.5})", alpha());
+    assert!(p > alpha(), "cosine sampling fails the chi-square test: p = {p}");
+    common::assert_no_validation_messages(&ctx);
+}
+
+#[test]
+fn emitter_selection_and_uniform_triangle_points_chi_square() {
+    let ctx = common::validated_context();
+    let scene = emitter_scene();
+    let gpu = GpuScene::upload(&ctx, &scene, Vec3::ZERO).unwrap();
+    let bvh = ashlight::bvh::SceneBvh::build(&scene.triangles);
+    let samples = draw_samples(&ctx, &gpu, SamplingRoutine::Emitter, SAMPLES, 2).unwrap();
+
+    // Expected selection probability: the triangle's share of the emitted power (luminance), computed
+    // here from the scene, independently of the alias table.
+    let power = |t: &Triangle| {
+        let e = scene.materials[t.material as usize].emission;
+        std::f64::consts::PI * t.area() as f64 * (0.2126 * e.x + 0.7152 * e.y + 0.0722 * e.z) as f64
+    };
+    let total: f64 = scene.triangles.iter().map(power).sum();
+    let slots = bvh.order.len();
+    let mut chosen = vec![0.0; slots];
+    let grid = 10usize; // each triangle split into grid^2 congruent sub-triangles of equal area
+    let mut cells = vec![vec![0.0; grid * grid]; slots];
+    for s in &samples {
+        let slot = s[0].to_bits();
+        assert!((slot as usize) < slots, "the sampled point lies on no emitter");
+        let t = &scene.triangles[bvh.order[slot as usize] as usize];
+        let want_pdf = power(t) / total / t.area() as f64;
+        assert!((s[3] as f64 - want_pdf).abs() <= 1e-4 * want_pdf, "pdf_area {} vs pmf/area {want_pdf}", s[3]);
+        chosen[slot as usize] += 1.0;
+        let (b1, b2) = ((s[1].max(0.0) * grid as f32) as f64, (s[2].max(0.0) * grid as f32) as f64);
+        let (i, j) = ((b1 as usize).min(grid - 1), (b2 as usize).min(grid - 1));
+        let upper = (b1 - i as f64) + (b2 - j as f64) > 1.0;
+        // Row i holds 2 (grid - i) - 1 sub-triangles; index them in a flat array.
+        let row_start: usize = (0..i).map(|r| 2 * (grid - r) - 1).sum();
+        let k = row_start + 2 * j.min(grid - 1 - i) + upper as usize;
+        cells[slot as usize][k.min(grid * grid - 1)] += 1.0;
+    }
+    let n = SAMPLES as f64;
+    let expected: Vec<f64> =
+        (0..slots).map(|slot| n * power(&scene.triangles[bvh.order[slot] as usize]) / total).collect();
+    let (stat, dof, p) = chi_square(&chosen, &expected);
+    eprintln!("emitter choice: chi2 {stat:.2} with {dof} dof, p = {p:.4}");
+    assert!(p > alpha(), "emitter selection fails the chi-square test: p = {p}");
+
+    // Uniformity of the points on the two most often chosen triangles.
+    let mut by_count: Vec<usize> = (0..slots).collect();
+    by_count.sort_by(|a, b| chosen[*b].total_cmp(&chosen[*a]));
+    for &slot in &by_count[..2] {
+        let m = chosen[slot];
+        let e = vec![m / (grid * grid) as f64; grid * grid];
+        let (stat, dof, p) = chi_square(&cells[slot], &e);
+        eprintln!("uniform points on emitter slot {slot} ({m} samples): chi2 {stat:.1} with {dof} dof, p = {p:.4}");
+        assert!(p > alpha(), "points on a triangle are not uniform: p = {p}");
+    }
+    common::assert_no_validation_messages(&ctx);
+}
