@@ -41,6 +41,7 @@ CORNELL_DIR = os.path.join(HERE, "..", "cornell")
 
 
 def _load_make_cornell():
+    sys.dont_write_bytecode = True  # no __pycache__ next to make_cornell.py
     spec = importlib.util.spec_from_file_location("make_cornell", os.path.join(CORNELL_DIR, "make_cornell.py"))
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
@@ -866,6 +867,19 @@ MANIFEST = {
 }
 
 
+REFERENCE_NOTES = {
+    "cornell_scale_1e-3": "BIASED, do not use as the truth: Mitsuba offsets every spawned ray by an absolute "
+                          "(1 + max|p|) * 8.9e-5, 4.5% of this box's half-size; its image mean is 1.3% (36 SE) "
+                          "above cornell_unit's. Compare this scene with cornell_unit's reference.",
+    "occluded_light": "Rendered with render_ref_exact_shadow.py (Mitsuba's path with full-length shadow rays): "
+                      "Mitsuba's own path integrator stops shadow rays 8.9e-4 * dist short of the light, sees the "
+                      "light through the occluder from everything lower than y ~ -0.13, and renders this scene "
+                      "~1700x too bright.",
+    "tiny_light": "The two hot_pixels got no camera hit on the light in 16384 spp (expected 0.19 hits each); "
+                  "their reference values are the ceiling alone.",
+}
+
+
 def manifest():
     scenes = {}
     for fn in SCENES:
@@ -893,12 +907,15 @@ def manifest():
             "expected": expected,
             "compare_to": compare_to,
         }
+        if name in REFERENCE_NOTES:
+            rec["reference_note"] = REFERENCE_NOTES[name]
         if name == "tiny_light":
             rec["hot_pixels"] = tiny_light_direct_pixels()
         if name == "grazing_plane":
             rec["analytic"] = grazing_rows()
         if name == "huge_dim_light":
-            rec["analytic"] = huge_dim_box_top()
+            # Not "analytic": that key holds grazing_plane's row model (tests/stability.rs reads it).
+            rec["analytic_box_top"] = huge_dim_box_top()
         scenes[name] = rec
     return {
         "about": "ashlight stability suite: small glTF scenes built where sampling methods fail, each "

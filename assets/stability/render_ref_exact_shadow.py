@@ -6,7 +6,8 @@ SurfaceInteraction.spawn_ray_to(), whose ray stops at dist * (1 - ShadowEpsilon)
 1500 * 10 * 2^-24 = 8.9e-4 (mitsuba/core/math.h, render/interaction.h). Any occluder closer to the
 light than 8.9e-4 * dist is missed. In occluded_light.gltf the occluder lies 1e-3 below the light,
 so every shading point more than ~1.12 below the light (the floor, the lower walls, the small box)
-sees the light straight through it: Mitsuba's `path` renders that scene about 2400x too bright.
+sees the light straight through it: Mitsuba's `path` renders that scene about 1700x too bright
+(image mean 0.0529 against 3.19e-5, red).
 
 This script registers `path_exact_shadow`, a copy of Mitsuba's `path` integrator (unidirectional,
 NEE + BSDF sampling combined by the power heuristic, Russian roulette from rr_depth with

@@ -166,7 +166,7 @@ def main():
 
     if "huge_dim_light" in data:
         hi, hv = data["huge_dim_light"]
-        an = man["huge_dim_light"]["analytic"]
+        an = man["huge_dim_light"]["analytic_box_top"]
         px = np.array(an["box_top_pixels"])
         vals, vv = hi[px[:, 1], px[:, 0], 0], hv[px[:, 1], px[:, 0], 0]
         m, se = vals.mean(), np.sqrt(vv.sum()) / len(vals)
