@@ -212,18 +212,22 @@ fn interpolate(xy: &[(f64, f64)], x: f64) -> Option<f64> {
     })
 }
 
-/// Error of each variant at the largest time every variant reached.
-pub fn equal_time_table(points: &[Point], metric: Metric) -> (f64, Vec<(String, Option<f64>)>) {
+/// Error of each variant at time `at`, by default the largest time every variant reached.
+pub fn equal_time_table(points: &[Point], metric: Metric, at: Option<f64>) -> (f64, Vec<(String, Option<f64>)>) {
     let s = series(points, metric);
-    let t = s.iter().map(|(_, v)| v.iter().map(|p| p.0).fold(0.0, f64::max)).fold(f64::INFINITY, f64::min);
+    let t = at.unwrap_or_else(|| {
+        s.iter().map(|(_, v)| v.iter().map(|p| p.0).fold(0.0, f64::max)).fold(f64::INFINITY, f64::min)
+    });
     (t, s.iter().map(|(n, v)| (n.clone(), interpolate(v, t))).collect())
 }
 
-/// Time each variant needs to reach the smallest error every variant reached (None if it never does
-/// within its series, e.g. a biased variant whose error stalls).
-pub fn equal_error_table(points: &[Point], metric: Metric) -> (f64, Vec<(String, Option<f64>)>) {
+/// Time each variant needs to reach error `level`, by default the smallest error every variant reached
+/// (None if it never does within its series, e.g. a biased variant whose error stalls).
+pub fn equal_error_table(points: &[Point], metric: Metric, level: Option<f64>) -> (f64, Vec<(String, Option<f64>)>) {
     let s = series(points, metric);
-    let e = s.iter().map(|(_, v)| v.iter().map(|p| p.1).fold(f64::INFINITY, f64::min)).fold(0.0, f64::max);
+    let e = level.unwrap_or_else(|| {
+        s.iter().map(|(_, v)| v.iter().map(|p| p.1).fold(f64::INFINITY, f64::min)).fold(0.0, f64::max)
+    });
     let rows = s
         .iter()
         .map(|(n, v)| {
@@ -394,11 +398,12 @@ mod tests {
     fn equal_time_and_error_interpolate_in_log_log() {
         // a: error 1/t over t in [1, 4]; b: error 2/t over t in [1, 8].
         let pts = vec![pt("a", 1.0, 1.0), pt("a", 4.0, 0.25), pt("b", 1.0, 2.0), pt("b", 8.0, 0.25)];
-        let (t, rows) = equal_time_table(&pts, Metric::RelMse);
+        let (t, rows) = equal_time_table(&pts, Metric::RelMse, None);
         assert_eq!(t, 4.0);
         assert!((rows[0].1.unwrap() - 0.25).abs() < 1e-12);
         assert!((rows[1].1.unwrap() - 0.5).abs() < 1e-12);
-        let (e, rows) = equal_error_table(&pts, Metric::RelMse);
+        let (e, rows) = equal_error_table(&pts, Metric::RelMse, None);
+        assert_eq!(equal_error_table(&pts, Metric::RelMse, Some(1.0)).1[0].1, Some(1.0));
         assert_eq!(e, 0.25);
         assert!((rows[0].1.unwrap() - 4.0).abs() < 1e-9);
         assert!((rows[1].1.unwrap() - 8.0).abs() < 1e-9);

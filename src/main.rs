@@ -130,6 +130,12 @@ struct ConvergeArgs {
     /// An extra point "LABEL,TIME_S,ERROR" for the chart (repeatable), e.g. another renderer's figures.
     #[arg(long = "point")]
     points: Vec<ExtraPoint>,
+    /// Time for the equal-time table (default: the largest time every variant reached).
+    #[arg(long = "equal-time")]
+    equal_time: Option<f64>,
+    /// Error level for the equal-error table (default: the smallest error every variant reached).
+    #[arg(long = "equal-error")]
+    equal_error: Option<f64>,
     /// Output folder for converge.csv, converge.png, converge.svg.
     #[arg(short, long, default_value = "out/converge")]
     out: PathBuf,
@@ -360,12 +366,12 @@ fn converge_cmd(a: ConvergeArgs) -> Result<()> {
     let title = format!("{short} {}x{}: {} vs time", settings.width, settings.height, metric.name());
     converge::chart(&points, &a.points, metric, &title, &png, &svg)?;
 
-    let (t, rows) = converge::equal_time_table(&points, metric);
+    let (t, rows) = converge::equal_time_table(&points, metric, a.equal_time);
     println!("equal time ({t:.3} s): {}", metric.name());
     for (name, e) in rows {
         println!("  {name:<14} {}", e.map(|e| format!("{e:.5}")).unwrap_or("-".into()));
     }
-    let (e, rows) = converge::equal_error_table(&points, metric);
+    let (e, rows) = converge::equal_error_table(&points, metric, a.equal_error);
     println!("equal error ({} = {e:.5}): time", metric.name());
     for (name, t) in rows {
         println!("  {name:<14} {}", t.map(|t| format!("{t:.3} s")).unwrap_or("not reached".into()));
