@@ -70,7 +70,7 @@ fn main() {
         // constant-probability roulette). Defines are NAME=VALUE.
         let all: Vec<String> = FEATURES.iter().map(|f| format!("{f}=1")).collect();
         let mut other = all.clone();
-        other.extend(["INTEGRATOR_LIGHT_SAMPLING=0".to_string(), "INTEGRATOR_RR_MODE=1".to_string()]);
+        other.extend(["INTEGRATOR_STRATEGY=2".to_string(), "INTEGRATOR_RR_MODE=1".to_string()]);
         let variants: Vec<Vec<String>> = if *takes_features { vec![vec![], all, other] } else { vec![vec![]] };
         for defines in variants {
             let spv = out.join(format!("{}-{}.spv", entry.replace('/', "_"), define_tag(&defines)));

@@ -8,7 +8,9 @@
 //   FEATURE_VERTEX_NORMALS      interpolated shading normals
 //   FEATURE_AOV                 auxiliary layers (per-bounce radiance, albedo, normal, depth, moments)
 // and the estimator variant (src/integrator.rs, IntegratorOptions):
-//   INTEGRATOR_LIGHT_SAMPLING   1: next-event estimation; 0: BSDF sampling only (emission on every hit)
+//   INTEGRATOR_STRATEGY         0: BSDF sampling only (emission on every hit); 1: light sampling (NEE,
+//                               emitters reached by BSDF-sampled rays not counted); 2: both, combined
+//                               by multiple importance sampling (power heuristic)
 //   INTEGRATOR_RR_MODE          Russian roulette: 0 off, 1 constant survival INTEGRATOR_RR_Q,
 //                               2 survival min(max(beta), 0.95) (throughput-driven)
 #version 460
@@ -18,8 +20,8 @@
 #define WORKGROUP_SIZE_X 8
 #define WORKGROUP_SIZE_Y 8
 #endif
-#ifndef INTEGRATOR_LIGHT_SAMPLING
-#define INTEGRATOR_LIGHT_SAMPLING 1
+#ifndef INTEGRATOR_STRATEGY
+#define INTEGRATOR_STRATEGY 1
 #endif
 #ifndef INTEGRATOR_RR_MODE
 #define INTEGRATOR_RR_MODE 2
@@ -27,7 +29,7 @@
 #ifndef INTEGRATOR_RR_Q
 #define INTEGRATOR_RR_Q 0.5
 #endif
-#if defined(FEATURE_EMISSIVE_TRIANGLES) && INTEGRATOR_LIGHT_SAMPLING
+#if defined(FEATURE_EMISSIVE_TRIANGLES) && INTEGRATOR_STRATEGY != 0
 #define USE_LIGHT_SAMPLING 1
 #else
 #define USE_LIGHT_SAMPLING 0
@@ -61,6 +63,7 @@ struct RayCounts {
 // the light) for the per-bounce layers.
 void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
     vec3 beta = vec3(1.0);  // path throughput: product of f cos / pdf (and 1/q for roulette)
+    float pdf_bsdf_prev = 0.0;  // solid-angle pdf of the BSDF sample that started this segment
     uint max_depth = globals.dims.z;
     uint rr_depth = globals.dims.w;
 
@@ -84,11 +87,18 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
             record_first_hit(ps, si, hit.t);
         }
 
-        // ---- Emission: where light sampling could not have found it (the camera ray), or always
-        //      when light sampling is off ----
+        // ---- Emission: in full where light sampling could not have found it (the camera ray, or
+        //      always when light sampling is off); with MIS, weighted against light sampling ----
         if (depth == 1u || USE_LIGHT_SAMPLING == 0) {
             add_contribution(ps, beta * surface_emission(si), depth - 1u);
         }
+#ifdef USE_MIS
+        else if (si.front && materials[si.material].emission.r + materials[si.material].emission.g
+                                 + materials[si.material].emission.b > 0.0) {
+            float w = power_heuristic(pdf_bsdf_prev, emitter_pdf_solid_angle(si.tri, ray.d, hit.t));
+            add_contribution(ps, beta * surface_emission(si) * w, depth - 1u);
+        }
+#endif
         if (!si.scatters || depth == max_depth) {
             break;  // back face of a one-sided surface is black; or the path is at its length limit
         }
@@ -109,6 +119,7 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
             break;  // no valid sample, or a shading-normal direction below the geometric surface
         }
         beta *= weight;
+        pdf_bsdf_prev = pdf;
 
         // ---- Russian roulette from vertex rr_depth on: survive with probability q, divide by q ----
 #if INTEGRATOR_RR_MODE != 0

@@ -12,7 +12,7 @@ use std::sync::Arc;
 use anyhow::{anyhow, bail, Context as _, Result};
 
 use crate::gpu_scene::GpuScene;
-use crate::integrator::{PathTracer, RenderSettings, RussianRoulette};
+use crate::integrator::{PathTracer, RenderSettings, RussianRoulette, Strategy};
 use crate::metrics::{rel_mse, rmse_clamped};
 use crate::output::Image;
 use crate::scene::Scene;
@@ -46,7 +46,8 @@ pub const VARIANTS: &[Variant] = &[
     variant("rr-start-3", "throughput roulette from vertex 3", |s| s.rr_depth = 3),
     biased("max-depth-3", "at most 3 segments (direct light + 1 bounce): biased", |s| s.max_depth = 3),
     biased("max-depth-16", "at most 16 segments: a longer-path answer than depth 8", |s| s.max_depth = 16),
-    variant("bsdf-only", "no light sampling: emitters found by BSDF sampling", |s| s.light_sampling = false),
+    variant("bsdf-only", "no light sampling: emitters found by BSDF sampling", |s| s.strategy = Strategy::Bsdf),
+    variant("mis", "light and BSDF sampling combined by MIS (power heuristic)", |s| s.strategy = Strategy::Mis),
 ];
 
 pub fn find_variant(name: &str) -> Result<&'static Variant> {

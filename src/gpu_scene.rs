@@ -35,6 +35,9 @@ pub struct GpuScene {
     pub emitters: Option<Buffer>,
     pub emitter_count: u32,
     pub triangle_count: u32,
+    /// Light-selection probability of each triangle (BVH order), for MIS; kept on the host and
+    /// uploaded only by integrators that need it.
+    pub light_pmf_per_triangle: Vec<f32>,
 }
 
 /// The features the scene needs, and the BVH over it (built once, used for upload and tests).
@@ -109,7 +112,12 @@ impl GpuScene {
             + materials_buf.size
             + tri_normals.as_ref().map(|b| b.size).unwrap_or(0)
             + emitters_buf.as_ref().map(|b| b.size).unwrap_or(0);
+        let mut light_pmf_per_triangle = vec![0f32; bvh.order.len()];
+        for e in &emitters {
+            light_pmf_per_triangle[e.tri as usize] = e.pmf;
+        }
         Ok(GpuScene {
+            light_pmf_per_triangle,
             stats: SceneStats {
                 triangles: scene.triangles.len(),
                 emissive_triangles: emitters.len(),

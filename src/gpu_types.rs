@@ -15,6 +15,7 @@ pub mod binding {
     pub const ACCUM: u32 = 6;
     pub const STATS: u32 = 7;
     pub const AOV: u32 = 10;
+    pub const TRI_LIGHT_PMF: u32 = 11;
     pub const TEST_IN: u32 = 8;
     pub const TEST_OUT: u32 = 9;
 }

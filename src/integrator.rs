@@ -18,6 +18,27 @@ use crate::scene::Scene;
 use crate::shaders::{self, Feature, WORKGROUP_SIZE};
 use crate::vk::{Buffer, ComputePipeline, Context, TimestampPool};
 
+/// How direct light is estimated at each vertex.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Strategy {
+    /// BSDF sampling only: emitters count where sampled rays happen to hit them.
+    Bsdf,
+    /// Light sampling (next-event estimation) only: emitters hit by BSDF-sampled rays are not counted.
+    Light,
+    /// Both, combined by multiple importance sampling with the power heuristic (Veach 1995).
+    Mis,
+}
+
+impl Strategy {
+    pub fn name(self) -> &'static str {
+        match self {
+            Strategy::Bsdf => "bsdf",
+            Strategy::Light => "light",
+            Strategy::Mis => "mis",
+        }
+    }
+}
+
 /// Russian roulette: how a path decides to stop early (unbiased: survivors are divided by q).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum RussianRoulette {
@@ -42,8 +63,8 @@ pub struct RenderSettings {
     /// Russian roulette from this vertex on (Mitsuba's rr_depth).
     pub rr_depth: u32,
     pub rr: RussianRoulette,
-    /// Next-event estimation on emissive triangles; false: BSDF sampling only.
-    pub light_sampling: bool,
+    /// Light sampling, BSDF sampling, or both with MIS.
+    pub strategy: Strategy,
     /// Auxiliary layers: per-bounce radiance, albedo, normal, depth, variance.
     pub aov: bool,
     /// Constant environment radiance.
@@ -65,7 +86,7 @@ impl Default for RenderSettings {
             max_depth: 8,
             rr_depth: 5,
             rr: RussianRoulette::Throughput,
-            light_sampling: true,
+            strategy: Strategy::Light,
             aov: false,
             background: Vec3::ZERO,
             dispatch_seconds: 0.25,
@@ -83,7 +104,7 @@ impl RenderSettings {
             RussianRoulette::Throughput => (2, 0.95),
         };
         vec![
-            ("INTEGRATOR_LIGHT_SAMPLING".into(), (self.light_sampling as u32).to_string()),
+            ("INTEGRATOR_STRATEGY".into(), (self.strategy as u32).to_string()),
             ("INTEGRATOR_RR_MODE".into(), mode.to_string()),
             // A float literal with enough digits to round-trip.
             ("INTEGRATOR_RR_Q".into(), format!("{q:.9e}")),
@@ -195,6 +216,7 @@ pub struct PathTracer {
     pipeline: ComputePipeline,
     accum: Buffer,
     aov: Option<Buffer>,
+    _tri_light_pmf: Option<Buffer>,
     stats: Buffer,
     _globals: Buffer,
     timestamps: Option<TimestampPool>,
@@ -263,6 +285,19 @@ impl PathTracer {
         if let Some(a) = &aov {
             bindings.push((binding::AOV, a));
         }
+        // MIS weighs BSDF-sampled emitter hits by the light-sampling pdf: a per-triangle pmf table,
+        // uploaded only for that strategy.
+        let tri_light_pmf = match (settings.strategy, gpu.emitters.is_some()) {
+            (Strategy::Mis, true) => Some(Buffer::storage_with_data(
+                ctx,
+                "triangle light pmf",
+                bytemuck::cast_slice(&gpu.light_pmf_per_triangle),
+            )?),
+            _ => None,
+        };
+        if let Some(p) = &tri_light_pmf {
+            bindings.push((binding::TRI_LIGHT_PMF, p));
+        }
         let pipeline =
             ComputePipeline::new(ctx, "pathtrace", &compiled.spirv, &bindings, std::mem::size_of::<PathPush>() as u32)?;
         let cmd = ctx.allocate_command_buffer()?;
@@ -272,6 +307,7 @@ impl PathTracer {
             pipeline,
             accum,
             aov,
+            _tri_light_pmf: tri_light_pmf,
             stats,
             _globals: globals_buf,
             timestamps: TimestampPool::new(ctx)?,
@@ -473,4 +509,24 @@ pub fn render_scene(ctx: &Arc<Context>, scene: &Scene, settings: &RenderSettings
     let gpu = GpuScene::upload(ctx, scene, settings.background)?;
     let mut pt = PathTracer::new(ctx, &gpu, scene, settings)?;
     pt.render(&AtomicBool::new(false), |_| {})
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The shader's INTEGRATOR_STRATEGY and INTEGRATOR_RR_MODE values (shaders/pathtrace.comp).
+    #[test]
+    fn define_values_match_the_shader() {
+        assert_eq!((Strategy::Bsdf as u32, Strategy::Light as u32, Strategy::Mis as u32), (0, 1, 2));
+        let s = RenderSettings { rr: RussianRoulette::Constant(0.25), strategy: Strategy::Mis, ..Default::default() };
+        let d = s.integrator_defines();
+        assert!(d.contains(&("INTEGRATOR_STRATEGY".to_string(), "2".to_string())));
+        assert!(d.contains(&("INTEGRATOR_RR_MODE".to_string(), "1".to_string())));
+        let src = crate::shaders::source("pathtrace.comp").unwrap();
+        assert!(
+            src.contains("INTEGRATOR_STRATEGY         0: BSDF sampling only")
+                && src.contains("2 survival min(max(beta), 0.95)")
+        );
+    }
 }

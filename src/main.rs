@@ -12,7 +12,7 @@ use glam::Vec3;
 use ashlight::bench::{self, BenchOptions};
 use ashlight::converge::{self, ConvergeOptions, ExtraPoint, Metric, VARIANTS};
 use ashlight::gpu_scene::GpuScene;
-use ashlight::integrator::{check_limits, PathTracer, RenderSettings, RussianRoulette};
+use ashlight::integrator::{check_limits, PathTracer, RenderSettings, RussianRoulette, Strategy};
 use ashlight::output::{merge, Image};
 use ashlight::scene::{self, LoadOptions, Scene};
 use ashlight::shaders::feature_list;
@@ -67,9 +67,10 @@ struct Common {
     /// probability such as "0.5".
     #[arg(long, default_value = "throughput", value_parser = parse_rr)]
     rr: RussianRoulette,
-    /// Turn next-event estimation off: emitters are found by BSDF sampling only.
-    #[arg(long = "no-light-sampling")]
-    no_light_sampling: bool,
+    /// Direct-light strategy: "light" (next-event estimation), "bsdf" (BSDF sampling only) or "mis"
+    /// (both, weighted by the power heuristic).
+    #[arg(long, default_value = "light", value_parser = parse_strategy)]
+    strategy: Strategy,
     /// Constant environment radiance R,G,B (or one value for grey), linear; default black.
     #[arg(long, value_parser = parse_rgb)]
     background: Option<Vec3>,
@@ -113,7 +114,7 @@ struct ConvergeArgs {
     #[arg(long = "ref")]
     reference: PathBuf,
     /// Variants to compare (comma-separated), or "all"; see --list-variants.
-    #[arg(long, default_value = "default,rr-off,rr-const-0.5,rr-start-1,max-depth-3,bsdf-only")]
+    #[arg(long, default_value = "default,rr-off,rr-const-0.5,rr-start-1,max-depth-3,bsdf-only,mis")]
     variants: String,
     /// Print the known variants and exit.
     #[arg(long = "list-variants")]
@@ -190,6 +191,15 @@ fn parse_rr(s: &str) -> Result<RussianRoulette, String> {
             Ok(q) if q > 0.0 && q <= 1.0 => Ok(RussianRoulette::Constant(q)),
             _ => Err(format!("'{s}': expected throughput, off, or a survival probability in (0, 1]")),
         },
+    }
+}
+
+fn parse_strategy(s: &str) -> Result<Strategy, String> {
+    match s {
+        "light" => Ok(Strategy::Light),
+        "bsdf" => Ok(Strategy::Bsdf),
+        "mis" => Ok(Strategy::Mis),
+        _ => Err(format!("'{s}': expected light, bsdf or mis")),
     }
 }
 
@@ -277,7 +287,7 @@ fn prepare(
         max_depth: c.max_depth,
         rr_depth: c.rr_depth,
         rr: c.rr,
-        light_sampling: !c.no_light_sampling,
+        strategy: c.strategy,
         background: c.background.unwrap_or(Vec3::ZERO),
         ..RenderSettings::default()
     };

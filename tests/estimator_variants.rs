@@ -9,7 +9,7 @@
 mod common;
 
 use ashlight::converge::VARIANTS;
-use ashlight::integrator::{render_scene, RenderSettings};
+use ashlight::integrator::{render_scene, RenderSettings, Strategy};
 use ashlight::output::Image;
 use ashlight::scene::{default_scene, LoadOptions};
 
@@ -24,7 +24,7 @@ fn unbiased_variants_agree_with_the_reference_mean() {
         let mut s = RenderSettings { width: 32, height: 32, aov: true, seed: 11, ..Default::default() };
         (v.apply)(&mut s);
         // BSDF-only sampling finds the small light rarely: give it more samples.
-        s.spp = if s.light_sampling { 256 } else { 2048 };
+        s.spp = if s.strategy == Strategy::Bsdf { 2048 } else { 256 };
         let r = render_scene(&ctx, &scene, &s).unwrap();
         assert_eq!(r.counters.nonfinite_samples, 0, "{}", v.name);
         let aov = r.aov.unwrap();

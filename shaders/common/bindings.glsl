@@ -13,6 +13,12 @@ layout(std430, set = 0, binding = BINDING_TRI_NORMALS) readonly buffer TriNormal
 layout(std430, set = 0, binding = BINDING_MATERIALS) readonly buffer Materials { Material materials[]; };
 #ifdef FEATURE_EMISSIVE_TRIANGLES
 layout(std430, set = 0, binding = BINDING_EMITTERS) readonly buffer Emitters { Emitter emitters[]; };
+#if defined(INTEGRATOR_STRATEGY) && INTEGRATOR_STRATEGY == 2
+// MIS needs the light-sampling pdf of any emitter a BSDF-sampled ray hits: the selection probability
+// per triangle (BVH order; 0 for triangles that do not emit).
+#define USE_MIS 1
+layout(std430, set = 0, binding = BINDING_TRI_LIGHT_PMF) readonly buffer TriLightPmf { float tri_light_pmf[]; };
+#endif
 #endif
 layout(std430, set = 0, binding = BINDING_ACCUM) buffer Accum { vec4 accum[]; };
 layout(std430, set = 0, binding = BINDING_STATS) buffer Stats { uint stats[]; };

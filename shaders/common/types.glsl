@@ -22,6 +22,7 @@
 #define BINDING_ACCUM 6
 #define BINDING_STATS 7
 #define BINDING_AOV 10
+#define BINDING_TRI_LIGHT_PMF 11
 // Test entry points only.
 #define BINDING_TEST_IN 8
 #define BINDING_TEST_OUT 9

@@ -11,6 +11,13 @@
 #include "lights/emitters.glsl"
 #include "scene/surface.glsl"
 
+// Veach's power heuristic (beta = 2) for the strategy with density a against b; 0 where it is not finite.
+float power_heuristic(float a, float b) {
+    float a2 = a * a;
+    float w = a2 / (a2 + b * b);
+    return (isnan(w) || isinf(w)) ? 0.0 : w;
+}
+
 #ifdef FEATURE_EMISSIVE_TRIANGLES
 vec3 estimate_direct(SurfaceInteraction si, Frame frame, Material m, inout Rng rng, inout uint shadow_rays,
                      inout uint capped_rays) {
@@ -51,7 +58,14 @@ vec3 estimate_direct(SurfaceInteraction si, Frame frame, Material m, inout Rng r
         return vec3(0.0);
     }
     float pdf_solid_angle = ls.pdf_area * dist2 / cos_light;
-    return f_cos * ls.Le / pdf_solid_angle;
+#ifdef USE_MIS
+    // Multiple importance sampling: weigh by the power heuristic against the chance that BSDF
+    // sampling would have found this direction.
+    float w = power_heuristic(pdf_solid_angle, bsdf_pdf(m, to_local(frame, si.wo), to_local(frame, wi)));
+#else
+    float w = 1.0;
+#endif
+    return f_cos * ls.Le * (w / pdf_solid_angle);
 }
 #endif
 

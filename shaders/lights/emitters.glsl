@@ -42,6 +42,17 @@ EmitterSample sample_emitter(float u_select, vec2 u_point) {
     s.pdf_area = e.pmf / area;
     return s;
 }
+
+#ifdef USE_MIS
+// The solid-angle density with which sample_emitter would have produced the point at distance `dist`
+// along unit direction `d` on triangle `tri`: pmf / area * dist^2 / |cos theta_y|.
+float emitter_pdf_solid_angle(uint tri, vec3 d, float dist) {
+    vec3 ng = tri_geometric_normal_scaled(tri);
+    float area = 0.5 * length(ng);
+    float cos_y = abs(dot(ng, d)) / (2.0 * area);
+    return cos_y > 0.0 ? tri_light_pmf[tri] / area * dist * dist / cos_y : 0.0;
+}
+#endif
 #endif
 
 #endif
