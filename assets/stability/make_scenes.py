@@ -55,8 +55,8 @@ MC = _load_make_cornell()
 # ---------------------------------------------------------------------------
 
 
-def sub(a, b):
-    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+# Small vector helpers shared with make_cornell.py (one copy of them).
+sub, dot, cross, length, normalize, f32 = MC.sub, MC.dot, MC.cross, MC.length, MC.normalize, MC.f32
 
 
 def add(a, b):
@@ -65,27 +65,6 @@ def add(a, b):
 
 def mul(a, s):
     return (a[0] * s, a[1] * s, a[2] * s)
-
-
-def dot(a, b):
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-
-
-def cross(a, b):
-    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
-
-
-def length(a):
-    return math.sqrt(dot(a, a))
-
-
-def normalize(a):
-    n = length(a)
-    return (a[0] / n, a[1] / n, a[2] / n)
-
-
-def f32(x):
-    return struct.unpack("<f", struct.pack("<f", x))[0]
 
 
 def f32v(v):
