@@ -14,7 +14,7 @@ use std::process::Command;
 
 /// Feature defines; keep in sync with `src/shaders.rs::Feature::ALL`.
 const FEATURES: &[&str] =
-    &["FEATURE_EMISSIVE_TRIANGLES", "FEATURE_BACKGROUND", "FEATURE_VERTEX_NORMALS", "FEATURE_AOV"];
+    &["FEATURE_EMISSIVE_TRIANGLES", "FEATURE_BACKGROUND", "FEATURE_VERTEX_NORMALS", "FEATURE_AOV", "FEATURE_SPECULAR"];
 
 /// Entry points: (file under shaders/, whether it takes the scene feature defines).
 const ENTRIES: &[(&str, bool)] =
@@ -71,7 +71,9 @@ fn main() {
         let all: Vec<String> = FEATURES.iter().map(|f| format!("{f}=1")).collect();
         let mut other = all.clone();
         other.extend(["INTEGRATOR_STRATEGY=2".to_string(), "INTEGRATOR_RR_MODE=1".to_string()]);
-        let variants: Vec<Vec<String>> = if *takes_features { vec![vec![], all, other] } else { vec![vec![]] };
+        let mut whitted = all.clone();
+        whitted.extend(["INTEGRATOR_KIND=2".to_string()]);
+        let variants: Vec<Vec<String>> = if *takes_features { vec![vec![], all, other, whitted] } else { vec![vec![]] };
         for defines in variants {
             let spv = out.join(format!("{}-{}.spv", entry.replace('/', "_"), define_tag(&defines)));
             let mut cmd = Command::new(&glslc);

@@ -11,6 +11,9 @@
 //   INTEGRATOR_STRATEGY         0: BSDF sampling only (emission on every hit); 1: light sampling (NEE,
 //                               emitters reached by BSDF-sampled rays not counted); 2: both, combined
 //                               by multiple importance sampling (power heuristic)
+//   FEATURE_SPECULAR            delta lobes: mirrors and smooth glass
+//   INTEGRATOR_KIND             0: path tracing; 2: Whitted (direct light at diffuse vertices, recursion
+//                               through mirrors and glass only, no indirect diffuse)
 //   INTEGRATOR_RR_MODE          Russian roulette: 0 off, 1 constant survival INTEGRATOR_RR_Q,
 //                               2 survival min(max(beta), 0.95) (throughput-driven)
 #version 460
@@ -23,6 +26,11 @@
 #ifndef INTEGRATOR_STRATEGY
 #define INTEGRATOR_STRATEGY 1
 #endif
+#ifndef INTEGRATOR_KIND
+#define INTEGRATOR_KIND 0
+#endif
+#define KIND_PATH 0
+#define KIND_WHITTED 2
 #ifndef INTEGRATOR_RR_MODE
 #define INTEGRATOR_RR_MODE 2
 #endif
@@ -64,6 +72,9 @@ struct RayCounts {
 void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
     vec3 beta = vec3(1.0);  // path throughput: product of f cos / pdf (and 1/q for roulette)
     float pdf_bsdf_prev = 0.0;  // solid-angle pdf of the BSDF sample that started this segment
+    bool specular_prev = false; // that sample came from a delta lobe (light sampling cannot find it)
+    float eta_scale = 1.0;      // product of eta^2 over refractions: undoes their radiance scaling for
+                                // the roulette decision (pbrt's etaScale, Mitsuba's throughput * eta^2)
     uint max_depth = globals.dims.z;
     uint rr_depth = globals.dims.w;
 
@@ -89,7 +100,7 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
 
         // ---- Emission: in full where light sampling could not have found it (the camera ray, or
         //      always when light sampling is off); with MIS, weighted against light sampling ----
-        if (depth == 1u || USE_LIGHT_SAMPLING == 0) {
+        if (depth == 1u || USE_LIGHT_SAMPLING == 0 || specular_prev) {
             add_contribution(ps, beta * surface_emission(si), depth - 1u);
         }
 #ifdef USE_MIS
@@ -104,22 +115,52 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
         }
         Material m = materials[si.material];
         Frame frame = frame_from_normal(si.ns);
+        Lobes lobes = material_lobes(m);
 
-        // ---- Light sampling (next-event estimation): adds segment depth + 1 ----
+        // ---- Light sampling (next-event estimation) for the non-delta part: adds segment depth + 1 ----
 #if USE_LIGHT_SAMPLING
-        add_contribution(ps, beta * estimate_direct(si, frame, m, rng, counts.shadow, counts.capped), depth);
+        if (lobes.diffuse > 0.0) {
+            add_contribution(ps, beta * estimate_direct(si, frame, m, rng, counts.shadow, counts.capped), depth);
+        }
 #endif
 
         // ---- BSDF sampling: the next direction ----
+#ifdef FEATURE_SPECULAR
+        float u_lobe = rng_next(rng);
+#else
+        float u_lobe = 0.0;  // one lobe: no number drawn (keeps the random streams of diffuse scenes)
+#endif
+        vec3 u = vec3(u_lobe, rng_next2(rng));
+#if INTEGRATOR_KIND == KIND_WHITTED
+        // Whitted: no indirect diffuse. Continue only through a delta lobe, chosen among the delta
+        // lobes (the factor p_delta keeps the estimate of their total contribution unbiased).
+        float p_delta = lobes.metal + lobes.glass;
+        if (p_delta <= 0.0) {
+            break;
+        }
+        u.x *= p_delta;
+#endif
         vec3 wi_local;
         float pdf;
-        vec3 weight = bsdf_sample(m, to_local(frame, si.wo), rng_next2(rng), wi_local, pdf);
+        bool delta;
+        vec3 weight = bsdf_sample(m, to_local(frame, si.wo), u, si.front, wi_local, pdf, delta);
         vec3 wi = to_world(frame, wi_local);
-        if (all(equal(weight, vec3(0.0))) || dot(wi, si.ng) <= 0.0) {
+        bool transmitted = dot(wi, si.ng) <= 0.0;
+        if (all(equal(weight, vec3(0.0))) || (transmitted && !delta)) {
             break;  // no valid sample, or a shading-normal direction below the geometric surface
         }
+#if INTEGRATOR_KIND == KIND_WHITTED
+        weight *= p_delta;
+#endif
         beta *= weight;
         pdf_bsdf_prev = pdf;
+        specular_prev = delta;
+#ifdef FEATURE_SPECULAR
+        if (delta && transmitted && (floatBitsToUint(m.params.z) & MATERIAL_FLAG_THIN_WALLED) == 0u) {
+            float eta = si.front ? m.params.w : 1.0 / m.params.w;
+            eta_scale *= eta * eta;
+        }
+#endif
 
         // ---- Russian roulette from vertex rr_depth on: survive with probability q, divide by q ----
 #if INTEGRATOR_RR_MODE != 0
@@ -127,7 +168,8 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
 #if INTEGRATOR_RR_MODE == 1
             float q = INTEGRATOR_RR_Q;
 #else
-            float q = min(max(beta.r, max(beta.g, beta.b)), 0.95);
+            vec3 b = beta * eta_scale;
+            float q = min(max(b.r, max(b.g, b.b)), 0.95);
 #endif
             if (!(rng_next(rng) < q)) {
                 break;
@@ -137,7 +179,7 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
 #endif
 
         // ---- State update: the extension ray ----
-        ray = Ray(spawn_origin(si.p, si.ng), 0.0, wi, FLOAT_INF);
+        ray = Ray(spawn_origin(si.p, transmitted ? -si.ng : si.ng), 0.0, wi, FLOAT_INF);
         counts.extension += 1u;
     }
 }

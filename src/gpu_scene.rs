@@ -8,7 +8,7 @@ use anyhow::Result;
 use glam::Vec3;
 
 use crate::bvh::SceneBvh;
-use crate::gpu_types::{GpuEmitter, GpuMaterial, MATERIAL_FLAG_DOUBLE_SIDED};
+use crate::gpu_types::{GpuEmitter, GpuMaterial, MATERIAL_FLAG_DOUBLE_SIDED, MATERIAL_FLAG_THIN_WALLED};
 use crate::lights::build_emitters;
 use crate::scene::Scene;
 use crate::shaders::{Feature, FeatureSet};
@@ -52,6 +52,14 @@ pub fn scene_features(scene: &Scene, emitters: &[GpuEmitter], background: Vec3) 
     if scene.has_vertex_normals() {
         f.insert(Feature::VertexNormals);
     }
+    // Only materials a triangle uses count.
+    let mut used = vec![false; scene.materials.len()];
+    for t in &scene.triangles {
+        used[t.material as usize] = true;
+    }
+    if scene.materials.iter().zip(&used).any(|(m, &u)| u && m.is_specular()) {
+        f.insert(Feature::Specular);
+    }
     f
 }
 
@@ -89,12 +97,15 @@ impl GpuScene {
             .iter()
             .map(|m| GpuMaterial {
                 base_color: [m.base_color.x, m.base_color.y, m.base_color.z, 1.0],
-                emission: [m.emission.x, m.emission.y, m.emission.z, 0.0],
+                emission: [m.emission.x, m.emission.y, m.emission.z, m.transmission],
                 params: [
                     m.metallic,
                     m.roughness,
-                    f32::from_bits(if m.double_sided { MATERIAL_FLAG_DOUBLE_SIDED } else { 0 }),
-                    0.0,
+                    f32::from_bits(
+                        if m.double_sided { MATERIAL_FLAG_DOUBLE_SIDED } else { 0 }
+                            | if m.thin_walled { MATERIAL_FLAG_THIN_WALLED } else { 0 },
+                    ),
+                    m.ior,
                 ],
             })
             .collect();

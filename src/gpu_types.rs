@@ -57,12 +57,14 @@ pub struct Globals {
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
 pub struct GpuMaterial {
     pub base_color: [f32; 4],
+    /// rgb emitted radiance, w transmission factor
     pub emission: [f32; 4],
-    /// metallic, roughness, flags (u32 bits), unused
+    /// metallic, roughness, flags (u32 bits), index of refraction
     pub params: [f32; 4],
 }
 
 pub const MATERIAL_FLAG_DOUBLE_SIDED: u32 = 1;
+pub const MATERIAL_FLAG_THIN_WALLED: u32 = 2;
 
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]

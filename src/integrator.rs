@@ -39,6 +39,29 @@ impl Strategy {
     }
 }
 
+/// Which light transport the megakernel computes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Integrator {
+    /// Full path tracing.
+    Path,
+    /// Direct illumination: emission plus one bounce of direct light (path tracing limited to two
+    /// segments).
+    Direct,
+    /// Whitted (1980): direct light at diffuse vertices, recursion through mirrors and glass up to the
+    /// path length limit, no indirect diffuse. Always uses light sampling.
+    Whitted,
+}
+
+impl Integrator {
+    pub fn name(self) -> &'static str {
+        match self {
+            Integrator::Path => "path",
+            Integrator::Direct => "direct",
+            Integrator::Whitted => "whitted",
+        }
+    }
+}
+
 /// Russian roulette: how a path decides to stop early (unbiased: survivors are divided by q).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum RussianRoulette {
@@ -65,6 +88,7 @@ pub struct RenderSettings {
     pub rr: RussianRoulette,
     /// Light sampling, BSDF sampling, or both with MIS.
     pub strategy: Strategy,
+    pub integrator: Integrator,
     /// Auxiliary layers: per-bounce radiance, albedo, normal, depth, variance.
     pub aov: bool,
     /// Constant environment radiance.
@@ -87,6 +111,7 @@ impl Default for RenderSettings {
             rr_depth: 5,
             rr: RussianRoulette::Throughput,
             strategy: Strategy::Light,
+            integrator: Integrator::Path,
             aov: false,
             background: Vec3::ZERO,
             dispatch_seconds: 0.25,
@@ -96,6 +121,14 @@ impl Default for RenderSettings {
 }
 
 impl RenderSettings {
+    /// The path length limit the shader uses: the direct integrator stops after two segments.
+    pub fn effective_max_depth(&self) -> u32 {
+        match self.integrator {
+            Integrator::Direct => self.max_depth.min(2),
+            _ => self.max_depth,
+        }
+    }
+
     /// The estimator switches as shader defines (see shaders/pathtrace.comp).
     pub fn integrator_defines(&self) -> Vec<(String, String)> {
         let (mode, q) = match self.rr {
@@ -103,8 +136,16 @@ impl RenderSettings {
             RussianRoulette::Constant(q) => (1, q),
             RussianRoulette::Throughput => (2, 0.95),
         };
+        // Whitted's direct light is light sampling alone: there is no BSDF-sampled diffuse ray to share
+        // the estimate with.
+        let strategy = if self.integrator == Integrator::Whitted { Strategy::Light } else { self.strategy };
+        let kind = match self.integrator {
+            Integrator::Path | Integrator::Direct => 0,
+            Integrator::Whitted => 2,
+        };
         vec![
-            ("INTEGRATOR_STRATEGY".into(), (self.strategy as u32).to_string()),
+            ("INTEGRATOR_KIND".into(), kind.to_string()),
+            ("INTEGRATOR_STRATEGY".into(), (strategy as u32).to_string()),
             ("INTEGRATOR_RR_MODE".into(), mode.to_string()),
             // A float literal with enough digits to round-trip.
             ("INTEGRATOR_RR_Q".into(), format!("{q:.9e}")),
@@ -241,7 +282,7 @@ impl PathTracer {
             cam_up: v4(cam.up),
             cam_forward: v4(cam.forward),
             background: v4(settings.background),
-            dims: [settings.width, settings.height, settings.max_depth, settings.rr_depth],
+            dims: [settings.width, settings.height, settings.effective_max_depth(), settings.rr_depth],
             params: [settings.seed, gpu.emitter_count, gpu.triangle_count, 0],
             scene: [(scene.bounds_max - scene.bounds_min).max_element().max(f32::MIN_POSITIVE), 0.0, 0.0, 0.0],
         };

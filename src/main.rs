@@ -12,7 +12,7 @@ use glam::Vec3;
 use ashlight::bench::{self, BenchOptions};
 use ashlight::converge::{self, ConvergeOptions, ExtraPoint, Metric, VARIANTS};
 use ashlight::gpu_scene::GpuScene;
-use ashlight::integrator::{check_limits, PathTracer, RenderSettings, RussianRoulette, Strategy};
+use ashlight::integrator::{check_limits, Integrator, PathTracer, RenderSettings, RussianRoulette, Strategy};
 use ashlight::output::{merge, Image};
 use ashlight::scene::{self, LoadOptions, Scene};
 use ashlight::shaders::feature_list;
@@ -71,6 +71,10 @@ struct Common {
     /// (both, weighted by the power heuristic).
     #[arg(long, default_value = "light", value_parser = parse_strategy)]
     strategy: Strategy,
+    /// Light transport: "path" (path tracing), "direct" (direct illumination only) or "whitted"
+    /// (direct light + mirror/glass recursion up to --max-depth, no indirect diffuse).
+    #[arg(long, default_value = "path", value_parser = parse_integrator)]
+    integrator: Integrator,
     /// Constant environment radiance R,G,B (or one value for grey), linear; default black.
     #[arg(long, value_parser = parse_rgb)]
     background: Option<Vec3>,
@@ -194,6 +198,15 @@ fn parse_rr(s: &str) -> Result<RussianRoulette, String> {
     }
 }
 
+fn parse_integrator(s: &str) -> Result<Integrator, String> {
+    match s {
+        "path" => Ok(Integrator::Path),
+        "direct" => Ok(Integrator::Direct),
+        "whitted" => Ok(Integrator::Whitted),
+        _ => Err(format!("'{s}': expected path, direct or whitted")),
+    }
+}
+
 fn parse_strategy(s: &str) -> Result<Strategy, String> {
     match s {
         "light" => Ok(Strategy::Light),
@@ -288,6 +301,7 @@ fn prepare(
         rr_depth: c.rr_depth,
         rr: c.rr,
         strategy: c.strategy,
+        integrator: c.integrator,
         background: c.background.unwrap_or(Vec3::ZERO),
         ..RenderSettings::default()
     };

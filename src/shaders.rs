@@ -22,11 +22,13 @@ pub enum Feature {
     VertexNormals,
     /// Auxiliary output layers (`--aov`): per-bounce radiance, albedo, normal, depth, second moments.
     Aov,
+    /// Delta lobes: mirrors (metal at roughness 0) and smooth glass (transmission at roughness 0).
+    Specular,
 }
 
 impl Feature {
-    pub const ALL: [Feature; 4] =
-        [Feature::EmissiveTriangles, Feature::Background, Feature::VertexNormals, Feature::Aov];
+    pub const ALL: [Feature; 5] =
+        [Feature::EmissiveTriangles, Feature::Background, Feature::VertexNormals, Feature::Aov, Feature::Specular];
 
     pub fn define(self) -> &'static str {
         match self {
@@ -34,6 +36,7 @@ impl Feature {
             Feature::Background => "FEATURE_BACKGROUND",
             Feature::VertexNormals => "FEATURE_VERTEX_NORMALS",
             Feature::Aov => "FEATURE_AOV",
+            Feature::Specular => "FEATURE_SPECULAR",
         }
     }
 
@@ -43,6 +46,7 @@ impl Feature {
             Feature::Background => "background",
             Feature::VertexNormals => "vertex-normals",
             Feature::Aov => "aov",
+            Feature::Specular => "specular",
         }
     }
 }

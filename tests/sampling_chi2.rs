@@ -67,6 +67,9 @@ fn emitter_scene() -> Scene {
             roughness: 1.0,
             emission: Vec3::new(radiance, 0.5 * radiance, 0.25 * radiance),
             double_sided: false,
+            transmission: 0.0,
+            ior: 1.5,
+            thin_walled: false,
         });
     }
     triangles.push(Triangle {

@@ -10,11 +10,16 @@
 //     when the sample is rejected); it is the factor the path throughput beta is multiplied by.
 //   - Surfaces are one-sided unless the material is doubleSided: the caller flips the frame for the
 //     back face of a doubleSided material, and never calls a BSDF from the back of a one-sided one.
-// Materials dispatch on their type here (only Lambert exists so far; later lobes add cases).
+//   - A material is a mixture of lobes chosen with fixed probabilities (glTF's mix of metal, dielectric
+//     transmission and diffuse): mirror p_metal, smooth glass p_glass, Lambert the rest. Delta lobes
+//     only exist at roughness 0 (rough lobes come with the microfacet BSDFs). bsdf_eval and bsdf_pdf
+//     cover the non-delta part (weighted by its probability); bsdf_sample reports whether it drew a
+//     delta lobe. Delta code compiles only with FEATURE_SPECULAR.
 #ifndef BSDF_COMMON_GLSL
 #define BSDF_COMMON_GLSL
 #include "common/types.glsl"
 #include "bsdf/lambert.glsl"
+#include "bsdf/specular.glsl"
 
 struct Frame {
     vec3 t;
@@ -32,10 +37,52 @@ Frame frame_from_normal(vec3 n) {
 vec3 to_local(Frame f, vec3 v) { return vec3(dot(v, f.t), dot(v, f.b), dot(v, f.n)); }
 vec3 to_world(Frame f, vec3 v) { return v.x * f.t + v.y * f.b + v.z * f.n; }
 
-vec3 bsdf_eval(Material m, vec3 wo, vec3 wi) { return lambert_eval(m.base_color.rgb, wo, wi); }
-float bsdf_pdf(Material m, vec3 wo, vec3 wi) { return lambert_pdf(wo, wi); }
-vec3 bsdf_sample(Material m, vec3 wo, vec2 u, out vec3 wi, out float pdf) {
-    return lambert_sample(m.base_color.rgb, wo, u, wi, pdf);
+struct Lobes {
+    float metal;    // perfect mirror
+    float glass;    // smooth dielectric
+    float diffuse;  // Lambert
+};
+
+Lobes material_lobes(Material m) {
+    Lobes l = Lobes(0.0, 0.0, 1.0);
+#ifdef FEATURE_SPECULAR
+    if (m.params.y == 0.0) {
+        l.metal = m.params.x;
+        l.glass = (1.0 - m.params.x) * m.emission.w;
+        l.diffuse = max(0.0, 1.0 - l.metal - l.glass);
+    }
+#endif
+    return l;
+}
+
+vec3 bsdf_eval(Material m, vec3 wo, vec3 wi) {
+    return material_lobes(m).diffuse * lambert_eval(m.base_color.rgb, wo, wi);
+}
+
+float bsdf_pdf(Material m, vec3 wo, vec3 wi) {
+    return material_lobes(m).diffuse * lambert_pdf(wo, wi);
+}
+
+// u.x picks the lobe, u.yz samples it. `entering`: the hit was on the front face.
+vec3 bsdf_sample(Material m, vec3 wo, vec3 u, bool entering, out vec3 wi, out float pdf, out bool delta) {
+    Lobes l = material_lobes(m);
+    delta = false;
+#ifdef FEATURE_SPECULAR
+    if (u.x < l.metal) {
+        delta = true;
+        pdf = l.metal;
+        return mirror_sample(m.base_color.rgb, wo, wi);  // (f / p_metal) * p_metal
+    }
+    if (u.x < l.metal + l.glass) {
+        delta = true;
+        pdf = l.glass;
+        bool thin = (floatBitsToUint(m.params.z) & MATERIAL_FLAG_THIN_WALLED) != 0u;
+        return dielectric_sample(m.base_color.rgb, m.params.w, thin, entering, wo, u.y, wi);
+    }
+#endif
+    vec3 w = lambert_sample(m.base_color.rgb, wo, u.yz, wi, pdf);
+    pdf *= l.diffuse;  // the lobe's selection probability cancels in the weight
+    return w;
 }
 
 #endif

@@ -64,11 +64,13 @@ struct Globals {
 };
 
 struct Material {
-    vec4 base_color;  // rgb: Lambertian albedo (glTF baseColorFactor)
-    vec4 emission;    // rgb: emitted radiance (emissiveFactor * emissive_strength), front side only
-    vec4 params;      // x metallic, y roughness (kept for later), z flags (uint bits), w unused
+    vec4 base_color;  // rgb: glTF baseColorFactor (Lambert albedo, mirror F0, glass tint)
+    vec4 emission;    // rgb: emitted radiance (emissiveFactor * emissive_strength), front side only;
+                      // w: KHR_materials_transmission factor
+    vec4 params;      // x metallic, y roughness, z flags (uint bits), w index of refraction
 };
 #define MATERIAL_FLAG_DOUBLE_SIDED 1u
+#define MATERIAL_FLAG_THIN_WALLED 2u  // transmission without KHR_materials_volume (glTF: thin-walled)
 
 // One entry of the alias table over emissive triangles (Walker/Vose), chosen with probability
 // proportional to emitted power.

@@ -41,7 +41,12 @@ SurfaceInteraction surface_interaction(Ray ray, Hit hit) {
     si.tri = hit.tri;
     si.front = dot(si.ng, si.wo) > 0.0;
     bool double_sided = (floatBitsToUint(materials[si.material].params.z) & MATERIAL_FLAG_DOUBLE_SIDED) != 0u;
-    si.scatters = si.front || double_sided;
+    // Smooth transmissive materials scatter from both sides (rays inside the glass hit back faces).
+    bool transmissive = false;
+#ifdef FEATURE_SPECULAR
+    transmissive = materials[si.material].emission.w > 0.0 && materials[si.material].params.y == 0.0;
+#endif
+    si.scatters = si.front || double_sided || transmissive;
     if (!si.front) {
         si.ng = -si.ng;
         si.ns = -si.ns;

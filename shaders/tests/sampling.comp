@@ -29,10 +29,11 @@ void main() {
     }
     Rng rng = rng_init(i, 0u, test_push.seed);
     if (test_push.mode == 0u) {
-        Material m = Material(vec4(0.7, 0.5, 0.3, 1.0), vec4(0.0), vec4(0.0));
+        Material m = Material(vec4(0.7, 0.5, 0.3, 1.0), vec4(0.0), vec4(0.0, 1.0, 0.0, 1.5));
         vec3 wi;
         float pdf;
-        vec3 weight = bsdf_sample(m, vec3(0.0, 0.0, 1.0), rng_next2(rng), wi, pdf);
+        bool delta;
+        vec3 weight = bsdf_sample(m, vec3(0.0, 0.0, 1.0), vec3(0.0, rng_next2(rng)), true, wi, pdf, delta);
         // The weight must be f cos / pdf = albedo; report a mismatch as a NaN pdf.
         bool weight_ok = all(lessThan(abs(weight - m.base_color.rgb), vec3(1e-6)));
         samples[i] = vec4(wi, weight_ok ? pdf : uintBitsToFloat(0x7fc00000u));

@@ -160,18 +160,29 @@ fn load_inner(bytes: &[u8], name: &str, base_dir: Option<&Path>, opts: &LoadOpti
                     .add(&format!("{what} textures are not supported yet: the factor alone is used"), mname.clone());
             }
         }
-        if (pbr.metallic_factor() > 0.0 || pbr.roughness_factor() < 1.0) && m.transmission().is_none() {
+        let transmission = m.transmission().map(|t| t.transmission_factor()).unwrap_or(0.0);
+        let (metallic, roughness) = (pbr.metallic_factor(), pbr.roughness_factor());
+        // Exact now: Lambert (metallic 0, by the reference's convention, at roughness 1), perfect
+        // mirrors (metal at roughness 0) and smooth glass (transmission at roughness 0), and their mixes.
+        if roughness > 0.0 && (metallic > 0.0 || roughness < 1.0 || transmission > 0.0) {
             warnings.add(
-                "the glTF metallic-roughness BRDF is not implemented yet: such surfaces are rendered as Lambertian with their baseColor",
+                "rough metals and rough glass (the glTF microfacet BRDF) are not implemented yet: rendered as Lambertian with their baseColor",
                 mname.clone(),
             );
         }
-        if m.transmission().is_some() {
-            warnings
-                .add("KHR_materials_transmission is not supported yet: rendered as opaque Lambertian", mname.clone());
+        if roughness == 0.0 && metallic < 1.0 && transmission < 1.0 {
+            warnings.add(
+                "the smooth dielectric coat over diffuse (glTF at roughness 0, metallic < 1) is not implemented yet: its diffuse part is Lambertian without the coat",
+                mname.clone(),
+            );
         }
-        if m.volume().is_some() {
-            warnings.add("KHR_materials_volume is not supported yet: no absorption inside", mname.clone());
+        let volume = m.volume();
+        let thin_walled = volume.as_ref().map(|v| v.thickness_factor() <= 0.0).unwrap_or(true);
+        if let Some(v) = &volume {
+            if v.attenuation_distance().is_finite() || v.attenuation_color() != [1.0, 1.0, 1.0] {
+                warnings
+                    .add("KHR_materials_volume attenuation is not supported yet: no absorption inside", mname.clone());
+            }
         }
         if m.specular().is_some() {
             warnings.add("KHR_materials_specular is not supported yet", mname.clone());
@@ -188,10 +199,13 @@ fn load_inner(bytes: &[u8], name: &str, base_dir: Option<&Path>, opts: &LoadOpti
         materials.push(Material {
             name: m.name().unwrap_or("").to_string(),
             base_color: Vec3::new(bc[0], bc[1], bc[2]).clamp(Vec3::ZERO, Vec3::ONE),
-            metallic: pbr.metallic_factor(),
-            roughness: pbr.roughness_factor(),
+            metallic,
+            roughness,
             emission,
             double_sided: m.double_sided(),
+            transmission: transmission.clamp(0.0, 1.0),
+            ior: m.ior().unwrap_or(1.5),
+            thin_walled,
         });
     }
     let default_material = materials.len() as u32;

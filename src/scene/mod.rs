@@ -40,6 +40,12 @@ pub struct Material {
     /// emissiveFactor * KHR_materials_emissive_strength: radiance from the front face.
     pub emission: Vec3,
     pub double_sided: bool,
+    /// KHR_materials_transmission factor (0: opaque).
+    pub transmission: f32,
+    /// KHR_materials_ior (1.5 when absent).
+    pub ior: f32,
+    /// Transmission without KHR_materials_volume (or thickness 0) is thin-walled, per the glTF spec.
+    pub thin_walled: bool,
 }
 
 impl Material {
@@ -52,7 +58,14 @@ impl Material {
             roughness: 1.0,
             emission: Vec3::ZERO,
             double_sided: false,
+            transmission: 0.0,
+            ior: 1.5,
+            thin_walled: false,
         }
+    }
+    /// Has a delta lobe: a mirror (metal at roughness 0) or smooth glass (transmission at roughness 0).
+    pub fn is_specular(&self) -> bool {
+        self.roughness == 0.0 && (self.metallic > 0.0 || self.transmission > 0.0)
     }
     pub fn is_emissive(&self) -> bool {
         self.emission.max_element() > 0.0
