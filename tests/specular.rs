@@ -8,6 +8,7 @@
 //! - the Whitted integrator on the diffuse furnace stops after direct light (1 + a = 1.5), and on the
 //!   mirror sphere recurses like the path tracer; the direct integrator is path tracing cut at two
 //!   segments.
+//!
 //! Tolerances: 5 standard errors (from the pixel spread) plus the stated deterministic slack.
 
 mod common;

@@ -51,8 +51,7 @@ run() {  # entry scene max_depth seed spp; Mitsuba's standard `path` integrator
   want "$e" || return 0
   check "$s.gltf"
   python "$P/render_ref.py" "$s.gltf" --res 64x64 --max-depth "$d" --rr-depth 5 --moments --no-png \
-    --spp "$spp" --seed "$seed" --out "refs/$e.exr" \
-    | grep -v '^RESULT' | grep -E '^rendered|warning' || true
+    --spp "$spp" --seed "$seed" --out "refs/$e.exr" 2>&1 | grep -E '^rendered' || true
 }
 
 run cornell_mirror_glass    cornell_mirror_glass 8 20000 16384
