@@ -37,8 +37,39 @@ check() {  # scene.gltf
   if [ -n "$bad" ]; then
     echo "$log"; echo "make_references: $1: unexpected mapping: $bad" >&2; exit 1
   fi
-  case "$1" in *glass*) grep -qF "'glass': dielectric(ior=1.5/1, T x [1, 1, 1])" <<<"$log" ;; esac
-  case "$1" in *mirror*) grep -qF "'mirror': conductor(none x [1, 1, 1])" <<<"$log" ;; esac
+  # The BSDFs themselves, from the converter's scene dict: one dielectric (int_ior 1.5, ext_ior 1,
+  # transmittance 1) in the glass scenes, one conductor (material none, reflectance 1) in the
+  # mirror scenes, and nothing else but diffuse.
+  local js; js="$(mktemp --suffix=.json)"
+  python "$P/gltf2mitsuba.py" "$1" --res 64x64 --no-load --json "$js" >/dev/null 2>&1
+  python - "$js" "$1" <<'PYEOF' || { rm -f "$js"; echo "make_references: $1: unexpected BSDFs" >&2; exit 1; }
+import json, sys
+d, name = json.load(open(sys.argv[1])), sys.argv[2]
+found = []
+def walk(x):
+    if isinstance(x, dict):
+        if x.get("type") in ("diffuse", "conductor", "roughconductor", "dielectric", "thindielectric",
+                             "roughdielectric", "twosided", "blendbsdf", "mask", "plastic"):
+            found.append(x)
+        for v in x.values():
+            walk(v)
+    elif isinstance(x, list):
+        for v in x:
+            walk(v)
+walk(d)
+one = {"type": "rgb", "value": [1.0, 1.0, 1.0]}
+glass = [b for b in found if b["type"] == "dielectric"]
+metal = [b for b in found if b["type"] == "conductor"]
+assert all(b["type"] in ("diffuse", "dielectric", "conductor") for b in found), found
+assert len(glass) == ("glass" in name), glass
+assert len(metal) == ("mirror" in name), metal
+for b in glass:
+    assert (b["int_ior"], b["ext_ior"], b["specular_transmittance"]) == (1.5, 1.0, one), b
+for b in metal:
+    assert (b["material"], b["specular_reflectance"]) == ("none", one), b
+print("  BSDFs: %s" % "; ".join(json.dumps(b, separators=(",", ":")) for b in glass + metal))
+PYEOF
+  rm -f "$js"
   grep -E "'(glass|mirror)': " <<<"$log" || true
   grep "loaded it" <<<"$log"
 }

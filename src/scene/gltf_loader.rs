@@ -20,6 +20,21 @@ pub struct LoadOptions {
 }
 
 /// Extensions whose required use we can honour (the scene renders correctly or with a warning).
+/// Extensions rendered as specified (KHR_materials_volume: thickness only; its attenuation is warned
+/// about where used), or metadata that changes nothing in the image.
+const SUPPORTED_EXTENSIONS: &[&str] = &[
+    "KHR_materials_emissive_strength",
+    "KHR_materials_ior",
+    "KHR_materials_transmission",
+    "KHR_materials_volume",
+    "KHR_xmp",
+    "KHR_xmp_json_ld",
+];
+
+/// Extensions whose use is warned about per material or node below (so no extension-level line).
+const WARNED_IN_DETAIL: &[&str] =
+    &["KHR_materials_specular", "KHR_materials_unlit", "KHR_lights_punctual", "KHR_texture_transform"];
+
 const KNOWN_EXTENSIONS: &[&str] = &[
     "KHR_materials_emissive_strength",
     "KHR_materials_ior",
@@ -126,8 +141,8 @@ fn load_inner(bytes: &[u8], name: &str, base_dir: Option<&Path>, opts: &LoadOpti
 
     let mut warnings = Warnings::default();
     for ext in doc.extensions_used() {
-        if !KNOWN_EXTENSIONS.contains(&ext) {
-            warnings.add(&format!("extension {ext} is not supported and is ignored"), "extensionsUsed");
+        if !SUPPORTED_EXTENSIONS.contains(&ext) && !WARNED_IN_DETAIL.contains(&ext) {
+            warnings.add(&format!("extension {ext} is not supported yet and is ignored"), "extensionsUsed");
         }
     }
     if doc.skins().next().is_some() {
