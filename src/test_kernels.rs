@@ -66,6 +66,9 @@ pub enum SamplingRoutine {
     /// Emitter sampling: (triangle as f32 bits, b1, b2, pdf_area); triangle is u32::MAX if the point
     /// was on no emitter.
     Emitter = 1,
+    /// Smooth dielectric sampling: (wi.x, wi.y, wi.z, weight) for the parameters of
+    /// [`draw_samples_with`]: cos(theta_o), relative ior, entering (> 0), thin-walled (> 0).
+    Dielectric = 2,
 }
 
 /// Draw `count` samples (keyed by index and `seed`) from a GLSL sampling routine. The scene must have
@@ -76,6 +79,18 @@ pub fn draw_samples(
     routine: SamplingRoutine,
     count: u32,
     seed: u32,
+) -> Result<Vec<[f32; 4]>> {
+    draw_samples_with(ctx, gpu, routine, count, seed, [0.0; 4])
+}
+
+/// [`draw_samples`] with the routine's parameters.
+pub fn draw_samples_with(
+    ctx: &Arc<Context>,
+    gpu: &GpuScene,
+    routine: SamplingRoutine,
+    count: u32,
+    seed: u32,
+    params: [f32; 4],
 ) -> Result<Vec<[f32; 4]>> {
     const GROUP: u32 = 64; // local_size_x of tests/sampling.comp
     let Some(emitters) = &gpu.emitters else { bail!("the sampling test scene needs emitters") };
@@ -99,9 +114,10 @@ pub fn draw_samples(
             (binding::EMITTERS, emitters),
             (binding::TEST_OUT, &output),
         ],
-        12,
+        28,
     )?;
-    let push: [u32; 3] = [count, routine as u32, seed];
+    let p = params.map(f32::to_bits);
+    let push: [u32; 7] = [count, routine as u32, seed, p[0], p[1], p[2], p[3]];
     ctx.one_shot(|cmd| pipeline.record_dispatch(cmd, bytemuck::bytes_of(&push), [groups, 1, 1]))?;
     let bytes = output.read_back(count as u64 * 16)?;
     Ok(bytemuck::cast_slice(&bytes).to_vec())

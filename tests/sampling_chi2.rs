@@ -12,13 +12,24 @@ mod common;
 
 use ashlight::gpu_scene::GpuScene;
 use ashlight::scene::{Material, PerspectiveCamera, Scene, Triangle};
-use ashlight::test_kernels::{draw_samples, SamplingRoutine};
+use ashlight::test_kernels::{draw_samples, draw_samples_with, SamplingRoutine};
 use glam::Vec3;
 use statrs::distribution::{ChiSquared, ContinuousCDF};
 
 const SAMPLES: u32 = 1 << 20;
 /// Chi-square tests in this file, for the Sidak correction.
-const TESTS: i32 = 4;
+const TESTS: i32 = 4 + DIELECTRIC_CASES.len() as i32 - 1; // the TIR case is exact, not a chi-square
+
+/// (cos theta_o, relative ior, entering, thin-walled)
+const DIELECTRIC_CASES: [(f32, f32, bool, bool); 7] = [
+    (0.5, 1.5, false, false), // leaving beyond the critical angle: total internal reflection
+    (1.0, 1.5, true, false),
+    (0.5, 1.5, true, false),
+    (0.05, 1.5, true, false),
+    (0.9, 1.5, false, false),
+    (0.8, 1.33, false, false),
+    (0.3, 1.5, true, true),
+];
 
 fn alpha() -> f64 {
     1.0 - (1.0 - 0.01f64).powf(1.0 / TESTS as f64)
@@ -180,6 +191,71 @@ fn emitter_selection_and_uniform_triangle_points_chi_square() {
         let (stat, dof, p) = chi_square(&cells[slot], &e);
         eprintln!("uniform points on emitter slot {slot} ({m} samples): chi2 {stat:.1} with {dof} dof, p = {p:.4}");
         assert!(p > alpha(), "points on a triangle are not uniform: p = {p}");
+    }
+    common::assert_no_validation_messages(&ctx);
+}
+
+/// Fresnel reflectance of a smooth dielectric (unpolarised), written independently of the GLSL.
+fn fresnel(cos_i: f64, eta: f64) -> f64 {
+    let sin2_t = (1.0 - cos_i * cos_i) / (eta * eta);
+    if sin2_t >= 1.0 {
+        return 1.0;
+    }
+    let cos_t = (1.0 - sin2_t).sqrt();
+    let rs = (cos_i - eta * cos_t) / (cos_i + eta * cos_t);
+    let rp = (eta * cos_i - cos_t) / (eta * cos_i + cos_t);
+    0.5 * (rs * rs + rp * rp)
+}
+
+/// The smooth dielectric chooses reflection with probability F (Fresnel) and refraction otherwise: a
+/// two-cell chi-square on that choice per configuration (normal, oblique and grazing incidence,
+/// entering and leaving, beyond the critical angle, thin-walled), and every sample checked: mirror
+/// direction with weight 1, or Snell's law with weight 1/eta^2 (solid) / 1 and straight through
+/// (thin-walled).
+#[test]
+fn dielectric_reflect_refract_choice_chi_square() {
+    let ctx = common::validated_context();
+    let gpu = GpuScene::upload(&ctx, &emitter_scene(), Vec3::ZERO).unwrap();
+    for (cos_o, ior, entering, thin) in DIELECTRIC_CASES {
+        let p = [cos_o, ior, if entering { 1.0 } else { 0.0 }, if thin { 1.0 } else { 0.0 }];
+        let samples = draw_samples_with(&ctx, &gpu, SamplingRoutine::Dielectric, SAMPLES, 3, p).unwrap();
+        let eta = if entering { ior as f64 } else { 1.0 / ior as f64 };
+        let mut r = fresnel(cos_o as f64, if thin { ior as f64 } else { eta });
+        if thin && r < 1.0 {
+            r = 2.0 * r / (1.0 + r);
+        }
+        let wo = Vec3::new((1.0 - cos_o * cos_o).max(0.0).sqrt(), 0.0, cos_o);
+        let mut reflected = 0.0;
+        for s in &samples {
+            let wi = Vec3::new(s[0], s[1], s[2]);
+            if wi.z > 0.0 {
+                reflected += 1.0;
+                assert!((wi - Vec3::new(-wo.x, -wo.y, wo.z)).length() < 1e-5, "not the mirror direction: {wi}");
+                assert!((s[3] - 1.0).abs() < 1e-6, "reflection weight {}", s[3]);
+            } else if thin {
+                assert!((wi + wo).length() < 1e-5, "thin-walled transmission must go straight on: {wi}");
+                assert!((s[3] - 1.0).abs() < 1e-6);
+            } else {
+                // Snell: sin_t = sin_o / eta, tangential direction opposite to wo's.
+                let sin_t = (wi.x * wi.x + wi.y * wi.y).sqrt() as f64;
+                let sin_o = (1.0 - (cos_o as f64).powi(2)).sqrt();
+                assert!((sin_t - sin_o / eta).abs() < 1e-5, "Snell's law: sin_t {sin_t} vs {}", sin_o / eta);
+                assert!(wi.x <= 1e-6, "refracted ray on the wrong side");
+                assert!(((s[3] as f64) - 1.0 / (eta * eta)).abs() < 1e-5, "refraction weight {} vs 1/eta^2", s[3]);
+            }
+        }
+        let n = SAMPLES as f64;
+        if r == 1.0 {
+            eprintln!("dielectric cos {cos_o} ior {ior} entering {entering}: total internal reflection, reflected {reflected} of {n}");
+            assert_eq!(reflected, n, "total internal reflection must reflect every sample");
+            continue;
+        }
+        let (stat, dof, pv) = chi_square(&[reflected, n - reflected], &[n * r, n * (1.0 - r)]);
+        eprintln!(
+            "dielectric cos {cos_o} ior {ior} entering {entering} thin {thin}: reflected {:.5} vs F {r:.5}, chi2 {stat:.2} ({dof} dof), p = {pv:.4}",
+            reflected / n
+        );
+        assert!(pv > alpha(), "reflect/refract choice does not follow Fresnel: p = {pv}");
     }
     common::assert_no_validation_messages(&ctx);
 }

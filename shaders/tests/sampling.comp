@@ -4,6 +4,8 @@
 //   mode 0: Lambert BSDF sampling (bsdf/lambert.glsl) at normal incidence: (wi.xyz, pdf)
 //   mode 1: emitter sampling (lights/emitters.glsl: alias table + uniform point on the triangle):
 //           (triangle bits, barycentric b1, barycentric b2, pdf_area)
+//   mode 2: smooth dielectric sampling (bsdf/specular.glsl) for wo at cos(theta) = param_a, relative
+//           ior param_b, entering if param_c > 0, thin-walled if param_d > 0: (wi.xyz, weight.r)
 #version 460
 #extension GL_GOOGLE_include_directive : require
 layout(local_size_x = 64, local_size_y = 1, local_size_z = 1) in;
@@ -20,6 +22,10 @@ layout(push_constant) uniform TestPush {
     uint count;
     uint mode;
     uint seed;
+    float param_a;
+    float param_b;
+    float param_c;
+    float param_d;
 } test_push;
 
 void main() {
@@ -37,6 +43,13 @@ void main() {
         // The weight must be f cos / pdf = albedo; report a mismatch as a NaN pdf.
         bool weight_ok = all(lessThan(abs(weight - m.base_color.rgb), vec3(1e-6)));
         samples[i] = vec4(wi, weight_ok ? pdf : uintBitsToFloat(0x7fc00000u));
+    } else if (test_push.mode == 2u) {
+        float c = test_push.param_a;
+        vec3 wo = vec3(sqrt(max(0.0, 1.0 - c * c)), 0.0, c);
+        vec3 wi;
+        vec3 w = dielectric_sample(vec3(1.0), test_push.param_b, test_push.param_d > 0.0, test_push.param_c > 0.0, wo,
+                                   rng_next(rng), wi);
+        samples[i] = vec4(wi, w.r);
     } else {
         float u = rng_next(rng);
         vec2 up = rng_next2(rng);
