@@ -1,6 +1,8 @@
 //! Shared helpers for the integration tests: a validated Vulkan context, image metrics, shared paths.
 #![allow(dead_code)]
 
+pub mod manifest;
+
 use std::path::PathBuf;
 use std::sync::Arc;
 
