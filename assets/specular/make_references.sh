@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Regenerate the specular scenes and their Mitsuba 3 references (assets/specular/refs/).
 #
-#   bash assets/specular/make_references.sh                      # everything (~4 min on 2 cores)
+#   bash assets/specular/make_references.sh                      # everything (~2 min on 2 cores)
 #   bash assets/specular/make_references.sh cornell_mirror_glass_d2 cornell_glass   # some entries
 #
 # Needs the Mitsuba peer (../shared/peers/mitsuba, set up by its setup.sh). $MITSUBA_PEER and
