@@ -13,8 +13,14 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 /// Feature defines; keep in sync with `src/shaders.rs::Feature::ALL`.
-const FEATURES: &[&str] =
-    &["FEATURE_EMISSIVE_TRIANGLES", "FEATURE_BACKGROUND", "FEATURE_VERTEX_NORMALS", "FEATURE_AOV", "FEATURE_SPECULAR"];
+const FEATURES: &[&str] = &[
+    "FEATURE_EMISSIVE_TRIANGLES",
+    "FEATURE_BACKGROUND",
+    "FEATURE_VERTEX_NORMALS",
+    "FEATURE_AOV",
+    "FEATURE_SPECULAR",
+    "FEATURE_MICROFACET",
+];
 
 /// Entry points: (file under shaders/, whether it takes the scene feature defines).
 const ENTRIES: &[(&str, bool)] =

@@ -12,6 +12,7 @@
 //                               emitters reached by BSDF-sampled rays not counted); 2: both, combined
 //                               by multiple importance sampling (power heuristic)
 //   FEATURE_SPECULAR            delta lobes: mirrors and smooth glass
+//   FEATURE_MICROFACET          GGX conductors (rough metals)
 //   INTEGRATOR_KIND             0: path tracing; 2: Whitted (direct light at diffuse vertices, recursion
 //                               through mirrors and glass only, no indirect diffuse)
 //   INTEGRATOR_RR_MODE          Russian roulette: 0 off, 1 constant survival INTEGRATOR_RR_Q,
@@ -125,7 +126,7 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
 #endif
 
         // ---- BSDF sampling: the next direction ----
-#ifdef FEATURE_SPECULAR
+#if defined(FEATURE_SPECULAR) || defined(FEATURE_MICROFACET)
         float u_lobe = rng_next(rng);
 #else
         float u_lobe = 0.0;  // one lobe: no number drawn (keeps the random streams of diffuse scenes)

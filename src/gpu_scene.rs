@@ -60,6 +60,9 @@ pub fn scene_features(scene: &Scene, emitters: &[GpuEmitter], background: Vec3) 
     if scene.materials.iter().zip(&used).any(|(m, &u)| u && m.is_specular()) {
         f.insert(Feature::Specular);
     }
+    if scene.materials.iter().zip(&used).any(|(m, &u)| u && m.is_rough_metal()) {
+        f.insert(Feature::Microfacet);
+    }
     f
 }
 

@@ -24,11 +24,19 @@ pub enum Feature {
     Aov,
     /// Delta lobes: mirrors (metal at roughness 0) and smooth glass (transmission at roughness 0).
     Specular,
+    /// GGX conductor lobes: metals at roughness > 0.
+    Microfacet,
 }
 
 impl Feature {
-    pub const ALL: [Feature; 5] =
-        [Feature::EmissiveTriangles, Feature::Background, Feature::VertexNormals, Feature::Aov, Feature::Specular];
+    pub const ALL: [Feature; 6] = [
+        Feature::EmissiveTriangles,
+        Feature::Background,
+        Feature::VertexNormals,
+        Feature::Aov,
+        Feature::Specular,
+        Feature::Microfacet,
+    ];
 
     pub fn define(self) -> &'static str {
         match self {
@@ -37,6 +45,7 @@ impl Feature {
             Feature::VertexNormals => "FEATURE_VERTEX_NORMALS",
             Feature::Aov => "FEATURE_AOV",
             Feature::Specular => "FEATURE_SPECULAR",
+            Feature::Microfacet => "FEATURE_MICROFACET",
         }
     }
 
@@ -47,6 +56,7 @@ impl Feature {
             Feature::VertexNormals => "vertex-normals",
             Feature::Aov => "aov",
             Feature::Specular => "specular",
+            Feature::Microfacet => "microfacet",
         }
     }
 }

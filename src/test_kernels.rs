@@ -69,6 +69,9 @@ pub enum SamplingRoutine {
     /// Smooth dielectric sampling: (wi.x, wi.y, wi.z, weight) for the parameters of
     /// [`draw_samples_with`]: cos(theta_o), relative ior, entering (> 0), thin-walled (> 0).
     Dielectric = 2,
+    /// GGX conductor (F0 = 1) sampling: (wi.x, wi.y, pdf, weight) for cos(theta_o) and alpha; pdf 0
+    /// marks a rejected sample, a NaN weight a pdf that ggx_pdf does not reproduce.
+    Ggx = 3,
 }
 
 /// Draw `count` samples (keyed by index and `seed`) from a GLSL sampling routine. The scene must have

@@ -18,7 +18,12 @@ use statrs::distribution::{ChiSquared, ContinuousCDF};
 
 const SAMPLES: u32 = 1 << 20;
 /// Chi-square tests in this file, for the Sidak correction.
-const TESTS: i32 = 4 + DIELECTRIC_CASES.len() as i32 - 1; // the TIR case is exact, not a chi-square
+const TESTS: i32 = 4 + DIELECTRIC_CASES.len() as i32 - 1 + GGX_CASES.len() as i32; // TIR is exact, not a chi-square
+
+/// (cos theta_o, alpha). Lobes much narrower than alpha 0.1 would need an adaptive integration of the
+/// density per cell (Mitsuba's chi2 uses adaptive Simpson): the fixed midpoint grid here misestimates
+/// them (alpha 0.05 at normal incidence: 0.5% of the mass), so they are left out.
+const GGX_CASES: [(f32, f32); 6] = [(0.9, 0.1), (0.5, 0.3), (0.2, 0.5), (0.7, 0.8), (0.05, 0.2), (1.0, 0.2)];
 
 /// (cos theta_o, relative ior, entering, thin-walled)
 const DIELECTRIC_CASES: [(f32, f32, bool, bool); 7] = [
@@ -256,6 +261,100 @@ fn dielectric_reflect_refract_choice_chi_square() {
             reflected / n
         );
         assert!(pv > alpha(), "reflect/refract choice does not follow Fresnel: p = {pv}");
+    }
+    common::assert_no_validation_messages(&ctx);
+}
+
+/// GGX density of VNDF sampling, written independently of the GLSL: G1(wo) D(h) / (4 cos_o).
+fn ggx_pdf(wo: [f64; 3], wi: [f64; 3], alpha: f64) -> f64 {
+    if wo[2] <= 0.0 || wi[2] <= 0.0 {
+        return 0.0;
+    }
+    let h = [wo[0] + wi[0], wo[1] + wi[1], wo[2] + wi[2]];
+    let l = (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt();
+    let hz = h[2] / l;
+    let a2 = alpha * alpha;
+    let d = a2 / (std::f64::consts::PI * (hz * hz * (a2 - 1.0) + 1.0).powi(2));
+    let t2 = (1.0 - wo[2] * wo[2]).max(0.0) / (wo[2] * wo[2]);
+    let lambda = 0.5 * (-1.0 + (1.0 + a2 * t2).sqrt());
+    d / ((1.0 + lambda) * 4.0 * wo[2])
+}
+
+/// f cos / pdf for VNDF sampling of the GGX conductor with F0 = 1: G2 / G1(wo) (Smith height-correlated).
+fn ggx_weight(wo: [f64; 3], wi: [f64; 3], alpha: f64) -> f64 {
+    let lambda = |w: [f64; 3]| {
+        let t2 = (1.0 - w[2] * w[2]).max(0.0) / (w[2] * w[2]);
+        0.5 * (-1.0 + (1.0 + alpha * alpha * t2).sqrt())
+    };
+    (1.0 + lambda(wo)) / (1.0 + lambda(wo) + lambda(wi))
+}
+
+/// GGX VNDF sampling (bsdf/microfacet.glsl) against its density: 16 x 32 cells in (cos theta, phi)
+/// over the hemisphere plus one cell for samples reflected below the surface (expected: the density's
+/// missing mass), expected counts by integrating the density over each cell on a 48 x 48 midpoint
+/// grid; every sample's reported pdf equals ggx_pdf. Also prints the directional albedo E[weight] for
+/// F0 = 1 (energy <= 1: the single-scattering loss of the Smith model).
+#[test]
+fn ggx_vndf_sampling_chi_square() {
+    let ctx = common::validated_context();
+    let gpu = GpuScene::upload(&ctx, &emitter_scene(), Vec3::ZERO).unwrap();
+    let (nm, np, sub) = (16usize, 32usize, 48usize);
+    for (cos_o, roughness_alpha) in GGX_CASES {
+        let samples =
+            draw_samples_with(&ctx, &gpu, SamplingRoutine::Ggx, SAMPLES, 4, [cos_o, roughness_alpha, 0.0, 0.0])
+                .unwrap();
+        let mut observed = vec![0.0; nm * np + 1];
+        let (mut wsum, mut w2sum) = (0.0f64, 0.0f64);
+        for s in &samples {
+            assert!(!s[3].is_nan(), "GGX sample pdf differs from ggx_pdf");
+            if s[2] <= 0.0 {
+                observed[nm * np] += 1.0;
+                continue;
+            }
+            wsum += s[3] as f64;
+            w2sum += (s[3] as f64).powi(2);
+            let z = (1.0 - s[0] * s[0] - s[1] * s[1]).max(0.0).sqrt();
+            let m = ((z * nm as f32) as usize).min(nm - 1);
+            let phi = s[1].atan2(s[0]).rem_euclid(std::f32::consts::TAU);
+            let p = ((phi / std::f32::consts::TAU * np as f32) as usize).min(np - 1);
+            observed[m * np + p] += 1.0;
+        }
+        let wo = [((1.0 - (cos_o as f64).powi(2)).max(0.0)).sqrt(), 0.0, cos_o as f64];
+        let n = SAMPLES as f64;
+        let mut expected = vec![0.0; nm * np + 1];
+        let (dm, dp) = (1.0 / (nm * sub) as f64, std::f64::consts::TAU / (np * sub) as f64);
+        let (mut total, mut albedo_expected) = (0.0, 0.0);
+        for m in 0..nm * sub {
+            let mu = (m as f64 + 0.5) * dm;
+            let st = (1.0 - mu * mu).max(0.0).sqrt();
+            for p in 0..np * sub {
+                let phi = (p as f64 + 0.5) * dp;
+                let wi = [st * phi.cos(), st * phi.sin(), mu];
+                let mass = ggx_pdf(wo, wi, roughness_alpha as f64) * dm * dp;
+                expected[(m / sub) * np + p / sub] += n * mass;
+                total += mass;
+                albedo_expected += mass * ggx_weight(wo, wi, roughness_alpha as f64);
+            }
+        }
+        expected[nm * np] = n * (1.0 - total).max(0.0);
+        let (stat, dof, pv) = chi_square(&observed, &expected);
+        let accepted = n - observed[nm * np];
+        let albedo = wsum / n;
+        let se = ((w2sum / n - albedo * albedo) / n).sqrt();
+        eprintln!(
+            "GGX cos {cos_o} alpha {roughness_alpha}: chi2 {stat:.1} ({dof} dof), p = {pv:.4}; density mass {total:.5}, below-horizon {:.5}; albedo (F0 = 1) {albedo:.4} +- {se:.4} (integrated {albedo_expected:.4})",
+            1.0 - accepted / n
+        );
+        assert!(
+            pv > alpha(),
+            "GGX sampling fails the chi-square test at cos {cos_o}, alpha {roughness_alpha}: p = {pv}"
+        );
+        assert!(albedo <= 1.0 + 5.0 * se, "GGX conductor reflects more than it receives: {albedo}");
+        // The albedo the density and weight imply, integrated on the same grid (its error ~1e-3).
+        assert!(
+            (albedo - albedo_expected).abs() < 5.0 * se + 2e-3,
+            "GGX albedo {albedo} vs integrated {albedo_expected}: the sample weight is not G2 / G1"
+        );
     }
     common::assert_no_validation_messages(&ctx);
 }

@@ -36,7 +36,7 @@ fn expected_warnings(name: &str) -> &'static [&'static str] {
         "Cameras.gltf" => &["orthographic"],
         "ClearCoatTest.glb" => &["KHR_materials_clearcoat"],
         "AttenuationTest.glb" => &["attenuation"],
-        "MetalRoughSpheresNoTextures.glb" => &["rough metals"],
+        "MetalRoughSpheresNoTextures.glb" => &["rough dielectrics"],
         _ => &[],
     }
 }

@@ -20,6 +20,7 @@
 #include "common/types.glsl"
 #include "bsdf/lambert.glsl"
 #include "bsdf/specular.glsl"
+#include "bsdf/microfacet.glsl"
 
 struct Frame {
     vec3 t;
@@ -38,13 +39,14 @@ vec3 to_local(Frame f, vec3 v) { return vec3(dot(v, f.t), dot(v, f.b), dot(v, f.
 vec3 to_world(Frame f, vec3 v) { return v.x * f.t + v.y * f.b + v.z * f.n; }
 
 struct Lobes {
-    float metal;    // perfect mirror
-    float glass;    // smooth dielectric
-    float diffuse;  // Lambert
+    float metal;       // perfect mirror (roughness 0)
+    float glass;       // smooth dielectric (roughness 0)
+    float rough_metal; // GGX conductor (roughness > 0)
+    float diffuse;     // Lambert
 };
 
 Lobes material_lobes(Material m) {
-    Lobes l = Lobes(0.0, 0.0, 1.0);
+    Lobes l = Lobes(0.0, 0.0, 0.0, 1.0);
 #ifdef FEATURE_SPECULAR
     if (m.params.y == 0.0) {
         l.metal = m.params.x;
@@ -52,15 +54,35 @@ Lobes material_lobes(Material m) {
         l.diffuse = max(0.0, 1.0 - l.metal - l.glass);
     }
 #endif
+#ifdef FEATURE_MICROFACET
+    if (m.params.y > 0.0) {
+        l.rough_metal = m.params.x;
+        l.diffuse = 1.0 - l.rough_metal;
+    }
+#endif
     return l;
 }
 
 vec3 bsdf_eval(Material m, vec3 wo, vec3 wi) {
-    return material_lobes(m).diffuse * lambert_eval(m.base_color.rgb, wo, wi);
+    Lobes l = material_lobes(m);
+    vec3 f = l.diffuse * lambert_eval(m.base_color.rgb, wo, wi);
+#ifdef FEATURE_MICROFACET
+    if (l.rough_metal > 0.0) {
+        f += l.rough_metal * ggx_eval(m.base_color.rgb, m.params.y * m.params.y, wo, wi);
+    }
+#endif
+    return f;
 }
 
 float bsdf_pdf(Material m, vec3 wo, vec3 wi) {
-    return material_lobes(m).diffuse * lambert_pdf(wo, wi);
+    Lobes l = material_lobes(m);
+    float p = l.diffuse * lambert_pdf(wo, wi);
+#ifdef FEATURE_MICROFACET
+    if (l.rough_metal > 0.0) {
+        p += l.rough_metal * ggx_pdf(m.params.y * m.params.y, wo, wi);
+    }
+#endif
+    return p;
 }
 
 // u.x picks the lobe, u.yz samples it. `entering`: the hit was on the front face.
@@ -78,6 +100,22 @@ vec3 bsdf_sample(Material m, vec3 wo, vec3 u, bool entering, out vec3 wi, out fl
         pdf = l.glass;
         bool thin = (floatBitsToUint(m.params.z) & MATERIAL_FLAG_THIN_WALLED) != 0u;
         return dielectric_sample(m.base_color.rgb, m.params.w, thin, entering, wo, u.y, wi);
+    }
+#endif
+#ifdef FEATURE_MICROFACET
+    if (l.rough_metal > 0.0 && (u.x < l.rough_metal || l.diffuse <= 0.0)) {
+        // One-sample MIS over the non-delta lobes: weight f_total cos / pdf_total, so the estimate
+        // stays unbiased whichever lobe proposed the direction.
+        float p_lobe;
+        ggx_sample(m.base_color.rgb, m.params.y * m.params.y, wo, u.yz, wi, p_lobe);
+        pdf = bsdf_pdf(m, wo, wi);
+        return pdf > 0.0 ? bsdf_eval(m, wo, wi) / pdf : vec3(0.0);
+    }
+    if (l.rough_metal > 0.0) {
+        float p_lobe;
+        lambert_sample(m.base_color.rgb, wo, u.yz, wi, p_lobe);
+        pdf = bsdf_pdf(m, wo, wi);
+        return pdf > 0.0 ? bsdf_eval(m, wo, wi) / pdf : vec3(0.0);
     }
 #endif
     vec3 w = lambert_sample(m.base_color.rgb, wo, u.yz, wi, pdf);

@@ -179,9 +179,11 @@ fn load_inner(bytes: &[u8], name: &str, base_dir: Option<&Path>, opts: &LoadOpti
         let (metallic, roughness) = (pbr.metallic_factor(), pbr.roughness_factor());
         // Exact now: Lambert (metallic 0, by the reference's convention, at roughness 1), perfect
         // mirrors (metal at roughness 0) and smooth glass (transmission at roughness 0), and their mixes.
-        if roughness > 0.0 && (metallic > 0.0 || roughness < 1.0 || transmission > 0.0) {
+        // Rough metals are GGX conductors now; the dielectric part of glTF's model (the specular coat
+        // over diffuse, rough transmission) is not.
+        if roughness > 0.0 && metallic < 1.0 && (roughness < 1.0 || transmission > 0.0) {
             warnings.add(
-                "rough metals and rough glass (the glTF microfacet BRDF) are not implemented yet: rendered as Lambertian with their baseColor",
+                "rough dielectrics (the glTF specular coat over diffuse at roughness < 1, rough glass) are not implemented yet: their non-metal part is rendered as Lambertian with the baseColor",
                 mname.clone(),
             );
         }

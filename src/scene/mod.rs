@@ -63,6 +63,10 @@ impl Material {
             thin_walled: false,
         }
     }
+    /// Has a GGX conductor lobe (metal at roughness > 0).
+    pub fn is_rough_metal(&self) -> bool {
+        self.roughness > 0.0 && self.metallic > 0.0
+    }
     /// Has a delta lobe: a mirror (metal at roughness 0) or smooth glass (transmission at roughness 0).
     pub fn is_specular(&self) -> bool {
         self.roughness == 0.0 && (self.metallic > 0.0 || self.transmission > 0.0)
