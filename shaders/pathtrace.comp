@@ -120,7 +120,7 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
 
         // ---- Light sampling (next-event estimation) for the non-delta part: adds segment depth + 1 ----
 #if USE_LIGHT_SAMPLING
-        if (lobes.diffuse > 0.0) {
+        if (lobes.diffuse + lobes.rough_metal > 0.0) {
             add_contribution(ps, beta * estimate_direct(si, frame, m, rng, counts.shadow, counts.capped), depth);
         }
 #endif

@@ -1,0 +1,97 @@
+//! Light sampling, BSDF sampling and their combination by MIS on the Veach scene (assets/veach: four
+//! GGX plates of increasing smoothness, four spherical lights of increasing size and equal power).
+//! - All three strategies estimate the same image: their image means agree pairwise within 5
+//!   combined standard errors (from each render's variance layer).
+//! - On each plate, MIS's variance (the mean of the variance layer over the plate's pixels) is no worse
+//!   than the better single strategy's, within a factor of 1.5 (the variance layer of a heavy-tailed
+//!   estimator is itself noisy; the worse strategy is typically 10-1000x off on some plate).
+
+mod common;
+
+use ashlight::bvh::SceneBvh;
+use ashlight::integrator::{render_scene, RenderSettings, Strategy};
+use ashlight::scene::{load_gltf, LoadOptions};
+use glam::Vec3A;
+
+#[test]
+fn strategies_agree_and_mis_is_never_much_worse_than_the_better_one() {
+    let scene = load_gltf(&common::repo_root().join("assets/veach/veach.gltf"), &LoadOptions::default()).unwrap();
+    let (w, h) = (80u32, 60u32);
+    let ctx = common::validated_context();
+    let renders: Vec<_> = [Strategy::Light, Strategy::Bsdf, Strategy::Mis]
+        .into_iter()
+        .map(|strategy| {
+            let s =
+                RenderSettings { width: w, height: h, spp: 128, strategy, aov: true, seed: 5, ..Default::default() };
+            let r = render_scene(&ctx, &scene, &s).unwrap();
+            assert_eq!(r.counters.nonfinite_samples, 0);
+            (strategy, r)
+        })
+        .collect();
+
+    // Which plate each pixel centre sees (CPU twin traversal of the camera ray).
+    let bvh = SceneBvh::build(&scene.triangles);
+    let (cam, _) = scene.camera_frame(w, h);
+    let plate_of = |x: u32, y: u32| -> Option<usize> {
+        let (u, v) = ((x as f32 + 0.5) / w as f32, (y as f32 + 0.5) / h as f32);
+        let d = ((2.0 * u - 1.0) * cam.right + (1.0 - 2.0 * v) * cam.up + cam.forward).normalize();
+        let (_, slot) = bvh.closest_hit_cpu(Vec3A::from(cam.origin), Vec3A::from(d), 0.0, f32::INFINITY)?;
+        let m = &scene.materials[scene.triangles[bvh.order[slot as usize] as usize].material as usize];
+        m.name.strip_prefix("plate-").and_then(|r| r[..1].parse().ok())
+    };
+    let mut plates: Vec<Vec<usize>> = vec![Vec::new(); 4];
+    for y in 0..h {
+        for x in 0..w {
+            if let Some(p) = plate_of(x, y) {
+                plates[p].push((y * w + x) as usize);
+            }
+        }
+    }
+    assert!(
+        plates.iter().all(|p| p.len() > 50),
+        "every plate covers pixels: {:?}",
+        plates.iter().map(|p| p.len()).collect::<Vec<_>>()
+    );
+
+    let n = (w * h) as f64;
+    let stats: Vec<([f64; 3], [f64; 3])> = renders
+        .iter()
+        .map(|(_, r)| {
+            let var = &r.aov.as_ref().unwrap().variance;
+            let se = [0, 1, 2].map(|c| var.iter().map(|p| p[c] as f64).sum::<f64>().sqrt() / n);
+            (r.image.mean(), se)
+        })
+        .collect();
+    for i in 0..3 {
+        for j in i + 1..3 {
+            for c in 0..3 {
+                let z = (stats[i].0[c] - stats[j].0[c]) / (stats[i].1[c].powi(2) + stats[j].1[c].powi(2)).sqrt();
+                eprintln!(
+                    "{:?} vs {:?} channel {c}: {:.6} vs {:.6}, z {z:+.2}",
+                    renders[i].0, renders[j].0, stats[i].0[c], stats[j].0[c]
+                );
+                assert!(z.abs() < 5.0, "{:?} and {:?} disagree: z = {z}", renders[i].0, renders[j].0);
+            }
+        }
+    }
+    for (p, pixels) in plates.iter().enumerate() {
+        let v: Vec<f64> = renders
+            .iter()
+            .map(|(_, r)| {
+                let var = &r.aov.as_ref().unwrap().variance;
+                pixels.iter().map(|&i| var[i][0] as f64).sum::<f64>() / pixels.len() as f64
+            })
+            .collect();
+        let better = v[0].min(v[1]);
+        eprintln!(
+            "plate {p} ({} px): variance light {:.3e}, bsdf {:.3e}, mis {:.3e} (mis / better {:.2})",
+            pixels.len(),
+            v[0],
+            v[1],
+            v[2],
+            v[2] / better
+        );
+        assert!(v[2] <= 1.5 * better, "plate {p}: MIS variance {} exceeds 1.5x the better strategy's {better}", v[2]);
+    }
+    common::assert_no_validation_messages(&ctx);
+}
