@@ -20,6 +20,7 @@ const FEATURES: &[&str] = &[
     "FEATURE_AOV",
     "FEATURE_SPECULAR",
     "FEATURE_MICROFACET",
+    "FEATURE_TEXTURES",
 ];
 
 /// Entry points: (file under shaders/, whether it takes the scene feature defines).

@@ -13,6 +13,7 @@
 //                               by multiple importance sampling (power heuristic)
 //   FEATURE_SPECULAR            delta lobes: mirrors and smooth glass
 //   FEATURE_MICROFACET          GGX conductors (rough metals)
+//   FEATURE_TEXTURES            baseColor textures (texel buffers, TEXCOORD_0)
 //   INTEGRATOR_KIND             0: path tracing; 2: Whitted (direct light at diffuse vertices, recursion
 //                               through mirrors and glass only, no indirect diffuse)
 //   INTEGRATOR_RR_MODE          Russian roulette: 0 off, 1 constant survival INTEGRATOR_RR_Q,
@@ -51,6 +52,7 @@ layout(local_size_x = WORKGROUP_SIZE_X, local_size_y = WORKGROUP_SIZE_Y, local_s
 #include "scene/surface.glsl"
 #include "bsdf/common.glsl"
 #include "integrator/next_event.glsl"
+#include "materials/textures.glsl"
 #include "integrator/path_sample.glsl"
 
 // Per dispatch (src/gpu_types.rs PathPush).
@@ -114,7 +116,7 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
         if (!si.scatters || depth == max_depth) {
             break;  // back face of a one-sided surface is black; or the path is at its length limit
         }
-        Material m = materials[si.material];
+        Material m = resolve_material(si);
         Frame frame = frame_from_normal(si.ns);
         Lobes lobes = material_lobes(m);
 

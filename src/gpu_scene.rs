@@ -8,9 +8,10 @@ use anyhow::Result;
 use glam::Vec3;
 
 use crate::bvh::SceneBvh;
-use crate::gpu_types::{GpuEmitter, GpuMaterial, MATERIAL_FLAG_DOUBLE_SIDED, MATERIAL_FLAG_THIN_WALLED};
+use crate::gpu_types::{GpuEmitter, GpuMaterial, GpuTexture, MATERIAL_FLAG_DOUBLE_SIDED, MATERIAL_FLAG_THIN_WALLED};
 use crate::lights::build_emitters;
 use crate::scene::Scene;
+use crate::scene::TextureRef;
 use crate::shaders::{Feature, FeatureSet};
 use crate::vk::{Buffer, Context};
 
@@ -35,6 +36,8 @@ pub struct GpuScene {
     pub emitters: Option<Buffer>,
     pub emitter_count: u32,
     pub triangle_count: u32,
+    /// With textures: the texture table, the texels, and TEXCOORD_0 per triangle vertex.
+    pub textures: Option<(Buffer, Buffer, Buffer)>,
     /// Light-selection probability of each triangle (BVH order), for MIS; kept on the host and
     /// uploaded only by integrators that need it.
     pub light_pmf_per_triangle: Vec<f32>,
@@ -62,6 +65,9 @@ pub fn scene_features(scene: &Scene, emitters: &[GpuEmitter], background: Vec3) 
     }
     if scene.materials.iter().zip(&used).any(|(m, &u)| u && m.is_rough_metal()) {
         f.insert(Feature::Microfacet);
+    }
+    if !scene.uvs.is_empty() && scene.materials.iter().zip(&used).any(|(m, &u)| u && m.base_color_texture.is_some()) {
+        f.insert(Feature::Textures);
     }
     f
 }
@@ -110,9 +116,36 @@ impl GpuScene {
                     ),
                     m.ior,
                 ],
+                tex: [f32::from_bits(m.base_color_texture.map(|t| t.texture).unwrap_or(u32::MAX)), 0.0, 0.0, 0.0],
+                tex_u: {
+                    let t = m.base_color_texture.map(|t| t.transform).unwrap_or(TextureRef::IDENTITY);
+                    [t[0], t[1], t[2], 0.0]
+                },
+                tex_v: {
+                    let t = m.base_color_texture.map(|t| t.transform).unwrap_or(TextureRef::IDENTITY);
+                    [t[3], t[4], t[5], 0.0]
+                },
             })
             .collect();
 
+        let textures = if features.contains(&Feature::Textures) {
+            let mut table = Vec::with_capacity(scene.textures.len());
+            let mut texels: Vec<u32> = Vec::new();
+            for t in &scene.textures {
+                let flags = t.srgb as u32 | (t.wrap[0] << 1) | (t.wrap[1] << 3) | ((t.nearest as u32) << 5);
+                table.push(GpuTexture { width: t.width, height: t.height, offset: texels.len() as u32, flags });
+                texels.extend(t.texels.iter().map(|c| u32::from_le_bytes(*c)));
+            }
+            let uvs: Vec<[f32; 2]> =
+                bvh.order.iter().flat_map(|&o| scene.uvs[o as usize].map(|v| v.to_array())).collect();
+            Some((
+                Buffer::storage_with_data(ctx, "texture table", bytemuck::cast_slice(&table))?,
+                Buffer::storage_with_data(ctx, "texels", bytemuck::cast_slice(&texels))?,
+                Buffer::storage_with_data(ctx, "triangle uvs", bytemuck::cast_slice(&uvs))?,
+            ))
+        } else {
+            None
+        };
         let bvh_nodes = Buffer::storage_with_data(ctx, "CWBVH nodes", bvh.node_bytes())?;
         let tri_verts = Buffer::storage_with_data(ctx, "triangle vertices", bytemuck::cast_slice(&verts))?;
         let materials_buf = Buffer::storage_with_data(ctx, "materials", bytemuck::cast_slice(&materials))?;
@@ -125,12 +158,14 @@ impl GpuScene {
             + tri_verts.size
             + materials_buf.size
             + tri_normals.as_ref().map(|b| b.size).unwrap_or(0)
-            + emitters_buf.as_ref().map(|b| b.size).unwrap_or(0);
+            + emitters_buf.as_ref().map(|b| b.size).unwrap_or(0)
+            + textures.as_ref().map(|(a, b, c)| a.size + b.size + c.size).unwrap_or(0);
         let mut light_pmf_per_triangle = vec![0f32; bvh.order.len()];
         for e in &emitters {
             light_pmf_per_triangle[e.tri as usize] = e.pmf;
         }
         Ok(GpuScene {
+            textures,
             light_pmf_per_triangle,
             stats: SceneStats {
                 triangles: scene.triangles.len(),

@@ -16,6 +16,9 @@ pub mod binding {
     pub const STATS: u32 = 7;
     pub const AOV: u32 = 10;
     pub const TRI_LIGHT_PMF: u32 = 11;
+    pub const TEXTURES: u32 = 12;
+    pub const TEXELS: u32 = 13;
+    pub const TRI_UVS: u32 = 14;
     pub const TEST_IN: u32 = 8;
     pub const TEST_OUT: u32 = 9;
 }
@@ -61,6 +64,23 @@ pub struct GpuMaterial {
     pub emission: [f32; 4],
     /// metallic, roughness, flags (u32 bits), index of refraction
     pub params: [f32; 4],
+    /// x: baseColor texture index (u32 bits; u32::MAX: none), yzw unused
+    pub tex: [f32; 4],
+    /// KHR_texture_transform rows: u' = dot(tex_u.xyz, (u, v, 1)), v' = dot(tex_v.xyz, (u, v, 1))
+    pub tex_u: [f32; 4],
+    pub tex_v: [f32; 4],
+}
+
+/// One texture of the texel buffer (shaders/materials/textures.glsl).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+pub struct GpuTexture {
+    pub width: u32,
+    pub height: u32,
+    /// first texel in the texel buffer
+    pub offset: u32,
+    /// bit 0 sRGB, bits 1-2 wrap s, bits 3-4 wrap t (0 repeat, 1 clamp, 2 mirror), bit 5 nearest
+    pub flags: u32,
 }
 
 pub const MATERIAL_FLAG_DOUBLE_SIDED: u32 = 1;
@@ -95,7 +115,8 @@ pub struct TestRay {
 
 const _: () = {
     assert!(std::mem::size_of::<Globals>() == 128);
-    assert!(std::mem::size_of::<GpuMaterial>() == 48);
+    assert!(std::mem::size_of::<GpuMaterial>() == 96);
+    assert!(std::mem::size_of::<GpuTexture>() == 16);
     assert!(std::mem::size_of::<GpuEmitter>() == 16);
     assert!(std::mem::size_of::<PathPush>() == 8);
     assert!(std::mem::size_of::<TestRay>() == 32);

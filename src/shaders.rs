@@ -26,16 +26,19 @@ pub enum Feature {
     Specular,
     /// GGX conductor lobes: metals at roughness > 0.
     Microfacet,
+    /// baseColor textures (texel buffers and TEXCOORD_0).
+    Textures,
 }
 
 impl Feature {
-    pub const ALL: [Feature; 6] = [
+    pub const ALL: [Feature; 7] = [
         Feature::EmissiveTriangles,
         Feature::Background,
         Feature::VertexNormals,
         Feature::Aov,
         Feature::Specular,
         Feature::Microfacet,
+        Feature::Textures,
     ];
 
     pub fn define(self) -> &'static str {
@@ -46,6 +49,7 @@ impl Feature {
             Feature::Aov => "FEATURE_AOV",
             Feature::Specular => "FEATURE_SPECULAR",
             Feature::Microfacet => "FEATURE_MICROFACET",
+            Feature::Textures => "FEATURE_TEXTURES",
         }
     }
 
@@ -57,6 +61,7 @@ impl Feature {
             Feature::Aov => "aov",
             Feature::Specular => "specular",
             Feature::Microfacet => "microfacet",
+            Feature::Textures => "textures",
         }
     }
 }

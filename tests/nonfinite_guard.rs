@@ -34,6 +34,7 @@ fn infinite_samples_are_dropped_and_counted() {
         transmission: 0.0,
         ior: 1.5,
         thin_walled: false,
+        base_color_texture: None,
     };
     let scene = Scene {
         name: "overflow".into(),
@@ -41,6 +42,8 @@ fn infinite_samples_are_dropped_and_counted() {
         materials: vec![base.clone(), Material { name: "huge".into(), emission: Vec3::splat(3e38), ..base }],
         camera: Some(PerspectiveCamera::look_at(Vec3::new(0.0, 3.0, 3.0), Vec3::ZERO, Vec3::Y, 0.8, "test".into())),
         warnings: vec![],
+        uvs: vec![],
+        textures: vec![],
         bounds_min: Vec3::new(-2.0, 0.0, -2.0),
         bounds_max: Vec3::new(2.0, 0.05, 2.0),
     };

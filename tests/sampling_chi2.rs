@@ -86,6 +86,7 @@ fn emitter_scene() -> Scene {
             transmission: 0.0,
             ior: 1.5,
             thin_walled: false,
+            base_color_texture: None,
         });
     }
     triangles.push(Triangle {
@@ -106,6 +107,8 @@ fn emitter_scene() -> Scene {
             "test".into(),
         )),
         warnings: vec![],
+        uvs: vec![],
+        textures: vec![],
         bounds_min: Vec3::new(0.0, -3.0, 0.0),
         bounds_max: Vec3::new(12.0, 2.0, 1.0),
     }

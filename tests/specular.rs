@@ -61,9 +61,12 @@ fn glass_slab(thin_walled: bool) -> Scene {
             transmission: 1.0,
             ior: 1.5,
             thin_walled,
+            base_color_texture: None,
         }],
         camera: Some(PerspectiveCamera::look_at(Vec3::new(0.0, 1.2, 1.2), Vec3::ZERO, Vec3::Y, 0.5, "test".into())),
         warnings: vec![],
+        uvs: vec![],
+        textures: vec![],
         bounds_min: lo,
         bounds_max: hi,
     }

@@ -22,6 +22,14 @@ layout(std430, set = 0, binding = BINDING_TRI_LIGHT_PMF) readonly buffer TriLigh
 #endif
 layout(std430, set = 0, binding = BINDING_ACCUM) buffer Accum { vec4 accum[]; };
 layout(std430, set = 0, binding = BINDING_STATS) buffer Stats { uint stats[]; };
+#ifdef FEATURE_TEXTURES
+// (width, height, first texel, flags) per texture; texels are RGBA8 packed in one uint each
+// (lavapipe has no descriptor indexing, so all textures share one storage buffer).
+layout(std430, set = 0, binding = BINDING_TEXTURES) readonly buffer Textures { uvec4 textures[]; };
+layout(std430, set = 0, binding = BINDING_TEXELS) readonly buffer Texels { uint texels[]; };
+// TEXCOORD_0 per triangle vertex, 3 per triangle (BVH order).
+layout(std430, set = 0, binding = BINDING_TRI_UVS) readonly buffer TriUvs { vec2 tri_uvs[]; };
+#endif
 #ifdef FEATURE_AOV
 layout(std430, set = 0, binding = BINDING_AOV) buffer Aov { vec4 aov[]; };
 #endif

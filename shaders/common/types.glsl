@@ -23,6 +23,9 @@
 #define BINDING_STATS 7
 #define BINDING_AOV 10
 #define BINDING_TRI_LIGHT_PMF 11
+#define BINDING_TEXTURES 12
+#define BINDING_TEXELS 13
+#define BINDING_TRI_UVS 14
 // Test entry points only.
 #define BINDING_TEST_IN 8
 #define BINDING_TEST_OUT 9
@@ -68,6 +71,9 @@ struct Material {
     vec4 emission;    // rgb: emitted radiance (emissiveFactor * emissive_strength), front side only;
                       // w: KHR_materials_transmission factor
     vec4 params;      // x metallic, y roughness, z flags (uint bits), w index of refraction
+    vec4 tex;         // x: baseColor texture index (uint bits; INVALID_INDEX: none)
+    vec4 tex_u;       // KHR_texture_transform: u' = dot(tex_u.xyz, vec3(uv, 1))
+    vec4 tex_v;       //                        v' = dot(tex_v.xyz, vec3(uv, 1))
 };
 #define MATERIAL_FLAG_DOUBLE_SIDED 1u
 #define MATERIAL_FLAG_THIN_WALLED 2u  // transmission without KHR_materials_volume (glTF: thin-walled)

@@ -6,6 +6,7 @@
 #define INTEGRATOR_PATH_SAMPLE_GLSL
 #include "common/bindings.glsl"
 #include "scene/surface.glsl"
+#include "materials/textures.glsl"
 
 struct PathSample {
     vec3 L;  // the sample's radiance estimate
@@ -43,7 +44,7 @@ void add_contribution(inout PathSample ps, vec3 c, uint bounces) {
 
 void record_first_hit(inout PathSample ps, SurfaceInteraction si, float t) {
 #ifdef FEATURE_AOV
-    ps.albedo = materials[si.material].base_color.rgb;
+    ps.albedo = resolve_material(si).base_color.rgb;
     ps.normal = si.ns;
     ps.depth = t;
     ps.hit = true;

@@ -14,6 +14,9 @@ struct SurfaceInteraction {
     uint tri;
     bool front;      // the ray hit the front face (glTF winding)
     bool scatters;   // a BSDF is defined on the hit side: front faces, or either side when doubleSided
+#ifdef FEATURE_TEXTURES
+    vec2 uv;         // TEXCOORD_0, interpolated
+#endif
 };
 
 SurfaceInteraction surface_interaction(Ray ray, Hit hit) {
@@ -37,6 +40,9 @@ SurfaceInteraction surface_interaction(Ray ray, Hit hit) {
     si.ns = si.ng;
 #endif
     si.wo = -ray.d;
+#ifdef FEATURE_TEXTURES
+    si.uv = b0 * tri_uvs[3u * hit.tri] + hit.bary.x * tri_uvs[3u * hit.tri + 1u] + hit.bary.y * tri_uvs[3u * hit.tri + 2u];
+#endif
     si.material = tri_material(hit.tri);
     si.tri = hit.tri;
     si.front = dot(si.ng, si.wo) > 0.0;

@@ -11,7 +11,8 @@ use std::path::Path;
 use anyhow::{anyhow, bail, Result};
 use glam::{DMat3, DMat4, DVec3, Vec3};
 
-use super::{Material, PerspectiveCamera, Scene, Triangle};
+use super::{Material, PerspectiveCamera, Scene, Texture, TextureRef, Triangle};
+use glam::Vec2;
 
 #[derive(Clone, Debug, Default)]
 pub struct LoadOptions {
@@ -154,6 +155,8 @@ fn load_inner(bytes: &[u8], name: &str, base_dir: Option<&Path>, opts: &LoadOpti
 
     // ---- Materials ----
     let mut materials: Vec<Material> = Vec::new();
+    let mut textures: Vec<Texture> = Vec::new();
+    let mut texture_of: std::collections::HashMap<usize, u32> = std::collections::HashMap::new();
     for m in doc.materials() {
         let mname = m
             .name()
@@ -164,7 +167,6 @@ fn load_inner(bytes: &[u8], name: &str, base_dir: Option<&Path>, opts: &LoadOpti
         let strength = m.emissive_strength().unwrap_or(1.0);
         let emission = Vec3::from(m.emissive_factor()) * strength;
         for (what, present) in [
-            ("baseColor", pbr.base_color_texture().is_some()),
             ("metallicRoughness", pbr.metallic_roughness_texture().is_some()),
             ("normal", m.normal_texture().is_some()),
             ("occlusion", m.occlusion_texture().is_some()),
@@ -213,7 +215,42 @@ fn load_inner(bytes: &[u8], name: &str, base_dir: Option<&Path>, opts: &LoadOpti
         if !emission.is_finite() || emission.min_element() < 0.0 || !Vec3::from_slice(&bc[..3]).is_finite() {
             bail!("{name}: {mname} has a non-finite or negative factor");
         }
+        let base_color_texture = match pbr.base_color_texture() {
+            None => None,
+            Some(info) => {
+                let tt = info.texture_transform();
+                let tex_coord = tt.as_ref().and_then(|t| t.tex_coord()).unwrap_or(info.tex_coord());
+                if tex_coord != 0 {
+                    warnings.add(
+                        "textures on TEXCOORD_1 and above are not supported yet: the factor alone is used",
+                        mname.clone(),
+                    );
+                    None
+                } else {
+                    let index = match texture_of.get(&info.texture().index()) {
+                        Some(&i) => i,
+                        None => {
+                            let t = load_texture(name, base_dir, &buffers, &info.texture(), true)?;
+                            textures.push(t);
+                            texture_of.insert(info.texture().index(), textures.len() as u32 - 1);
+                            textures.len() as u32 - 1
+                        }
+                    };
+                    let transform = match tt {
+                        None => TextureRef::IDENTITY,
+                        Some(t) => {
+                            // KHR_texture_transform: uv' = T(offset) R(rotation) S(scale) uv.
+                            let ([ox, oy], r, [sx, sy]) = (t.offset(), t.rotation(), t.scale());
+                            let (s, c) = r.sin_cos();
+                            [c * sx, s * sy, ox, -s * sx, c * sy, oy]
+                        }
+                    };
+                    Some(TextureRef { texture: index, transform })
+                }
+            }
+        };
         materials.push(Material {
+            base_color_texture,
             name: m.name().unwrap_or("").to_string(),
             base_color: Vec3::new(bc[0], bc[1], bc[2]).clamp(Vec3::ZERO, Vec3::ONE),
             metallic,
@@ -244,6 +281,7 @@ fn load_inner(bytes: &[u8], name: &str, base_dir: Option<&Path>, opts: &LoadOpti
     };
     let mut stack: Vec<(gltf::Node, DMat4, usize)> = roots.into_iter().rev().map(|n| (n, DMat4::IDENTITY, 0)).collect();
     let mut triangles: Vec<Triangle> = Vec::new();
+    let mut uvs: Vec<[Vec2; 3]> = Vec::new();
     let mut cameras: Vec<PerspectiveCamera> = Vec::new();
     let mut camera_count = 0usize;
     let mut visited = 0usize;
@@ -304,7 +342,17 @@ fn load_inner(bytes: &[u8], name: &str, base_dir: Option<&Path>, opts: &LoadOpti
                         default_material
                     }
                 };
-                load_primitive(name, &where_, &prim, &buffers, &world, material, &mut triangles, &mut warnings)?;
+                load_primitive(
+                    name,
+                    &where_,
+                    &prim,
+                    &buffers,
+                    &world,
+                    material,
+                    &mut triangles,
+                    &mut uvs,
+                    &mut warnings,
+                )?;
             }
         }
         for c in node.children().collect::<Vec<_>>().into_iter().rev() {
@@ -343,7 +391,13 @@ fn load_inner(bytes: &[u8], name: &str, base_dir: Option<&Path>, opts: &LoadOpti
         None => Some(cameras.swap_remove(0)),
     };
 
+    // Keep UVs only where a material samples a texture (buffers hold only what the scene uses).
+    if !materials.iter().any(|m| m.base_color_texture.is_some()) {
+        uvs = Vec::new();
+    }
     Ok(Scene {
+        uvs,
+        textures,
         name: name.to_string(),
         triangles,
         materials,
@@ -380,6 +434,13 @@ fn check_accessor(
             acc.dimensions() == Dimensions::Scalar
                 && matches!(acc.data_type(), DataType::U8 | DataType::U16 | DataType::U32),
             "SCALAR UNSIGNED_BYTE/SHORT/INT",
+        ),
+        // The glTF spec allows float or normalized unsigned byte/short texture coordinates.
+        "TEXCOORD_0" => (
+            acc.dimensions() == Dimensions::Vec2
+                && (acc.data_type() == DataType::F32
+                    || (acc.normalized() && matches!(acc.data_type(), DataType::U8 | DataType::U16))),
+            "VEC2 FLOAT or normalized UNSIGNED_BYTE/SHORT",
         ),
         _ => (
             acc.dimensions() == Dimensions::Vec3 && acc.data_type() == DataType::F32,
@@ -428,6 +489,7 @@ fn load_primitive(
     world: &DMat4,
     material: u32,
     out: &mut Vec<Triangle>,
+    out_uvs: &mut Vec<[Vec2; 3]>,
     warnings: &mut Warnings,
 ) -> Result<()> {
     use gltf::mesh::Mode;
@@ -477,6 +539,26 @@ fn load_primitive(
             normals = None;
         }
     }
+    let tex_coords: Option<Vec<Vec2>> = match prim.get(&gltf::Semantic::TexCoords(0)) {
+        None => None,
+        Some(acc) => {
+            check_accessor(name, where_, "TEXCOORD_0", &acc, buffers)?;
+            let t: Vec<Vec2> = reader
+                .read_tex_coords(0)
+                .ok_or_else(|| anyhow!("{name}: {where_}: cannot read TEXCOORD_0"))?
+                .into_f32()
+                .map(Vec2::from)
+                .collect();
+            if t.len() != positions.len() || t.iter().any(|v| !v.is_finite()) {
+                bail!(
+                    "{name}: {where_}: TEXCOORD_0 has {} entries (POSITION {}) or non-finite values",
+                    t.len(),
+                    positions.len()
+                );
+            }
+            Some(t)
+        }
+    };
     let indices: Vec<u32> = match reader.read_indices() {
         Some(r) => r.into_u32().collect(),
         None => (0..positions.len() as u32).collect(),
@@ -513,6 +595,90 @@ fn load_primitive(
             idx.swap(1, 2);
         }
         out.push(Triangle { p: idx.map(|i| wp[i]), n: wn.as_ref().map(|n| idx.map(|i| n[i])), material });
+        out_uvs.push(match &tex_coords {
+            Some(t) => idx.map(|i| t[i]),
+            None => [Vec2::ZERO; 3],
+        });
     }
     Ok(())
+}
+
+/// Decode a glTF texture's image to 8-bit RGBA, with its sampler's wrap modes and filter.
+fn load_texture(
+    name: &str,
+    base_dir: Option<&Path>,
+    buffers: &[gltf::buffer::Data],
+    texture: &gltf::Texture,
+    srgb: bool,
+) -> Result<Texture> {
+    use gltf::image::Format;
+    let image = texture.source();
+    let label = image
+        .name()
+        .map(|n| format!("image {} '{n}'", image.index()))
+        .unwrap_or_else(|| format!("image {}", image.index()));
+    let data = gltf::image::Data::from_source(image.source(), base_dir, buffers)
+        .map_err(|e| anyhow!("{name}: cannot decode {label}: {e}"))?;
+    let (w, h) = (data.width, data.height);
+    let n = w as usize * h as usize;
+    let px = &data.pixels;
+    let get = |i: usize, c: usize, channels: usize, bytes: usize| -> u8 {
+        if c >= channels {
+            return if c == 3 { 255 } else { 0 };
+        }
+        let k = (i * channels + c) * bytes;
+        match bytes {
+            1 => px[k],
+            2 => px[k + 1], // little-endian 16-bit: the high byte
+            _ => {
+                let f = f32::from_le_bytes([px[k], px[k + 1], px[k + 2], px[k + 3]]);
+                (f.clamp(0.0, 1.0) * 255.0 + 0.5) as u8
+            }
+        }
+    };
+    let (channels, bytes) = match data.format {
+        Format::R8 => (1, 1),
+        Format::R8G8 => (2, 1),
+        Format::R8G8B8 => (3, 1),
+        Format::R8G8B8A8 => (4, 1),
+        Format::R16 => (1, 2),
+        Format::R16G16 => (2, 2),
+        Format::R16G16B16 => (3, 2),
+        Format::R16G16B16A16 => (4, 2),
+        Format::R32G32B32FLOAT => (3, 4),
+        Format::R32G32B32A32FLOAT => (4, 4),
+    };
+    if px.len() < n * channels * bytes {
+        bail!("{name}: {label} holds fewer pixels than its size {w}x{h}");
+    }
+    let texels = (0..n)
+        .map(|i| {
+            if channels == 1 {
+                let g = get(i, 0, 1, bytes);
+                [g, g, g, 255]
+            } else {
+                [
+                    get(i, 0, channels, bytes),
+                    get(i, 1, channels, bytes),
+                    get(i, 2, channels, bytes),
+                    get(i, 3, channels, bytes),
+                ]
+            }
+        })
+        .collect();
+    let sampler = texture.sampler();
+    let wrap = |m: gltf::texture::WrappingMode| match m {
+        gltf::texture::WrappingMode::Repeat => 0,
+        gltf::texture::WrappingMode::ClampToEdge => 1,
+        gltf::texture::WrappingMode::MirroredRepeat => 2,
+    };
+    Ok(Texture {
+        name: label,
+        width: w,
+        height: h,
+        texels,
+        srgb,
+        wrap: [wrap(sampler.wrap_s()), wrap(sampler.wrap_t())],
+        nearest: sampler.mag_filter() == Some(gltf::texture::MagFilter::Nearest),
+    })
 }

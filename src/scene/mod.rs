@@ -4,7 +4,7 @@
 pub mod camera;
 pub mod gltf_loader;
 
-use glam::Vec3;
+use glam::{Vec2, Vec3};
 
 pub use camera::{CameraFrame, PerspectiveCamera};
 pub use gltf_loader::{load_gltf, load_gltf_bytes, LoadOptions};
@@ -29,6 +29,34 @@ impl Triangle {
     }
 }
 
+/// An 8-bit RGBA image as glTF stores it (row 0 at the top, uv (0, 0) its top-left corner), with its
+/// sampler.
+#[derive(Clone, Debug)]
+pub struct Texture {
+    pub name: String,
+    pub width: u32,
+    pub height: u32,
+    pub texels: Vec<[u8; 4]>,
+    /// Colour data in sRGB encoding (baseColor, emissive) rather than linear (metallicRoughness).
+    pub srgb: bool,
+    /// glTF wrap modes per axis: 0 repeat, 1 clamp to edge, 2 mirrored repeat.
+    pub wrap: [u32; 2],
+    /// Magnification filter NEAREST (else bilinear).
+    pub nearest: bool,
+}
+
+/// A material's use of a texture, with its KHR_texture_transform as a 2x3 matrix (rows):
+/// u' = m[0] u + m[1] v + m[2], v' = m[3] u + m[4] v + m[5].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TextureRef {
+    pub texture: u32,
+    pub transform: [f32; 6],
+}
+
+impl TextureRef {
+    pub const IDENTITY: [f32; 6] = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0];
+}
+
 #[derive(Clone, Debug)]
 pub struct Material {
     pub name: String,
@@ -46,6 +74,8 @@ pub struct Material {
     pub ior: f32,
     /// Transmission without KHR_materials_volume (or thickness 0) is thin-walled, per the glTF spec.
     pub thin_walled: bool,
+    /// baseColorTexture (multiplies base_color), through TEXCOORD_0.
+    pub base_color_texture: Option<TextureRef>,
 }
 
 impl Material {
@@ -61,6 +91,7 @@ impl Material {
             transmission: 0.0,
             ior: 1.5,
             thin_walled: false,
+            base_color_texture: None,
         }
     }
     /// Has a GGX conductor lobe (metal at roughness > 0).
@@ -86,6 +117,9 @@ pub struct Scene {
     pub camera: Option<PerspectiveCamera>,
     /// One line per unsupported feature the scene uses.
     pub warnings: Vec<String>,
+    /// TEXCOORD_0 per triangle vertex, parallel to `triangles` (empty when no material is textured).
+    pub uvs: Vec<[Vec2; 3]>,
+    pub textures: Vec<Texture>,
     pub bounds_min: Vec3,
     pub bounds_max: Vec3,
 }

@@ -152,9 +152,12 @@ pub fn furnace_scene() -> Scene {
             transmission: 0.0,
             ior: 1.5,
             thin_walled: false,
+            base_color_texture: None,
         }],
         camera: Some(PerspectiveCamera::look_at(Vec3::ZERO, Vec3::NEG_Z, Vec3::Y, 1.2, "test".into())),
         warnings: vec![],
+        uvs: vec![],
+        textures: vec![],
         bounds_min: Vec3::splat(-1.0),
         bounds_max: Vec3::splat(1.0),
     }

@@ -1,0 +1,67 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+// Role: texture lookup (glTF samplers: repeat / clamp / mirrored repeat, bilinear or nearest, sRGB
+// decoding of colour textures, KHR_texture_transform) and the material at a surface point.
+// Texels are decoded to linear before filtering, as GPUs do for sRGB formats.
+#ifndef MATERIALS_TEXTURES_GLSL
+#define MATERIALS_TEXTURES_GLSL
+#include "common/bindings.glsl"
+#include "scene/surface.glsl"
+
+#ifdef FEATURE_TEXTURES
+vec3 srgb_to_linear(vec3 c) {
+    return mix(c / 12.92, pow((c + 0.055) / 1.055, vec3(2.4)), greaterThan(c, vec3(0.04045)));
+}
+
+// Wrap an integer texel coordinate into [0, n) by glTF's mode: 0 repeat, 1 clamp, 2 mirrored repeat.
+int wrap_texel(int i, int n, uint mode) {
+    if (mode == 1u) {
+        return clamp(i, 0, n - 1);
+    }
+    if (mode == 2u) {
+        int p = 2 * n;
+        int m = ((i % p) + p) % p;
+        return m < n ? m : p - 1 - m;
+    }
+    return ((i % n) + n) % n;
+}
+
+vec4 fetch_texel(uvec4 t, int x, int y) {
+    int w = int(t.x), h = int(t.y);
+    x = wrap_texel(x, w, (t.w >> 1) & 3u);
+    y = wrap_texel(y, h, (t.w >> 3) & 3u);
+    vec4 c = unpackUnorm4x8(texels[t.z + uint(y * w + x)]);
+    if ((t.w & 1u) != 0u) {
+        c.rgb = srgb_to_linear(c.rgb);
+    }
+    return c;
+}
+
+// uv (0, 0) is the image's top-left corner; texel centres at half-integers.
+vec4 sample_texture(uint index, vec2 uv) {
+    uvec4 t = textures[index];
+    vec2 p = uv * vec2(t.xy);
+    if ((t.w & 32u) != 0u) {
+        return fetch_texel(t, int(floor(p.x)), int(floor(p.y)));
+    }
+    p -= 0.5;
+    vec2 f = fract(p);
+    int x = int(floor(p.x)), y = int(floor(p.y));
+    return mix(mix(fetch_texel(t, x, y), fetch_texel(t, x + 1, y), f.x),
+               mix(fetch_texel(t, x, y + 1), fetch_texel(t, x + 1, y + 1), f.x), f.y);
+}
+#endif
+
+// The material at the surface point: the material's factors times its textures.
+Material resolve_material(SurfaceInteraction si) {
+    Material m = materials[si.material];
+#ifdef FEATURE_TEXTURES
+    uint t = floatBitsToUint(m.tex.x);
+    if (t != INVALID_INDEX) {
+        vec3 uv1 = vec3(si.uv, 1.0);
+        m.base_color *= sample_texture(t, vec2(dot(m.tex_u.xyz, uv1), dot(m.tex_v.xyz, uv1)));
+    }
+#endif
+    return m;
+}
+
+#endif

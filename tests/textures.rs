@@ -1,0 +1,149 @@
+//! baseColor textures end to end (glTF image, sampler, KHR_texture_transform, sRGB decoding), on a
+//! scene with an exact answer: a Lambertian quad filling the film under a uniform background of
+//! radiance 1, path length 2. Every BSDF-sampled ray escapes to the background and cosine sampling's
+//! weight is the albedo, so each sample's value is exactly the (linear) texture colour where it hits:
+//! with NEAREST filtering, every pixel inside one texel's region equals that texel, decoded from sRGB.
+
+mod common;
+
+use ashlight::integrator::{render_scene, RenderSettings};
+use ashlight::scene::{load_gltf, LoadOptions};
+use base64::Engine;
+use glam::Vec3;
+use serde_json::json;
+
+const TEXELS: [[u8; 4]; 4] = [[255, 0, 0, 255], [0, 128, 0, 255], [0, 0, 64, 255], [200, 200, 30, 255]];
+
+fn srgb_to_linear(c: u8) -> f32 {
+    let c = c as f32 / 255.0;
+    if c <= 0.04045 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+/// A glTF file: the quad [-1,1]^2 at z = 0 facing +z, uv (0,0) at its top-left, a 2x2 PNG texture.
+fn textured_quad(dir: &std::path::Path, mag_filter: u32, transform: Option<serde_json::Value>) -> std::path::PathBuf {
+    let mut png_bytes = Vec::new();
+    {
+        let mut enc = png::Encoder::new(&mut png_bytes, 2, 2);
+        enc.set_color(png::ColorType::Rgba);
+        enc.set_depth(png::BitDepth::Eight);
+        let mut w = enc.write_header().unwrap();
+        w.write_image_data(&TEXELS.concat()).unwrap();
+    }
+    let positions: [f32; 12] = [-1.0, 1.0, 0.0, 1.0, 1.0, 0.0, 1.0, -1.0, 0.0, -1.0, -1.0, 0.0];
+    let uvs: [f32; 8] = [0.0, 0.0, 1.0, 0.0, 1.0, 1.0, 0.0, 1.0];
+    let indices: [u16; 6] = [0, 3, 2, 0, 2, 1]; // counter-clockwise seen from +z
+    let mut bin: Vec<u8> = bytemuck::cast_slice(&positions).to_vec();
+    bin.extend_from_slice(bytemuck::cast_slice(&uvs));
+    bin.extend_from_slice(bytemuck::cast_slice(&indices));
+    let b64 = |b: &[u8]| base64::engine::general_purpose::STANDARD.encode(b);
+    let mut texture_info = json!({"index": 0});
+    if let Some(t) = transform {
+        texture_info["extensions"] = json!({"KHR_texture_transform": t});
+    }
+    // yfov so that the quad exactly fills a square film from z = 3.
+    let yfov = 2.0 * (1.0f64 / 3.0).atan();
+    let doc = json!({
+        "asset": {"version": "2.0"},
+        "extensionsUsed": ["KHR_texture_transform"],
+        "scene": 0,
+        "scenes": [{"nodes": [0, 1]}],
+        "nodes": [{"mesh": 0}, {"camera": 0, "translation": [0.0, 0.0, 3.0]}],
+        "cameras": [{"type": "perspective", "perspective": {"yfov": yfov, "znear": 0.01}}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0, "TEXCOORD_0": 1}, "indices": 2, "material": 0}]}],
+        "materials": [{"pbrMetallicRoughness": {"baseColorTexture": texture_info, "metallicFactor": 0.0, "roughnessFactor": 1.0}}],
+        "textures": [{"source": 0, "sampler": 0}],
+        "samplers": [{"magFilter": mag_filter, "minFilter": 9728, "wrapS": 10497, "wrapT": 10497}],
+        "images": [{"uri": format!("data:image/png;base64,{}", b64(&png_bytes))}],
+        "accessors": [
+            {"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3", "min": [-1.0, -1.0, 0.0], "max": [1.0, 1.0, 0.0]},
+            {"bufferView": 1, "componentType": 5126, "count": 4, "type": "VEC2"},
+            {"bufferView": 2, "componentType": 5123, "count": 6, "type": "SCALAR"}
+        ],
+        "bufferViews": [
+            {"buffer": 0, "byteOffset": 0, "byteLength": 48},
+            {"buffer": 0, "byteOffset": 48, "byteLength": 32},
+            {"buffer": 0, "byteOffset": 80, "byteLength": 12}
+        ],
+        "buffers": [{"byteLength": bin.len(), "uri": format!("data:application/octet-stream;base64,{}", b64(&bin))}]
+    });
+    let path = dir.join(format!("quad-{mag_filter}-{}.gltf", doc.to_string().len()));
+    std::fs::write(&path, serde_json::to_vec(&doc).unwrap()).unwrap();
+    path
+}
+
+fn render(path: &std::path::Path, spp: u32) -> ashlight::output::Image {
+    let scene = load_gltf(path, &LoadOptions::default()).unwrap();
+    assert!(scene.warnings.is_empty(), "{:?}", scene.warnings);
+    let ctx = common::validated_context();
+    let s = RenderSettings { width: 16, height: 16, spp, max_depth: 2, background: Vec3::ONE, ..Default::default() };
+    let r = render_scene(&ctx, &scene, &s).unwrap();
+    common::assert_no_validation_messages(&ctx);
+    r.image
+}
+
+/// The texel (tx, ty) pixel (x, y) of the 16x16 film lies in, with the uv offset given in texels.
+fn expected(x: u32, y: u32, shift: u32) -> [f32; 3] {
+    let (tx, ty) = (((x / 8) + shift) % 2, y / 8);
+    let t = TEXELS[(ty * 2 + tx) as usize];
+    [srgb_to_linear(t[0]), srgb_to_linear(t[1]), srgb_to_linear(t[2])]
+}
+
+#[test]
+fn nearest_texels_are_reproduced_exactly_and_transforms_apply() {
+    let dir = common::temp_dir("textures");
+    for (transform, shift) in [(None, 0), (Some(json!({"offset": [0.5, 0.0]})), 1)] {
+        let img = render(&textured_quad(&dir, 9728, transform), 8);
+        for y in 0..16 {
+            for x in 0..16 {
+                let (got, want) = (img.pixels[(y * 16 + x) as usize], expected(x, y, shift));
+                for c in 0..3 {
+                    assert!((got[c] - want[c]).abs() < 1e-5, "pixel ({x},{y}) shift {shift}: {got:?} vs {want:?}");
+                }
+            }
+        }
+    }
+}
+
+/// Bilinear lookup with repeat wrapping, texel centres at half-integers (as the GLSL).
+fn bilinear(u: f32, v: f32, c: usize) -> f32 {
+    let texel = |x: i32, y: i32| srgb_to_linear(TEXELS[(y.rem_euclid(2) * 2 + x.rem_euclid(2)) as usize][c]);
+    let (px, py) = (u * 2.0 - 0.5, v * 2.0 - 0.5);
+    let (x, y) = (px.floor() as i32, py.floor() as i32);
+    let (fx, fy) = (px - px.floor(), py - py.floor());
+    let top = texel(x, y) * (1.0 - fx) + texel(x + 1, y) * fx;
+    let bottom = texel(x, y + 1) * (1.0 - fx) + texel(x + 1, y + 1) * fx;
+    top * (1.0 - fy) + bottom * fy
+}
+
+/// LINEAR filtering: each pixel is the average of the bilinear texture over its footprint (computed
+/// here on a 32x32 grid per pixel). The render estimates it with 128 jittered samples: across one pixel
+/// (1/8 of a texel) the texture changes by at most ~0.125 per axis, so a sample's standard deviation
+/// is below 0.05 and the pixel's below 0.0045; 0.03 is over 6 of those for the worst of 768
+/// pixel-channels. NEAREST filtering would differ by up to 0.5 at texel edges.
+#[test]
+fn bilinear_filtering_averages_the_interpolated_texture() {
+    let dir = common::temp_dir("textures-linear");
+    let img = render(&textured_quad(&dir, 9729, None), 128);
+    let mut worst = 0.0f32;
+    for y in 0..16u32 {
+        for x in 0..16u32 {
+            for c in 0..3 {
+                let mut avg = 0.0;
+                for j in 0..32 {
+                    for i in 0..32 {
+                        let u = (x as f32 + (i as f32 + 0.5) / 32.0) / 16.0;
+                        let v = (y as f32 + (j as f32 + 0.5) / 32.0) / 16.0;
+                        avg += bilinear(u, v, c) / 1024.0;
+                    }
+                }
+                worst = worst.max((img.pixels[(y * 16 + x) as usize][c] - avg).abs());
+            }
+        }
+    }
+    eprintln!("bilinear: worst pixel difference {worst:.4}");
+    assert!(worst < 0.03, "bilinear filtering differs from the expected footprint average by {worst}");
+}
