@@ -66,7 +66,9 @@ pub fn scene_features(scene: &Scene, emitters: &[GpuEmitter], background: Vec3) 
     if scene.materials.iter().zip(&used).any(|(m, &u)| u && m.is_rough_metal()) {
         f.insert(Feature::Microfacet);
     }
-    if !scene.uvs.is_empty() && scene.materials.iter().zip(&used).any(|(m, &u)| u && m.base_color_texture.is_some()) {
+    if !scene.uvs.is_empty()
+        && scene.materials.iter().zip(&used).any(|(m, &u)| u && m.texture_slots().iter().any(Option::is_some))
+    {
         f.insert(Feature::Textures);
     }
     f
@@ -116,14 +118,18 @@ impl GpuScene {
                     ),
                     m.ior,
                 ],
-                tex: [f32::from_bits(m.base_color_texture.map(|t| t.texture).unwrap_or(u32::MAX)), 0.0, 0.0, 0.0],
-                tex_u: {
-                    let t = m.base_color_texture.map(|t| t.transform).unwrap_or(TextureRef::IDENTITY);
-                    [t[0], t[1], t[2], 0.0]
+                tex: {
+                    let slot = |k: usize| f32::from_bits(m.texture_slots()[k].map(|t| t.texture).unwrap_or(u32::MAX));
+                    [slot(0), slot(1), slot(2), 0.0]
                 },
-                tex_v: {
-                    let t = m.base_color_texture.map(|t| t.transform).unwrap_or(TextureRef::IDENTITY);
-                    [t[3], t[4], t[5], 0.0]
+                tex_xform: {
+                    let mut rows = [[0f32; 4]; 6];
+                    for (k, slot) in m.texture_slots().iter().enumerate() {
+                        let t = slot.map(|t| t.transform).unwrap_or(TextureRef::IDENTITY);
+                        rows[2 * k] = [t[0], t[1], t[2], 0.0];
+                        rows[2 * k + 1] = [t[3], t[4], t[5], 0.0];
+                    }
+                    rows
                 },
             })
             .collect();

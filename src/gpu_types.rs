@@ -64,11 +64,11 @@ pub struct GpuMaterial {
     pub emission: [f32; 4],
     /// metallic, roughness, flags (u32 bits), index of refraction
     pub params: [f32; 4],
-    /// x: baseColor texture index (u32 bits; u32::MAX: none), yzw unused
+    /// Texture index per slot (u32 bits; u32::MAX: none): x baseColor, y metallicRoughness, z emissive
     pub tex: [f32; 4],
-    /// KHR_texture_transform rows: u' = dot(tex_u.xyz, (u, v, 1)), v' = dot(tex_v.xyz, (u, v, 1))
-    pub tex_u: [f32; 4],
-    pub tex_v: [f32; 4],
+    /// KHR_texture_transform rows per slot k: u' = dot(tex_xform[2k].xyz, (u, v, 1)),
+    /// v' = dot(tex_xform[2k + 1].xyz, (u, v, 1))
+    pub tex_xform: [[f32; 4]; 6],
 }
 
 /// One texture of the texel buffer (shaders/materials/textures.glsl).
@@ -115,7 +115,7 @@ pub struct TestRay {
 
 const _: () = {
     assert!(std::mem::size_of::<Globals>() == 128);
-    assert!(std::mem::size_of::<GpuMaterial>() == 96);
+    assert!(std::mem::size_of::<GpuMaterial>() == 160);
     assert!(std::mem::size_of::<GpuTexture>() == 16);
     assert!(std::mem::size_of::<GpuEmitter>() == 16);
     assert!(std::mem::size_of::<PathPush>() == 8);

@@ -35,6 +35,8 @@ fn infinite_samples_are_dropped_and_counted() {
         ior: 1.5,
         thin_walled: false,
         base_color_texture: None,
+        metallic_roughness_texture: None,
+        emissive_texture: None,
     };
     let scene = Scene {
         name: "overflow".into(),

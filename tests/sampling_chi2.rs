@@ -87,6 +87,8 @@ fn emitter_scene() -> Scene {
             ior: 1.5,
             thin_walled: false,
             base_color_texture: None,
+            metallic_roughness_texture: None,
+            emissive_texture: None,
         });
     }
     triangles.push(Triangle {

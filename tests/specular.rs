@@ -62,6 +62,8 @@ fn glass_slab(thin_walled: bool) -> Scene {
             ior: 1.5,
             thin_walled,
             base_color_texture: None,
+            metallic_roughness_texture: None,
+            emissive_texture: None,
         }],
         camera: Some(PerspectiveCamera::look_at(Vec3::new(0.0, 1.2, 1.2), Vec3::ZERO, Vec3::Y, 0.5, "test".into())),
         warnings: vec![],

@@ -25,13 +25,25 @@ fn srgb_to_linear(c: u8) -> f32 {
 
 /// A glTF file: the quad [-1,1]^2 at z = 0 facing +z, uv (0,0) at its top-left, a 2x2 PNG texture.
 fn textured_quad(dir: &std::path::Path, mag_filter: u32, transform: Option<serde_json::Value>) -> std::path::PathBuf {
+    textured_quad_with(dir, mag_filter, transform, TEXELS, "baseColor")
+}
+
+/// The same quad with `texels` in the material slot `slot`: "baseColor", "emissive" (black base,
+/// emissiveFactor 1) or "metallicRoughness" (base colour 0.5).
+fn textured_quad_with(
+    dir: &std::path::Path,
+    mag_filter: u32,
+    transform: Option<serde_json::Value>,
+    texels: [[u8; 4]; 4],
+    slot: &str,
+) -> std::path::PathBuf {
     let mut png_bytes = Vec::new();
     {
         let mut enc = png::Encoder::new(&mut png_bytes, 2, 2);
         enc.set_color(png::ColorType::Rgba);
         enc.set_depth(png::BitDepth::Eight);
         let mut w = enc.write_header().unwrap();
-        w.write_image_data(&TEXELS.concat()).unwrap();
+        w.write_image_data(&texels.concat()).unwrap();
     }
     let positions: [f32; 12] = [-1.0, 1.0, 0.0, 1.0, 1.0, 0.0, 1.0, -1.0, 0.0, -1.0, -1.0, 0.0];
     let uvs: [f32; 8] = [0.0, 0.0, 1.0, 0.0, 1.0, 1.0, 0.0, 1.0];
@@ -54,7 +66,13 @@ fn textured_quad(dir: &std::path::Path, mag_filter: u32, transform: Option<serde
         "nodes": [{"mesh": 0}, {"camera": 0, "translation": [0.0, 0.0, 3.0]}],
         "cameras": [{"type": "perspective", "perspective": {"yfov": yfov, "znear": 0.01}}],
         "meshes": [{"primitives": [{"attributes": {"POSITION": 0, "TEXCOORD_0": 1}, "indices": 2, "material": 0}]}],
-        "materials": [{"pbrMetallicRoughness": {"baseColorTexture": texture_info, "metallicFactor": 0.0, "roughnessFactor": 1.0}}],
+        "materials": [match slot {
+            "baseColor" => json!({"pbrMetallicRoughness": {"baseColorTexture": texture_info, "metallicFactor": 0.0, "roughnessFactor": 1.0}}),
+            "emissive" => json!({"emissiveTexture": texture_info, "emissiveFactor": [1.0, 1.0, 1.0],
+                                 "pbrMetallicRoughness": {"baseColorFactor": [0.0, 0.0, 0.0, 1.0], "metallicFactor": 0.0, "roughnessFactor": 1.0}}),
+            _ => json!({"pbrMetallicRoughness": {"metallicRoughnessTexture": texture_info, "baseColorFactor": [0.5, 0.5, 0.5, 1.0],
+                                                 "metallicFactor": 1.0, "roughnessFactor": 1.0}}),
+        }],
         "textures": [{"source": 0, "sampler": 0}],
         "samplers": [{"magFilter": mag_filter, "minFilter": 9728, "wrapS": 10497, "wrapT": 10497}],
         "images": [{"uri": format!("data:image/png;base64,{}", b64(&png_bytes))}],
@@ -70,16 +88,22 @@ fn textured_quad(dir: &std::path::Path, mag_filter: u32, transform: Option<serde
         ],
         "buffers": [{"byteLength": bin.len(), "uri": format!("data:application/octet-stream;base64,{}", b64(&bin))}]
     });
-    let path = dir.join(format!("quad-{mag_filter}-{}.gltf", doc.to_string().len()));
+    let path = dir.join(format!("quad-{slot}-{mag_filter}-{}.gltf", doc.to_string().len()));
     std::fs::write(&path, serde_json::to_vec(&doc).unwrap()).unwrap();
     path
 }
 
 fn render(path: &std::path::Path, spp: u32) -> ashlight::output::Image {
+    render_with(
+        path,
+        RenderSettings { width: 16, height: 16, spp, max_depth: 2, background: Vec3::ONE, ..Default::default() },
+    )
+}
+
+fn render_with(path: &std::path::Path, s: RenderSettings) -> ashlight::output::Image {
     let scene = load_gltf(path, &LoadOptions::default()).unwrap();
     assert!(scene.warnings.is_empty(), "{:?}", scene.warnings);
     let ctx = common::validated_context();
-    let s = RenderSettings { width: 16, height: 16, spp, max_depth: 2, background: Vec3::ONE, ..Default::default() };
     let r = render_scene(&ctx, &scene, &s).unwrap();
     common::assert_no_validation_messages(&ctx);
     r.image
@@ -146,4 +170,135 @@ fn bilinear_filtering_averages_the_interpolated_texture() {
     }
     eprintln!("bilinear: worst pixel difference {worst:.4}");
     assert!(worst < 0.03, "bilinear filtering differs from the expected footprint average by {worst}");
+}
+
+/// emissiveTexture: the quad seen directly (path length 1, black background) shows emissiveFactor
+/// times the sRGB-decoded texel, exactly.
+#[test]
+fn emissive_texture_is_seen_directly() {
+    let dir = common::temp_dir("textures-emissive");
+    let path = textured_quad_with(&dir, 9728, None, TEXELS, "emissive");
+    let img = render_with(&path, RenderSettings { width: 16, height: 16, spp: 4, max_depth: 1, ..Default::default() });
+    for y in 0..16 {
+        for x in 0..16 {
+            let (got, want) = (img.pixels[(y * 16 + x) as usize], expected(x, y, 0));
+            for c in 0..3 {
+                assert!((got[c] - want[c]).abs() < 1e-5, "pixel ({x},{y}): {got:?} vs {want:?}");
+            }
+        }
+    }
+}
+
+/// metallicRoughnessTexture: blue scales metallic, green roughness (linear, no sRGB decoding). Left
+/// texels metal (blue 255) at roughness 1, right texels dielectric (blue 0): under the uniform sky the
+/// right half is the Lambertian albedo 0.5 exactly, the left half a rough GGX conductor with F0 0.5,
+/// whose single-scattering albedo at alpha 1 is about 0.31 near normal incidence, so about 0.5 x 0.31.
+#[test]
+fn metallic_roughness_texture_switches_the_lobe() {
+    let dir = common::temp_dir("textures-mr");
+    let texels = [[0, 255, 255, 255], [0, 255, 0, 255], [0, 255, 255, 255], [0, 255, 0, 255]];
+    let path = textured_quad_with(&dir, 9728, None, texels, "metallicRoughness");
+    let img = render(&path, 64);
+    let (mut left, mut n_left) = (0.0f64, 0.0);
+    for y in 0..16u32 {
+        for x in 0..16u32 {
+            let p = img.pixels[(y * 16 + x) as usize];
+            if x >= 8 {
+                assert!((p[0] - 0.5).abs() < 1e-5, "dielectric half ({x},{y}): {p:?}");
+            } else {
+                left += p[0] as f64;
+                n_left += 1.0;
+            }
+        }
+    }
+    let left = left / n_left;
+    eprintln!("metal half: mean {left:.4}");
+    assert!(left > 0.1 && left < 0.25, "metal half {left} is not a rough conductor's");
+}
+
+/// Light sampling reads the emissive texture at the sampled point: a floor lit by a textured emitter
+/// gets the same image mean from light sampling and from BSDF sampling (which reads the texture where
+/// its rays hit), within 5 combined standard errors from the variance layers.
+#[test]
+fn light_sampling_uses_the_emissive_texture() {
+    use ashlight::integrator::Strategy;
+    use ashlight::scene::{Material, PerspectiveCamera, Scene, Texture, TextureRef, Triangle};
+    use glam::Vec2;
+    let quad = |y: f32, s: f32, up: bool, material: u32| {
+        let c = [Vec3::new(-s, y, -s), Vec3::new(s, y, -s), Vec3::new(s, y, s), Vec3::new(-s, y, s)];
+        let uv = [Vec2::new(0.0, 0.0), Vec2::new(1.0, 0.0), Vec2::new(1.0, 1.0), Vec2::new(0.0, 1.0)];
+        let (a, b) = if up { ([0, 2, 1], [0, 3, 2]) } else { ([0, 1, 2], [0, 2, 3]) };
+        [a, b].map(|t| (Triangle { p: t.map(|i| c[i]), n: None, material }, t.map(|i| uv[i])))
+    };
+    let mut triangles = Vec::new();
+    let mut uvs = Vec::new();
+    for (t, uv) in quad(0.0, 2.0, true, 0).into_iter().chain(quad(1.0, 0.6, false, 1)) {
+        triangles.push(t);
+        uvs.push(uv);
+    }
+    let floor = Material {
+        name: "floor".into(),
+        base_color: Vec3::splat(0.8),
+        metallic: 0.0,
+        roughness: 1.0,
+        emission: Vec3::ZERO,
+        double_sided: false,
+        transmission: 0.0,
+        ior: 1.5,
+        thin_walled: false,
+        base_color_texture: None,
+        metallic_roughness_texture: None,
+        emissive_texture: None,
+    };
+    let light = Material {
+        name: "light".into(),
+        base_color: Vec3::ZERO,
+        emission: Vec3::splat(4.0),
+        emissive_texture: Some(TextureRef { texture: 0, transform: TextureRef::IDENTITY }),
+        ..floor.clone()
+    };
+    let scene = Scene {
+        name: "textured emitter".into(),
+        triangles,
+        materials: vec![floor, light],
+        camera: Some(PerspectiveCamera::look_at(Vec3::new(0.0, 2.5, 3.5), Vec3::ZERO, Vec3::Y, 0.9, "test".into())),
+        warnings: vec![],
+        uvs,
+        textures: vec![Texture {
+            name: "t".into(),
+            width: 2,
+            height: 2,
+            texels: TEXELS.to_vec(),
+            srgb: true,
+            wrap: [1, 1],
+            nearest: true,
+        }],
+        bounds_min: Vec3::new(-2.0, 0.0, -2.0),
+        bounds_max: Vec3::new(2.0, 1.0, 2.0),
+    };
+    let ctx = common::validated_context();
+    let stats: Vec<([f64; 3], [f64; 3])> = [Strategy::Light, Strategy::Bsdf]
+        .into_iter()
+        .map(|strategy| {
+            let s = RenderSettings {
+                width: 32,
+                height: 32,
+                spp: 256,
+                max_depth: 2,
+                strategy,
+                aov: true,
+                ..Default::default()
+            };
+            let r = render_scene(&ctx, &scene, &s).unwrap();
+            let n = r.image.pixels.len() as f64;
+            let var = &r.aov.unwrap().variance;
+            (r.image.mean(), [0, 1, 2].map(|c| var.iter().map(|p| p[c] as f64).sum::<f64>().sqrt() / n))
+        })
+        .collect();
+    for c in 0..3 {
+        let z = (stats[0].0[c] - stats[1].0[c]) / (stats[0].1[c].powi(2) + stats[1].1[c].powi(2)).sqrt();
+        eprintln!("channel {c}: light {:.5} bsdf {:.5} z {z:+.2}", stats[0].0[c], stats[1].0[c]);
+        assert!(z.abs() < 5.0, "light and BSDF sampling disagree on a textured emitter: z = {z}");
+    }
+    common::assert_no_validation_messages(&ctx);
 }

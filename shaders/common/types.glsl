@@ -71,9 +71,10 @@ struct Material {
     vec4 emission;    // rgb: emitted radiance (emissiveFactor * emissive_strength), front side only;
                       // w: KHR_materials_transmission factor
     vec4 params;      // x metallic, y roughness, z flags (uint bits), w index of refraction
-    vec4 tex;         // x: baseColor texture index (uint bits; INVALID_INDEX: none)
-    vec4 tex_u;       // KHR_texture_transform: u' = dot(tex_u.xyz, vec3(uv, 1))
-    vec4 tex_v;       //                        v' = dot(tex_v.xyz, vec3(uv, 1))
+    vec4 tex;         // texture index per slot (uint bits; INVALID_INDEX: none): x baseColor,
+                      // y metallicRoughness, z emissive
+    vec4 tex_xform[6];// KHR_texture_transform rows of slot k: u' = dot(tex_xform[2k].xyz, vec3(uv, 1)),
+                      // v' = dot(tex_xform[2k + 1].xyz, vec3(uv, 1))
 };
 #define MATERIAL_FLAG_DOUBLE_SIDED 1u
 #define MATERIAL_FLAG_THIN_WALLED 2u  // transmission without KHR_materials_volume (glTF: thin-walled)

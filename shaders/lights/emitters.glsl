@@ -10,6 +10,7 @@
 #include "common/bindings.glsl"
 #include "geometry/triangle.glsl"
 #include "sampling/warp.glsl"
+#include "materials/textures.glsl"
 
 struct EmitterSample {
     vec3 p;        // point on the emitter
@@ -38,7 +39,12 @@ EmitterSample sample_emitter(float u_select, vec2 u_point) {
     EmitterSample s;
     s.p = b.x * v0 + b.y * v1 + b.z * v2;
     s.n = ng / (2.0 * area);
-    s.Le = materials[tri_material(e.tri)].emission.rgb;
+#ifdef FEATURE_TEXTURES
+    vec2 uv = b.x * tri_uvs[3u * e.tri] + b.y * tri_uvs[3u * e.tri + 1u] + b.z * tri_uvs[3u * e.tri + 2u];
+#else
+    vec2 uv = vec2(0.0);
+#endif
+    s.Le = material_emission(tri_material(e.tri), uv);
     s.pdf_area = e.pmf / area;
     return s;
 }

@@ -51,15 +51,49 @@ vec4 sample_texture(uint index, vec2 uv) {
 }
 #endif
 
-// The material at the surface point: the material's factors times its textures.
+#ifdef FEATURE_TEXTURES
+// Look up texture slot k (0 baseColor, 1 metallicRoughness, 2 emissive) of material m at uv; vec4(1)
+// when the slot is empty.
+vec4 material_texture(Material m, uint k, vec2 uv) {
+    uint t = floatBitsToUint(m.tex[k]);
+    if (t == INVALID_INDEX) {
+        return vec4(1.0);
+    }
+    vec3 uv1 = vec3(uv, 1.0);
+    return sample_texture(t, vec2(dot(m.tex_xform[2u * k].xyz, uv1), dot(m.tex_xform[2u * k + 1u].xyz, uv1)));
+}
+#endif
+
+// Emitted radiance of material `index` at texture coordinate uv (front side).
+vec3 material_emission(uint index, vec2 uv) {
+    Material m = materials[index];
+#ifdef FEATURE_TEXTURES
+    return m.emission.rgb * material_texture(m, 2u, uv).rgb;
+#else
+    return m.emission.rgb;
+#endif
+}
+
+// Radiance emitted towards wo: emitters radiate from their front face only.
+vec3 surface_emission(SurfaceInteraction si) {
+#ifdef FEATURE_TEXTURES
+    vec2 uv = si.uv;
+#else
+    vec2 uv = vec2(0.0);
+#endif
+    return si.front ? material_emission(si.material, uv) : vec3(0.0);
+}
+
+// The material at the surface point: the material's factors times its textures (glTF: baseColor
+// times baseColorTexture; metallic times the blue channel and roughness times the green channel of
+// metallicRoughnessTexture).
 Material resolve_material(SurfaceInteraction si) {
     Material m = materials[si.material];
 #ifdef FEATURE_TEXTURES
-    uint t = floatBitsToUint(m.tex.x);
-    if (t != INVALID_INDEX) {
-        vec3 uv1 = vec3(si.uv, 1.0);
-        m.base_color *= sample_texture(t, vec2(dot(m.tex_u.xyz, uv1), dot(m.tex_v.xyz, uv1)));
-    }
+    m.base_color *= material_texture(m, 0u, si.uv);
+    vec4 mr = material_texture(m, 1u, si.uv);
+    m.params.x *= mr.b;
+    m.params.y *= mr.g;
 #endif
     return m;
 }

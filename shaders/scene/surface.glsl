@@ -65,9 +65,4 @@ vec3 spawn_origin(vec3 p, vec3 n) {
     return offset_ray_origin(p, n, globals.scene.x);
 }
 
-// Radiance emitted towards wo: emitters radiate from their front face only.
-vec3 surface_emission(SurfaceInteraction si) {
-    return si.front ? materials[si.material].emission.rgb : vec3(0.0);
-}
-
 #endif

@@ -156,7 +156,7 @@ fn load_inner(bytes: &[u8], name: &str, base_dir: Option<&Path>, opts: &LoadOpti
     // ---- Materials ----
     let mut materials: Vec<Material> = Vec::new();
     let mut textures: Vec<Texture> = Vec::new();
-    let mut texture_of: std::collections::HashMap<usize, u32> = std::collections::HashMap::new();
+    let mut texture_of: std::collections::HashMap<(usize, bool), u32> = std::collections::HashMap::new();
     for m in doc.materials() {
         let mname = m
             .name()
@@ -166,12 +166,9 @@ fn load_inner(bytes: &[u8], name: &str, base_dir: Option<&Path>, opts: &LoadOpti
         let bc = pbr.base_color_factor();
         let strength = m.emissive_strength().unwrap_or(1.0);
         let emission = Vec3::from(m.emissive_factor()) * strength;
-        for (what, present) in [
-            ("metallicRoughness", pbr.metallic_roughness_texture().is_some()),
-            ("normal", m.normal_texture().is_some()),
-            ("occlusion", m.occlusion_texture().is_some()),
-            ("emissive", m.emissive_texture().is_some()),
-        ] {
+        for (what, present) in
+            [("normal", m.normal_texture().is_some()), ("occlusion", m.occlusion_texture().is_some())]
+        {
             if present {
                 warnings
                     .add(&format!("{what} textures are not supported yet: the factor alone is used"), mname.clone());
@@ -215,42 +212,48 @@ fn load_inner(bytes: &[u8], name: &str, base_dir: Option<&Path>, opts: &LoadOpti
         if !emission.is_finite() || emission.min_element() < 0.0 || !Vec3::from_slice(&bc[..3]).is_finite() {
             bail!("{name}: {mname} has a non-finite or negative factor");
         }
-        let base_color_texture = match pbr.base_color_texture() {
-            None => None,
-            Some(info) => {
-                let tt = info.texture_transform();
-                let tex_coord = tt.as_ref().and_then(|t| t.tex_coord()).unwrap_or(info.tex_coord());
-                if tex_coord != 0 {
-                    warnings.add(
-                        "textures on TEXCOORD_1 and above are not supported yet: the factor alone is used",
-                        mname.clone(),
-                    );
-                    None
-                } else {
-                    let index = match texture_of.get(&info.texture().index()) {
-                        Some(&i) => i,
-                        None => {
-                            let t = load_texture(name, base_dir, &buffers, &info.texture(), true)?;
-                            textures.push(t);
-                            texture_of.insert(info.texture().index(), textures.len() as u32 - 1);
-                            textures.len() as u32 - 1
-                        }
-                    };
-                    let transform = match tt {
-                        None => TextureRef::IDENTITY,
-                        Some(t) => {
-                            // KHR_texture_transform: uv' = T(offset) R(rotation) S(scale) uv.
-                            let ([ox, oy], r, [sx, sy]) = (t.offset(), t.rotation(), t.scale());
-                            let (s, c) = r.sin_cos();
-                            [c * sx, s * sy, ox, -s * sx, c * sy, oy]
-                        }
-                    };
-                    Some(TextureRef { texture: index, transform })
-                }
+        // A texture slot: its texture (decoded once per texture and colour space) and transform.
+        let mut texture_ref = |info: Option<gltf::texture::Info>,
+                               srgb: bool,
+                               what: &str|
+         -> Result<Option<TextureRef>> {
+            let Some(info) = info else { return Ok(None) };
+            let tt = info.texture_transform();
+            let tex_coord = tt.as_ref().and_then(|t| t.tex_coord()).unwrap_or(info.tex_coord());
+            if tex_coord != 0 {
+                warnings.add(
+                    &format!("{what} textures on TEXCOORD_1 and above are not supported yet: the factor alone is used"),
+                    mname.clone(),
+                );
+                return Ok(None);
             }
+            let key = (info.texture().index(), srgb);
+            let index = match texture_of.get(&key) {
+                Some(&i) => i,
+                None => {
+                    textures.push(load_texture(name, base_dir, &buffers, &info.texture(), srgb)?);
+                    texture_of.insert(key, textures.len() as u32 - 1);
+                    textures.len() as u32 - 1
+                }
+            };
+            let transform = match tt {
+                None => TextureRef::IDENTITY,
+                Some(t) => {
+                    // KHR_texture_transform: uv' = T(offset) R(rotation) S(scale) uv.
+                    let ([ox, oy], r, [sx, sy]) = (t.offset(), t.rotation(), t.scale());
+                    let (s, c) = r.sin_cos();
+                    [c * sx, s * sy, ox, -s * sx, c * sy, oy]
+                }
+            };
+            Ok(Some(TextureRef { texture: index, transform }))
         };
+        let base_color_texture = texture_ref(pbr.base_color_texture(), true, "baseColor")?;
+        let metallic_roughness_texture = texture_ref(pbr.metallic_roughness_texture(), false, "metallicRoughness")?;
+        let emissive_texture = texture_ref(m.emissive_texture(), true, "emissive")?;
         materials.push(Material {
             base_color_texture,
+            metallic_roughness_texture,
+            emissive_texture,
             name: m.name().unwrap_or("").to_string(),
             base_color: Vec3::new(bc[0], bc[1], bc[2]).clamp(Vec3::ZERO, Vec3::ONE),
             metallic,
@@ -392,7 +395,7 @@ fn load_inner(bytes: &[u8], name: &str, base_dir: Option<&Path>, opts: &LoadOpti
     };
 
     // Keep UVs only where a material samples a texture (buffers hold only what the scene uses).
-    if !materials.iter().any(|m| m.base_color_texture.is_some()) {
+    if !materials.iter().any(|m| m.texture_slots().iter().any(Option::is_some)) {
         uvs = Vec::new();
     }
     Ok(Scene {

@@ -76,6 +76,10 @@ pub struct Material {
     pub thin_walled: bool,
     /// baseColorTexture (multiplies base_color), through TEXCOORD_0.
     pub base_color_texture: Option<TextureRef>,
+    /// metallicRoughnessTexture: blue multiplies metallic, green roughness (linear data).
+    pub metallic_roughness_texture: Option<TextureRef>,
+    /// emissiveTexture (multiplies the emission).
+    pub emissive_texture: Option<TextureRef>,
 }
 
 impl Material {
@@ -92,7 +96,13 @@ impl Material {
             ior: 1.5,
             thin_walled: false,
             base_color_texture: None,
+            metallic_roughness_texture: None,
+            emissive_texture: None,
         }
+    }
+    /// The material's textures in the shader's slot order: baseColor, metallicRoughness, emissive.
+    pub fn texture_slots(&self) -> [Option<TextureRef>; 3] {
+        [self.base_color_texture, self.metallic_roughness_texture, self.emissive_texture]
     }
     /// Has a GGX conductor lobe (metal at roughness > 0).
     pub fn is_rough_metal(&self) -> bool {

@@ -153,6 +153,8 @@ pub fn furnace_scene() -> Scene {
             ior: 1.5,
             thin_walled: false,
             base_color_texture: None,
+            metallic_roughness_texture: None,
+            emissive_texture: None,
         }],
         camera: Some(PerspectiveCamera::look_at(Vec3::ZERO, Vec3::NEG_Z, Vec3::Y, 1.2, "test".into())),
         warnings: vec![],
