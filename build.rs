@@ -21,6 +21,7 @@ const FEATURES: &[&str] = &[
     "FEATURE_SPECULAR",
     "FEATURE_MICROFACET",
     "FEATURE_TEXTURES",
+    "FEATURE_VOLUME",
 ];
 
 /// Entry points: (file under shaders/, whether it takes the scene feature defines).

@@ -14,6 +14,7 @@
 //   FEATURE_SPECULAR            delta lobes: mirrors and smooth glass
 //   FEATURE_MICROFACET          GGX conductors (rough metals)
 //   FEATURE_TEXTURES            baseColor textures (texel buffers, TEXCOORD_0)
+//   FEATURE_VOLUME              Beer-Lambert absorption inside solid glass
 //   INTEGRATOR_KIND             0: path tracing; 2: Whitted (direct light at diffuse vertices, recursion
 //                               through mirrors and glass only, no indirect diffuse)
 //   INTEGRATOR_RR_MODE          Russian roulette: 0 off, 1 constant survival INTEGRATOR_RR_Q,
@@ -76,6 +77,9 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
     vec3 beta = vec3(1.0);  // path throughput: product of f cos / pdf (and 1/q for roulette)
     float pdf_bsdf_prev = 0.0;  // solid-angle pdf of the BSDF sample that started this segment
     bool specular_prev = false; // that sample came from a delta lobe (light sampling cannot find it)
+#ifdef FEATURE_VOLUME
+    uint medium = INVALID_INDEX;  // the material whose absorbing interior the current segment crosses
+#endif
     float eta_scale = 1.0;      // product of eta^2 over refractions: undoes their radiance scaling for
                                 // the roulette decision (pbrt's etaScale, Mitsuba's throughput * eta^2)
     uint max_depth = globals.dims.z;
@@ -96,6 +100,12 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
 #endif
             break;
         }
+#ifdef FEATURE_VOLUME
+        // ---- Absorption along the segment inside a medium (Beer-Lambert transmittance) ----
+        if (medium != INVALID_INDEX) {
+            beta *= exp(-materials[medium].volume.rgb * hit.t);
+        }
+#endif
         SurfaceInteraction si = surface_interaction(ray, hit);
         if (depth == 1u) {
             record_first_hit(ps, si, hit.t);
@@ -162,6 +172,9 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
         if (delta && transmitted && (floatBitsToUint(m.params.z) & MATERIAL_FLAG_THIN_WALLED) == 0u) {
             float eta = si.front ? m.params.w : 1.0 / m.params.w;
             eta_scale *= eta * eta;
+#ifdef FEATURE_VOLUME
+            medium = si.front ? si.material : INVALID_INDEX;  // entering or leaving the solid
+#endif
         }
 #endif
 

@@ -66,6 +66,9 @@ pub fn scene_features(scene: &Scene, emitters: &[GpuEmitter], background: Vec3) 
     if scene.materials.iter().zip(&used).any(|(m, &u)| u && m.is_rough_metal()) {
         f.insert(Feature::Microfacet);
     }
+    if scene.materials.iter().zip(&used).any(|(m, &u)| u && m.attenuation.max_element() > 0.0 && m.is_specular()) {
+        f.insert(Feature::Volume);
+    }
     if !scene.uvs.is_empty()
         && scene.materials.iter().zip(&used).any(|(m, &u)| u && m.texture_slots().iter().any(Option::is_some))
     {
@@ -122,6 +125,7 @@ impl GpuScene {
                     let slot = |k: usize| f32::from_bits(m.texture_slots()[k].map(|t| t.texture).unwrap_or(u32::MAX));
                     [slot(0), slot(1), slot(2), 0.0]
                 },
+                volume: [m.attenuation.x, m.attenuation.y, m.attenuation.z, 0.0],
                 tex_xform: {
                     let mut rows = [[0f32; 4]; 6];
                     for (k, slot) in m.texture_slots().iter().enumerate() {

@@ -69,6 +69,8 @@ pub struct GpuMaterial {
     /// KHR_texture_transform rows per slot k: u' = dot(tex_xform[2k].xyz, (u, v, 1)),
     /// v' = dot(tex_xform[2k + 1].xyz, (u, v, 1))
     pub tex_xform: [[f32; 4]; 6],
+    /// rgb: absorption coefficient inside (KHR_materials_volume), w unused
+    pub volume: [f32; 4],
 }
 
 /// One texture of the texel buffer (shaders/materials/textures.glsl).
@@ -115,7 +117,7 @@ pub struct TestRay {
 
 const _: () = {
     assert!(std::mem::size_of::<Globals>() == 128);
-    assert!(std::mem::size_of::<GpuMaterial>() == 160);
+    assert!(std::mem::size_of::<GpuMaterial>() == 176);
     assert!(std::mem::size_of::<GpuTexture>() == 16);
     assert!(std::mem::size_of::<GpuEmitter>() == 16);
     assert!(std::mem::size_of::<PathPush>() == 8);

@@ -28,10 +28,12 @@ pub enum Feature {
     Microfacet,
     /// baseColor textures (texel buffers and TEXCOORD_0).
     Textures,
+    /// Beer-Lambert absorption inside solid glass (KHR_materials_volume).
+    Volume,
 }
 
 impl Feature {
-    pub const ALL: [Feature; 7] = [
+    pub const ALL: [Feature; 8] = [
         Feature::EmissiveTriangles,
         Feature::Background,
         Feature::VertexNormals,
@@ -39,6 +41,7 @@ impl Feature {
         Feature::Specular,
         Feature::Microfacet,
         Feature::Textures,
+        Feature::Volume,
     ];
 
     pub fn define(self) -> &'static str {
@@ -50,6 +53,7 @@ impl Feature {
             Feature::Specular => "FEATURE_SPECULAR",
             Feature::Microfacet => "FEATURE_MICROFACET",
             Feature::Textures => "FEATURE_TEXTURES",
+            Feature::Volume => "FEATURE_VOLUME",
         }
     }
 
@@ -62,6 +66,7 @@ impl Feature {
             Feature::Specular => "specular",
             Feature::Microfacet => "microfacet",
             Feature::Textures => "textures",
+            Feature::Volume => "volume",
         }
     }
 }

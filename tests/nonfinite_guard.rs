@@ -37,6 +37,7 @@ fn infinite_samples_are_dropped_and_counted() {
         base_color_texture: None,
         metallic_roughness_texture: None,
         emissive_texture: None,
+        attenuation: Vec3::ZERO,
     };
     let scene = Scene {
         name: "overflow".into(),

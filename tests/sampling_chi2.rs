@@ -89,6 +89,7 @@ fn emitter_scene() -> Scene {
             base_color_texture: None,
             metallic_roughness_texture: None,
             emissive_texture: None,
+            attenuation: Vec3::ZERO,
         });
     }
     triangles.push(Triangle {

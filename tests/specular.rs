@@ -64,6 +64,7 @@ fn glass_slab(thin_walled: bool) -> Scene {
             base_color_texture: None,
             metallic_roughness_texture: None,
             emissive_texture: None,
+            attenuation: Vec3::ZERO,
         }],
         camera: Some(PerspectiveCamera::look_at(Vec3::new(0.0, 1.2, 1.2), Vec3::ZERO, Vec3::Y, 0.5, "test".into())),
         warnings: vec![],
@@ -125,4 +126,23 @@ fn whitted_and_direct_stop_where_they_should_on_the_diffuse_furnace() {
         let s = RenderSettings { width: 24, height: 24, spp: 16, max_depth: 8, integrator, ..Default::default() };
         check_mean(&format!("diffuse furnace {integrator:?}"), &s, &furnace, expected, 1e-6);
     }
+}
+
+/// Beer-Lambert absorption inside solid glass (KHR_materials_volume): the glass slab of thickness 0.2
+/// with absorption sigma = 2.5 (transmittance tau = e^-0.5 across it), seen straight down in a
+/// uniform background 1 through a narrow field of view (normal incidence within 0.05 rad, where the
+/// Fresnel reflectance is R = 0.04 to 1e-4). Summing all internal reflections, the pixel sees
+/// R_total + T_total = R + (1-R)^2 R tau^2 / (1 - R^2 tau^2) + (1-R)^2 tau / (1 - R^2 tau^2).
+/// Tolerance: 5 standard errors + 2e-3 (the slightly oblique rays' longer paths and larger R).
+#[test]
+fn absorbing_glass_follows_beer_lambert() {
+    let mut scene = glass_slab(false);
+    scene.materials[0].attenuation = Vec3::splat(2.5);
+    scene.camera = Some(PerspectiveCamera::look_at(Vec3::new(0.0, 3.0, 0.0), Vec3::ZERO, Vec3::Z, 0.1, "test".into()));
+    let (r, tau) = (0.04f64, (-0.5f64).exp());
+    let d = 1.0 - r * r * tau * tau;
+    let expected = r + (1.0 - r).powi(2) * r * tau * tau / d + (1.0 - r).powi(2) * tau / d;
+    let s =
+        RenderSettings { width: 16, height: 16, spp: 64, max_depth: 64, background: Vec3::ONE, ..Default::default() };
+    check_mean("absorbing slab", &s, &scene, expected, 2e-3);
 }

@@ -249,6 +249,7 @@ fn light_sampling_uses_the_emissive_texture() {
         base_color_texture: None,
         metallic_roughness_texture: None,
         emissive_texture: None,
+        attenuation: Vec3::ZERO,
     };
     let light = Material {
         name: "light".into(),

@@ -75,6 +75,7 @@ struct Material {
                       // y metallicRoughness, z emissive
     vec4 tex_xform[6];// KHR_texture_transform rows of slot k: u' = dot(tex_xform[2k].xyz, vec3(uv, 1)),
                       // v' = dot(tex_xform[2k + 1].xyz, vec3(uv, 1))
+    vec4 volume;      // rgb: absorption coefficient inside (KHR_materials_volume), w unused
 };
 #define MATERIAL_FLAG_DOUBLE_SIDED 1u
 #define MATERIAL_FLAG_THIN_WALLED 2u  // transmission without KHR_materials_volume (glTF: thin-walled)

@@ -21,8 +21,7 @@ pub struct LoadOptions {
 }
 
 /// Extensions whose required use we can honour (the scene renders correctly or with a warning).
-/// Extensions rendered as specified (KHR_materials_volume: thickness only; its attenuation is warned
-/// about where used), or metadata that changes nothing in the image.
+/// Extensions rendered as specified, or metadata that changes nothing in the image.
 const SUPPORTED_EXTENSIONS: &[&str] = &[
     "KHR_materials_emissive_strength",
     "KHR_materials_ior",
@@ -194,12 +193,14 @@ fn load_inner(bytes: &[u8], name: &str, base_dir: Option<&Path>, opts: &LoadOpti
         }
         let volume = m.volume();
         let thin_walled = volume.as_ref().map(|v| v.thickness_factor() <= 0.0).unwrap_or(true);
-        if let Some(v) = &volume {
-            if v.attenuation_distance().is_finite() || v.attenuation_color() != [1.0, 1.0, 1.0] {
-                warnings
-                    .add("KHR_materials_volume attenuation is not supported yet: no absorption inside", mname.clone());
+        // KHR_materials_volume: Beer-Lambert absorption inside solid transmissive meshes.
+        let attenuation = match &volume {
+            Some(v) if !thin_walled && v.attenuation_distance().is_finite() && v.attenuation_distance() > 0.0 => {
+                let c = Vec3::from(v.attenuation_color()).clamp(Vec3::splat(1e-6), Vec3::ONE);
+                Vec3::new(-c.x.ln(), -c.y.ln(), -c.z.ln()) / v.attenuation_distance()
             }
-        }
+            _ => Vec3::ZERO,
+        };
         if m.specular().is_some() {
             warnings.add("KHR_materials_specular is not supported yet", mname.clone());
         }
@@ -254,6 +255,7 @@ fn load_inner(bytes: &[u8], name: &str, base_dir: Option<&Path>, opts: &LoadOpti
             base_color_texture,
             metallic_roughness_texture,
             emissive_texture,
+            attenuation,
             name: m.name().unwrap_or("").to_string(),
             base_color: Vec3::new(bc[0], bc[1], bc[2]).clamp(Vec3::ZERO, Vec3::ONE),
             metallic,

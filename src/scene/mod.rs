@@ -80,6 +80,9 @@ pub struct Material {
     pub metallic_roughness_texture: Option<TextureRef>,
     /// emissiveTexture (multiplies the emission).
     pub emissive_texture: Option<TextureRef>,
+    /// KHR_materials_volume absorption coefficient per unit length inside a solid transmissive mesh,
+    /// sigma = -ln(attenuationColor) / attenuationDistance (0: none).
+    pub attenuation: Vec3,
 }
 
 impl Material {
@@ -98,6 +101,7 @@ impl Material {
             base_color_texture: None,
             metallic_roughness_texture: None,
             emissive_texture: None,
+            attenuation: Vec3::ZERO,
         }
     }
     /// The material's textures in the shader's slot order: baseColor, metallicRoughness, emissive.

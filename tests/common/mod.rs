@@ -155,6 +155,7 @@ pub fn furnace_scene() -> Scene {
             base_color_texture: None,
             metallic_roughness_texture: None,
             emissive_texture: None,
+            attenuation: Vec3::ZERO,
         }],
         camera: Some(PerspectiveCamera::look_at(Vec3::ZERO, Vec3::NEG_Z, Vec3::Y, 1.2, "test".into())),
         warnings: vec![],
