@@ -22,6 +22,7 @@ const FEATURES: &[&str] = &[
     "FEATURE_MICROFACET",
     "FEATURE_TEXTURES",
     "FEATURE_VOLUME",
+    "FEATURE_NORMAL_MAP",
 ];
 
 /// Entry points: (file under shaders/, whether it takes the scene feature defines).

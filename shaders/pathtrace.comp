@@ -15,6 +15,7 @@
 //   FEATURE_MICROFACET          GGX conductors (rough metals)
 //   FEATURE_TEXTURES            baseColor textures (texel buffers, TEXCOORD_0)
 //   FEATURE_VOLUME              Beer-Lambert absorption inside solid glass
+//   FEATURE_NORMAL_MAP          tangent-space normal maps
 //   INTEGRATOR_KIND             0: path tracing; 2: Whitted (direct light at diffuse vertices, recursion
 //                               through mirrors and glass only, no indirect diffuse)
 //   INTEGRATOR_RR_MODE          Russian roulette: 0 off, 1 constant survival INTEGRATOR_RR_Q,
@@ -127,6 +128,7 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
             break;  // back face of a one-sided surface is black; or the path is at its length limit
         }
         Material m = resolve_material(si);
+        apply_normal_map(si, m);
         Frame frame = frame_from_normal(si.ns);
         Lobes lobes = material_lobes(m);
 

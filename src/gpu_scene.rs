@@ -37,7 +37,7 @@ pub struct GpuScene {
     pub emitter_count: u32,
     pub triangle_count: u32,
     /// With textures: the texture table, the texels, and TEXCOORD_0 per triangle vertex.
-    pub textures: Option<(Buffer, Buffer, Buffer)>,
+    pub textures: Option<(Option<Buffer>, Buffer, Buffer, Buffer)>,
     /// Light-selection probability of each triangle (BVH order), for MIS; kept on the host and
     /// uploaded only by integrators that need it.
     pub light_pmf_per_triangle: Vec<f32>,
@@ -68,6 +68,9 @@ pub fn scene_features(scene: &Scene, emitters: &[GpuEmitter], background: Vec3) 
     }
     if scene.materials.iter().zip(&used).any(|(m, &u)| u && m.attenuation.max_element() > 0.0 && m.is_specular()) {
         f.insert(Feature::Volume);
+    }
+    if !scene.tangents.is_empty() && scene.materials.iter().zip(&used).any(|(m, &u)| u && m.normal_texture.is_some()) {
+        f.insert(Feature::NormalMap);
     }
     if !scene.uvs.is_empty()
         && scene.materials.iter().zip(&used).any(|(m, &u)| u && m.texture_slots().iter().any(Option::is_some))
@@ -123,11 +126,11 @@ impl GpuScene {
                 ],
                 tex: {
                     let slot = |k: usize| f32::from_bits(m.texture_slots()[k].map(|t| t.texture).unwrap_or(u32::MAX));
-                    [slot(0), slot(1), slot(2), 0.0]
+                    [slot(0), slot(1), slot(2), slot(3)]
                 },
-                volume: [m.attenuation.x, m.attenuation.y, m.attenuation.z, 0.0],
+                volume: [m.attenuation.x, m.attenuation.y, m.attenuation.z, m.normal_scale],
                 tex_xform: {
-                    let mut rows = [[0f32; 4]; 6];
+                    let mut rows = [[0f32; 4]; 8];
                     for (k, slot) in m.texture_slots().iter().enumerate() {
                         let t = slot.map(|t| t.transform).unwrap_or(TextureRef::IDENTITY);
                         rows[2 * k] = [t[0], t[1], t[2], 0.0];
@@ -148,7 +151,15 @@ impl GpuScene {
             }
             let uvs: Vec<[f32; 2]> =
                 bvh.order.iter().flat_map(|&o| scene.uvs[o as usize].map(|v| v.to_array())).collect();
+            let tangents = if features.contains(&Feature::NormalMap) {
+                let t: Vec<[f32; 4]> =
+                    bvh.order.iter().flat_map(|&o| scene.tangents[o as usize].map(|v| v.to_array())).collect();
+                Some(Buffer::storage_with_data(ctx, "triangle tangents", bytemuck::cast_slice(&t))?)
+            } else {
+                None
+            };
             Some((
+                tangents,
                 Buffer::storage_with_data(ctx, "texture table", bytemuck::cast_slice(&table))?,
                 Buffer::storage_with_data(ctx, "texels", bytemuck::cast_slice(&texels))?,
                 Buffer::storage_with_data(ctx, "triangle uvs", bytemuck::cast_slice(&uvs))?,
@@ -169,7 +180,10 @@ impl GpuScene {
             + materials_buf.size
             + tri_normals.as_ref().map(|b| b.size).unwrap_or(0)
             + emitters_buf.as_ref().map(|b| b.size).unwrap_or(0)
-            + textures.as_ref().map(|(a, b, c)| a.size + b.size + c.size).unwrap_or(0);
+            + textures
+                .as_ref()
+                .map(|(t, a, b, c)| t.as_ref().map(|t| t.size).unwrap_or(0) + a.size + b.size + c.size)
+                .unwrap_or(0);
         let mut light_pmf_per_triangle = vec![0f32; bvh.order.len()];
         for e in &emitters {
             light_pmf_per_triangle[e.tri as usize] = e.pmf;

@@ -19,6 +19,7 @@ pub mod binding {
     pub const TEXTURES: u32 = 12;
     pub const TEXELS: u32 = 13;
     pub const TRI_UVS: u32 = 14;
+    pub const TRI_TANGENTS: u32 = 15;
     pub const TEST_IN: u32 = 8;
     pub const TEST_OUT: u32 = 9;
 }
@@ -64,12 +65,13 @@ pub struct GpuMaterial {
     pub emission: [f32; 4],
     /// metallic, roughness, flags (u32 bits), index of refraction
     pub params: [f32; 4],
-    /// Texture index per slot (u32 bits; u32::MAX: none): x baseColor, y metallicRoughness, z emissive
+    /// Texture index per slot (u32 bits; u32::MAX: none): x baseColor, y metallicRoughness, z emissive,
+    /// w normal
     pub tex: [f32; 4],
     /// KHR_texture_transform rows per slot k: u' = dot(tex_xform[2k].xyz, (u, v, 1)),
     /// v' = dot(tex_xform[2k + 1].xyz, (u, v, 1))
-    pub tex_xform: [[f32; 4]; 6],
-    /// rgb: absorption coefficient inside (KHR_materials_volume), w unused
+    pub tex_xform: [[f32; 4]; 8],
+    /// rgb: absorption coefficient inside (KHR_materials_volume), w: normal map scale
     pub volume: [f32; 4],
 }
 
@@ -117,7 +119,7 @@ pub struct TestRay {
 
 const _: () = {
     assert!(std::mem::size_of::<Globals>() == 128);
-    assert!(std::mem::size_of::<GpuMaterial>() == 176);
+    assert!(std::mem::size_of::<GpuMaterial>() == 208);
     assert!(std::mem::size_of::<GpuTexture>() == 16);
     assert!(std::mem::size_of::<GpuEmitter>() == 16);
     assert!(std::mem::size_of::<PathPush>() == 8);

@@ -339,8 +339,11 @@ impl PathTracer {
         if let Some(p) = &tri_light_pmf {
             bindings.push((binding::TRI_LIGHT_PMF, p));
         }
-        if let Some((table, texels, uvs)) = &gpu.textures {
+        if let Some((tangents, table, texels, uvs)) = &gpu.textures {
             bindings.extend([(binding::TEXTURES, table), (binding::TEXELS, texels), (binding::TRI_UVS, uvs)]);
+            if let Some(t) = tangents {
+                bindings.push((binding::TRI_TANGENTS, t));
+            }
         }
         let pipeline =
             ComputePipeline::new(ctx, "pathtrace", &compiled.spirv, &bindings, std::mem::size_of::<PathPush>() as u32)?;

@@ -30,10 +30,12 @@ pub enum Feature {
     Textures,
     /// Beer-Lambert absorption inside solid glass (KHR_materials_volume).
     Volume,
+    /// Tangent-space normal maps (MikkTSpace tangents per vertex).
+    NormalMap,
 }
 
 impl Feature {
-    pub const ALL: [Feature; 8] = [
+    pub const ALL: [Feature; 9] = [
         Feature::EmissiveTriangles,
         Feature::Background,
         Feature::VertexNormals,
@@ -42,6 +44,7 @@ impl Feature {
         Feature::Microfacet,
         Feature::Textures,
         Feature::Volume,
+        Feature::NormalMap,
     ];
 
     pub fn define(self) -> &'static str {
@@ -54,6 +57,7 @@ impl Feature {
             Feature::Microfacet => "FEATURE_MICROFACET",
             Feature::Textures => "FEATURE_TEXTURES",
             Feature::Volume => "FEATURE_VOLUME",
+            Feature::NormalMap => "FEATURE_NORMAL_MAP",
         }
     }
 
@@ -67,6 +71,7 @@ impl Feature {
             Feature::Microfacet => "microfacet",
             Feature::Textures => "textures",
             Feature::Volume => "volume",
+            Feature::NormalMap => "normal-map",
         }
     }
 }

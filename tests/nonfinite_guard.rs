@@ -38,6 +38,8 @@ fn infinite_samples_are_dropped_and_counted() {
         metallic_roughness_texture: None,
         emissive_texture: None,
         attenuation: Vec3::ZERO,
+        normal_texture: None,
+        normal_scale: 1.0,
     };
     let scene = Scene {
         name: "overflow".into(),
@@ -47,6 +49,7 @@ fn infinite_samples_are_dropped_and_counted() {
         warnings: vec![],
         uvs: vec![],
         textures: vec![],
+        tangents: vec![],
         bounds_min: Vec3::new(-2.0, 0.0, -2.0),
         bounds_max: Vec3::new(2.0, 0.05, 2.0),
     };

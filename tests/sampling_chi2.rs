@@ -90,6 +90,8 @@ fn emitter_scene() -> Scene {
             metallic_roughness_texture: None,
             emissive_texture: None,
             attenuation: Vec3::ZERO,
+            normal_texture: None,
+            normal_scale: 1.0,
         });
     }
     triangles.push(Triangle {
@@ -112,6 +114,7 @@ fn emitter_scene() -> Scene {
         warnings: vec![],
         uvs: vec![],
         textures: vec![],
+        tangents: vec![],
         bounds_min: Vec3::new(0.0, -3.0, 0.0),
         bounds_max: Vec3::new(12.0, 2.0, 1.0),
     }

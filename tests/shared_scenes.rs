@@ -29,7 +29,7 @@ fn models() -> Vec<std::path::PathBuf> {
 /// Features each model is known to use that are not rendered yet, as words its warnings must contain.
 fn expected_warnings(name: &str) -> &'static [&'static str] {
     match name {
-        "DamagedHelmet.glb" => &["normal textures", "occlusion textures"],
+        "DamagedHelmet.glb" => &["occlusion textures"],
         "LightsPunctualLamp.gltf" => &["KHR_lights_punctual"],
         "SpecularTest.glb" => &["KHR_materials_specular"],
         "Cameras.gltf" => &["orthographic"],

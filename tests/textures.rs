@@ -70,6 +70,8 @@ fn textured_quad_with(
             "baseColor" => json!({"pbrMetallicRoughness": {"baseColorTexture": texture_info, "metallicFactor": 0.0, "roughnessFactor": 1.0}}),
             "emissive" => json!({"emissiveTexture": texture_info, "emissiveFactor": [1.0, 1.0, 1.0],
                                  "pbrMetallicRoughness": {"baseColorFactor": [0.0, 0.0, 0.0, 1.0], "metallicFactor": 0.0, "roughnessFactor": 1.0}}),
+            "normal" => json!({"normalTexture": texture_info, "pbrMetallicRoughness": {"baseColorFactor": [0.5, 0.5, 0.5, 1.0],
+                                                                                     "metallicFactor": 0.0, "roughnessFactor": 1.0}}),
             _ => json!({"pbrMetallicRoughness": {"metallicRoughnessTexture": texture_info, "baseColorFactor": [0.5, 0.5, 0.5, 1.0],
                                                  "metallicFactor": 1.0, "roughnessFactor": 1.0}}),
         }],
@@ -250,6 +252,8 @@ fn light_sampling_uses_the_emissive_texture() {
         metallic_roughness_texture: None,
         emissive_texture: None,
         attenuation: Vec3::ZERO,
+        normal_texture: None,
+        normal_scale: 1.0,
     };
     let light = Material {
         name: "light".into(),
@@ -265,6 +269,7 @@ fn light_sampling_uses_the_emissive_texture() {
         camera: Some(PerspectiveCamera::look_at(Vec3::new(0.0, 2.5, 3.5), Vec3::ZERO, Vec3::Y, 0.9, "test".into())),
         warnings: vec![],
         uvs,
+        tangents: vec![],
         textures: vec![Texture {
             name: "t".into(),
             width: 2,
@@ -302,4 +307,24 @@ fn light_sampling_uses_the_emissive_texture() {
         assert!(z.abs() < 5.0, "light and BSDF sampling disagree on a textured emitter: z = {z}");
     }
     common::assert_no_validation_messages(&ctx);
+}
+
+/// normalTexture: a constant tangent-space normal tilted by theta from the surface normal, on the
+/// Lambertian quad (albedo 0.5) under the uniform sky. Cosine sampling about the tilted normal sends
+/// the fraction (1 - cos theta) / 2 of its directions below the geometric surface, where they carry
+/// nothing, so the image is 0.5 (1 + cos theta) / 2 (the lune of two hemispheres), whatever the tilt's
+/// direction; theta from the 8-bit texel as decoded. Tolerance: 5 standard errors of the image mean
+/// (from the pixel spread). Without the normal map it would be 0.5.
+#[test]
+fn normal_map_tilts_the_shading_normal() {
+    let dir = common::temp_dir("textures-normal");
+    let texel = [238u8, 128, 191, 255]; // tilt of about 60 degrees towards +tangent
+    let path = textured_quad_with(&dir, 9728, None, [texel; 4], "normal");
+    let img = render(&path, 64);
+    let c = texel.map(|v| v as f64 / 255.0 * 2.0 - 1.0);
+    let cos_theta = c[2] / (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt();
+    let expected = 0.5 * (1.0 + cos_theta) / 2.0;
+    let (mean, se) = common::mean_and_standard_error(&img);
+    eprintln!("normal map: mean {:.5} expected {expected:.5} (cos theta {cos_theta:.4}, se {:.1e})", mean[0], se[0]);
+    assert!((mean[0] - expected).abs() < 5.0 * se[0] + 1e-6, "normal-mapped quad {} vs {expected}", mean[0]);
 }

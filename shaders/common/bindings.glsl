@@ -29,6 +29,10 @@ layout(std430, set = 0, binding = BINDING_TEXTURES) readonly buffer Textures { u
 layout(std430, set = 0, binding = BINDING_TEXELS) readonly buffer Texels { uint texels[]; };
 // TEXCOORD_0 per triangle vertex, 3 per triangle (BVH order).
 layout(std430, set = 0, binding = BINDING_TRI_UVS) readonly buffer TriUvs { vec2 tri_uvs[]; };
+#ifdef FEATURE_NORMAL_MAP
+// Tangent per triangle vertex (xyz, w: bitangent sign), 3 per triangle (BVH order).
+layout(std430, set = 0, binding = BINDING_TRI_TANGENTS) readonly buffer TriTangents { vec4 tri_tangents[]; };
+#endif
 #endif
 #ifdef FEATURE_AOV
 layout(std430, set = 0, binding = BINDING_AOV) buffer Aov { vec4 aov[]; };

@@ -26,6 +26,7 @@
 #define BINDING_TEXTURES 12
 #define BINDING_TEXELS 13
 #define BINDING_TRI_UVS 14
+#define BINDING_TRI_TANGENTS 15
 // Test entry points only.
 #define BINDING_TEST_IN 8
 #define BINDING_TEST_OUT 9
@@ -72,10 +73,10 @@ struct Material {
                       // w: KHR_materials_transmission factor
     vec4 params;      // x metallic, y roughness, z flags (uint bits), w index of refraction
     vec4 tex;         // texture index per slot (uint bits; INVALID_INDEX: none): x baseColor,
-                      // y metallicRoughness, z emissive
-    vec4 tex_xform[6];// KHR_texture_transform rows of slot k: u' = dot(tex_xform[2k].xyz, vec3(uv, 1)),
+                      // y metallicRoughness, z emissive, w normal
+    vec4 tex_xform[8];// KHR_texture_transform rows of slot k: u' = dot(tex_xform[2k].xyz, vec3(uv, 1)),
                       // v' = dot(tex_xform[2k + 1].xyz, vec3(uv, 1))
-    vec4 volume;      // rgb: absorption coefficient inside (KHR_materials_volume), w unused
+    vec4 volume;      // rgb: absorption coefficient inside (KHR_materials_volume), w: normal scale
 };
 #define MATERIAL_FLAG_DOUBLE_SIDED 1u
 #define MATERIAL_FLAG_THIN_WALLED 2u  // transmission without KHR_materials_volume (glTF: thin-walled)

@@ -84,6 +84,32 @@ vec3 surface_emission(SurfaceInteraction si) {
     return si.front ? material_emission(si.material, uv) : vec3(0.0);
 }
 
+// Tangent-space normal mapping (glTF normalTexture, MikkTSpace frame): the shading normal becomes
+// T n.x + B n.y + N n.z with n = (2 texel - 1) * (scale, scale, 1) and B = sign * cross(N, T). A
+// mapped normal on the far side of the geometric surface, or a missing tangent, keeps the
+// interpolated normal.
+void apply_normal_map(inout SurfaceInteraction si, Material m) {
+#if defined(FEATURE_NORMAL_MAP) && defined(FEATURE_TEXTURES)
+    if (floatBitsToUint(m.tex.w) == INVALID_INDEX) {
+        return;
+    }
+    float side = si.front ? 1.0 : -1.0;  // ns/ng were flipped for back faces: work on the front frame
+    vec3 n = si.ns * side;
+    vec3 t = si.tangent.xyz - n * dot(n, si.tangent.xyz);
+    if (dot(t, t) < 1e-12) {
+        return;
+    }
+    t = normalize(t);
+    vec3 b = si.tangent.w * cross(n, t);
+    vec3 c = material_texture(m, 3u, si.uv).rgb * 2.0 - 1.0;
+    c.xy *= m.volume.w;
+    vec3 mapped = normalize(c.x * t + c.y * b + c.z * n) * side;
+    if (dot(mapped, si.ng) > 0.0) {
+        si.ns = mapped;
+    }
+#endif
+}
+
 // The material at the surface point: the material's factors times its textures (glTF: baseColor
 // times baseColorTexture; metallic times the blue channel and roughness times the green channel of
 // metallicRoughnessTexture).

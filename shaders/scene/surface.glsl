@@ -17,6 +17,9 @@ struct SurfaceInteraction {
 #ifdef FEATURE_TEXTURES
     vec2 uv;         // TEXCOORD_0, interpolated
 #endif
+#ifdef FEATURE_NORMAL_MAP
+    vec4 tangent;    // interpolated tangent (xyz, front side), w: bitangent sign
+#endif
 };
 
 SurfaceInteraction surface_interaction(Ray ray, Hit hit) {
@@ -40,6 +43,11 @@ SurfaceInteraction surface_interaction(Ray ray, Hit hit) {
     si.ns = si.ng;
 #endif
     si.wo = -ray.d;
+#ifdef FEATURE_NORMAL_MAP
+    si.tangent = b0 * tri_tangents[3u * hit.tri] + hit.bary.x * tri_tangents[3u * hit.tri + 1u]
+               + hit.bary.y * tri_tangents[3u * hit.tri + 2u];
+    si.tangent.w = tri_tangents[3u * hit.tri].w < 0.0 ? -1.0 : 1.0;
+#endif
 #ifdef FEATURE_TEXTURES
     si.uv = b0 * tri_uvs[3u * hit.tri] + hit.bary.x * tri_uvs[3u * hit.tri + 1u] + hit.bary.y * tri_uvs[3u * hit.tri + 2u];
 #endif

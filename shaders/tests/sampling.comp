@@ -41,7 +41,8 @@ void main() {
     if (test_push.mode == 0u) {
         Material m = Material(vec4(0.7, 0.5, 0.3, 1.0), vec4(0.0), vec4(0.0, 1.0, 0.0, 1.5),
                               vec4(uintBitsToFloat(INVALID_INDEX)),
-                              vec4[6](vec4(0.0), vec4(0.0), vec4(0.0), vec4(0.0), vec4(0.0), vec4(0.0)), vec4(0.0));
+                              vec4[8](vec4(0.0), vec4(0.0), vec4(0.0), vec4(0.0), vec4(0.0), vec4(0.0),
+                                      vec4(0.0), vec4(0.0)), vec4(0.0));
         vec3 wi;
         float pdf;
         bool delta;

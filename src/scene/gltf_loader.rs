@@ -12,7 +12,7 @@ use anyhow::{anyhow, bail, Result};
 use glam::{DMat3, DMat4, DVec3, Vec3};
 
 use super::{Material, PerspectiveCamera, Scene, Texture, TextureRef, Triangle};
-use glam::Vec2;
+use glam::{Vec2, Vec4};
 
 #[derive(Clone, Debug, Default)]
 pub struct LoadOptions {
@@ -165,9 +165,7 @@ fn load_inner(bytes: &[u8], name: &str, base_dir: Option<&Path>, opts: &LoadOpti
         let bc = pbr.base_color_factor();
         let strength = m.emissive_strength().unwrap_or(1.0);
         let emission = Vec3::from(m.emissive_factor()) * strength;
-        for (what, present) in
-            [("normal", m.normal_texture().is_some()), ("occlusion", m.occlusion_texture().is_some())]
-        {
+        for (what, present) in [("occlusion", m.occlusion_texture().is_some())] {
             if present {
                 warnings
                     .add(&format!("{what} textures are not supported yet: the factor alone is used"), mname.clone());
@@ -251,11 +249,33 @@ fn load_inner(bytes: &[u8], name: &str, base_dir: Option<&Path>, opts: &LoadOpti
         let base_color_texture = texture_ref(pbr.base_color_texture(), true, "baseColor")?;
         let metallic_roughness_texture = texture_ref(pbr.metallic_roughness_texture(), false, "metallicRoughness")?;
         let emissive_texture = texture_ref(m.emissive_texture(), true, "emissive")?;
+        let (normal_texture, normal_scale) = match m.normal_texture() {
+            None => (None, 1.0),
+            Some(nt) if nt.tex_coord() != 0 => {
+                warnings.add("normal textures on TEXCOORD_1 and above are not supported yet: ignored", mname.clone());
+                (None, 1.0)
+            }
+            Some(nt) => {
+                // NormalTexture is not a texture::Info: the same cache by hand (linear data).
+                let key = (nt.texture().index(), false);
+                let index = match texture_of.get(&key) {
+                    Some(&i) => i,
+                    None => {
+                        textures.push(load_texture(name, base_dir, &buffers, &nt.texture(), false)?);
+                        texture_of.insert(key, textures.len() as u32 - 1);
+                        textures.len() as u32 - 1
+                    }
+                };
+                (Some(TextureRef { texture: index, transform: TextureRef::IDENTITY }), nt.scale())
+            }
+        };
         materials.push(Material {
             base_color_texture,
             metallic_roughness_texture,
             emissive_texture,
             attenuation,
+            normal_texture,
+            normal_scale,
             name: m.name().unwrap_or("").to_string(),
             base_color: Vec3::new(bc[0], bc[1], bc[2]).clamp(Vec3::ZERO, Vec3::ONE),
             metallic,
@@ -287,6 +307,7 @@ fn load_inner(bytes: &[u8], name: &str, base_dir: Option<&Path>, opts: &LoadOpti
     let mut stack: Vec<(gltf::Node, DMat4, usize)> = roots.into_iter().rev().map(|n| (n, DMat4::IDENTITY, 0)).collect();
     let mut triangles: Vec<Triangle> = Vec::new();
     let mut uvs: Vec<[Vec2; 3]> = Vec::new();
+    let mut tangents: Vec<[Vec4; 3]> = Vec::new();
     let mut cameras: Vec<PerspectiveCamera> = Vec::new();
     let mut camera_count = 0usize;
     let mut visited = 0usize;
@@ -347,6 +368,7 @@ fn load_inner(bytes: &[u8], name: &str, base_dir: Option<&Path>, opts: &LoadOpti
                         default_material
                     }
                 };
+                let first = triangles.len();
                 load_primitive(
                     name,
                     &where_,
@@ -358,6 +380,8 @@ fn load_inner(bytes: &[u8], name: &str, base_dir: Option<&Path>, opts: &LoadOpti
                     &mut uvs,
                     &mut warnings,
                 )?;
+                let needs_tangents = prim.material().normal_texture().is_some();
+                tangents.extend(primitive_tangents(&triangles[first..], &uvs[first..], needs_tangents));
             }
         }
         for c in node.children().collect::<Vec<_>>().into_iter().rev() {
@@ -400,8 +424,12 @@ fn load_inner(bytes: &[u8], name: &str, base_dir: Option<&Path>, opts: &LoadOpti
     if !materials.iter().any(|m| m.texture_slots().iter().any(Option::is_some)) {
         uvs = Vec::new();
     }
+    if !materials.iter().any(|m| m.normal_texture.is_some()) {
+        tangents = Vec::new();
+    }
     Ok(Scene {
         uvs,
+        tangents,
         textures,
         name: name.to_string(),
         triangles,
@@ -686,4 +714,45 @@ fn load_texture(
         wrap: [wrap(sampler.wrap_s()), wrap(sampler.wrap_t())],
         nearest: sampler.mag_filter() == Some(gltf::texture::MagFilter::Nearest),
     })
+}
+
+/// Tangents per triangle vertex of the primitive just loaded (zeros when its material has no normal
+/// map): MikkTSpace, generated from the world-space triangles, their normals and TEXCOORD_0. The glTF
+/// spec asks for MikkTSpace when TANGENT is absent; a TANGENT attribute is not read yet (for assets
+/// whose tangents were baked with MikkTSpace, as the spec recommends, the result is the same).
+fn primitive_tangents(tris: &[Triangle], uvs: &[[Vec2; 3]], needed: bool) -> Vec<[Vec4; 3]> {
+    if !needed {
+        return vec![[Vec4::ZERO; 3]; tris.len()];
+    }
+    struct Geo<'a> {
+        tris: &'a [Triangle],
+        uvs: &'a [[Vec2; 3]],
+        out: Vec<[Vec4; 3]>,
+    }
+    impl mikktspace::Geometry for Geo<'_> {
+        fn num_faces(&self) -> usize {
+            self.tris.len()
+        }
+        fn num_vertices_of_face(&self, _face: usize) -> usize {
+            3
+        }
+        fn position(&self, face: usize, vert: usize) -> [f32; 3] {
+            self.tris[face].p[vert].to_array()
+        }
+        fn normal(&self, face: usize, vert: usize) -> [f32; 3] {
+            let t = &self.tris[face];
+            t.n.map(|n| n[vert]).unwrap_or_else(|| t.normal_scaled().normalize_or_zero()).to_array()
+        }
+        fn tex_coord(&self, face: usize, vert: usize) -> [f32; 2] {
+            self.uvs[face][vert].to_array()
+        }
+        fn set_tangent_encoded(&mut self, tangent: [f32; 4], face: usize, vert: usize) {
+            self.out[face][vert] = Vec4::from_array(tangent);
+        }
+    }
+    let mut geo = Geo { tris, uvs, out: vec![[Vec4::ZERO; 3]; tris.len()] };
+    // Where MikkTSpace cannot build a frame (degenerate UVs) the tangent stays zero and the shader keeps
+    // the interpolated normal.
+    let _ = mikktspace::generate_tangents(&mut geo);
+    geo.out
 }

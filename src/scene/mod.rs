@@ -4,7 +4,7 @@
 pub mod camera;
 pub mod gltf_loader;
 
-use glam::{Vec2, Vec3};
+use glam::{Vec2, Vec3, Vec4};
 
 pub use camera::{CameraFrame, PerspectiveCamera};
 pub use gltf_loader::{load_gltf, load_gltf_bytes, LoadOptions};
@@ -83,6 +83,9 @@ pub struct Material {
     /// KHR_materials_volume absorption coefficient per unit length inside a solid transmissive mesh,
     /// sigma = -ln(attenuationColor) / attenuationDistance (0: none).
     pub attenuation: Vec3,
+    /// normalTexture (tangent space, through TEXCOORD_0) and its scale.
+    pub normal_texture: Option<TextureRef>,
+    pub normal_scale: f32,
 }
 
 impl Material {
@@ -102,11 +105,13 @@ impl Material {
             metallic_roughness_texture: None,
             emissive_texture: None,
             attenuation: Vec3::ZERO,
+            normal_texture: None,
+            normal_scale: 1.0,
         }
     }
     /// The material's textures in the shader's slot order: baseColor, metallicRoughness, emissive.
-    pub fn texture_slots(&self) -> [Option<TextureRef>; 3] {
-        [self.base_color_texture, self.metallic_roughness_texture, self.emissive_texture]
+    pub fn texture_slots(&self) -> [Option<TextureRef>; 4] {
+        [self.base_color_texture, self.metallic_roughness_texture, self.emissive_texture, self.normal_texture]
     }
     /// Has a GGX conductor lobe (metal at roughness > 0).
     pub fn is_rough_metal(&self) -> bool {
@@ -133,6 +138,9 @@ pub struct Scene {
     pub warnings: Vec<String>,
     /// TEXCOORD_0 per triangle vertex, parallel to `triangles` (empty when no material is textured).
     pub uvs: Vec<[Vec2; 3]>,
+    /// Tangents (xyz, w = bitangent sign) per triangle vertex, parallel to `triangles`, from TANGENT or
+    /// generated with MikkTSpace (empty unless a material uses a normal map).
+    pub tangents: Vec<[Vec4; 3]>,
     pub textures: Vec<Texture>,
     pub bounds_min: Vec3,
     pub bounds_max: Vec3,
