@@ -70,7 +70,7 @@ pub enum SamplingRoutine {
     /// [`draw_samples_with`]: cos(theta_o), relative ior, entering (> 0), thin-walled (> 0).
     Dielectric = 2,
     /// GGX conductor (F0 = 1) sampling: (wi.x, wi.y, pdf, weight) for cos(theta_o) and alpha; pdf 0
-    /// marks a rejected sample, a NaN weight a pdf that ggx_pdf does not reproduce.
+    /// marks a rejected sample, a negative pdf one that ggx_pdf does not reproduce.
     Ggx = 3,
 }
 

@@ -315,7 +315,7 @@ fn ggx_vndf_sampling_chi_square() {
         let mut observed = vec![0.0; nm * np + 1];
         let (mut wsum, mut w2sum) = (0.0f64, 0.0f64);
         for s in &samples {
-            assert!(!s[3].is_nan(), "GGX sample pdf differs from ggx_pdf");
+            assert!(s[2] >= 0.0, "GGX sample pdf differs from ggx_pdf");
             if s[2] <= 0.0 {
                 observed[nm * np] += 1.0;
                 continue;
@@ -364,6 +364,25 @@ fn ggx_vndf_sampling_chi_square() {
             (albedo - albedo_expected).abs() < 5.0 * se + 2e-3,
             "GGX albedo {albedo} vs integrated {albedo_expected}: the sample weight is not G2 / G1"
         );
+    }
+    common::assert_no_validation_messages(&ctx);
+}
+
+/// GGX at vanishing alpha (a textured roughness of 1/255 gives alpha 1.5e-5): D's denominator would
+/// underflow and D overflow to +Inf, turning samples into NaN (seen on DamagedHelmet before alpha was
+/// floored at 1e-3). Every sample's pdf and weight must be finite.
+#[test]
+fn ggx_at_tiny_alpha_stays_finite() {
+    let ctx = common::validated_context();
+    let gpu = GpuScene::upload(&ctx, &emitter_scene(), Vec3::ZERO).unwrap();
+    for alpha in [0.0f32, 1e-6, 1.5e-5, 1e-4] {
+        for cos_o in [1.0f32, 0.7, 0.05] {
+            let s = draw_samples_with(&ctx, &gpu, SamplingRoutine::Ggx, 1 << 16, 9, [cos_o, alpha, 0.0, 0.0]).unwrap();
+            assert!(
+                s.iter().all(|v| v.iter().all(|x| x.is_finite())),
+                "non-finite GGX sample at alpha {alpha}, cos {cos_o}"
+            );
+        }
     }
     common::assert_no_validation_messages(&ctx);
 }

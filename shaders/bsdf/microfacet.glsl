@@ -9,6 +9,11 @@
 #define BSDF_MICROFACET_GLSL
 #include "common/types.glsl"
 
+// Below this alpha, D's denominator underflows in float near the normal and D overflows (textured
+// roughness can reach 1/255); such lobes are evaluated and sampled at this alpha (pbrt-v4 treats
+// alpha < 1e-3 as effectively smooth for the same reason).
+#define GGX_MIN_ALPHA 1e-3
+
 float ggx_d(vec3 h, float a2) {
     float c2 = h.z * h.z;
     float d = c2 * (a2 - 1.0) + 1.0;
@@ -29,6 +34,7 @@ vec3 schlick(vec3 f0, float c) {
 }
 
 vec3 ggx_eval(vec3 f0, float alpha, vec3 wo, vec3 wi) {
+    alpha = max(alpha, GGX_MIN_ALPHA);
     if (wo.z <= 0.0 || wi.z <= 0.0) {
         return vec3(0.0);
     }
@@ -40,6 +46,7 @@ vec3 ggx_eval(vec3 f0, float alpha, vec3 wo, vec3 wi) {
 
 // Solid-angle density of VNDF sampling: G1(wo) D(h) / (4 cos_o).
 float ggx_pdf(float alpha, vec3 wo, vec3 wi) {
+    alpha = max(alpha, GGX_MIN_ALPHA);
     if (wo.z <= 0.0 || wi.z <= 0.0) {
         return 0.0;
     }
@@ -49,6 +56,7 @@ float ggx_pdf(float alpha, vec3 wo, vec3 wi) {
 }
 
 vec3 ggx_sample(vec3 f0, float alpha, vec3 wo, vec2 u, out vec3 wi, out float pdf) {
+    alpha = max(alpha, GGX_MIN_ALPHA);
     pdf = 0.0;
     wi = vec3(0.0);
     if (wo.z <= 0.0) {

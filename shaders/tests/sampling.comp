@@ -8,7 +8,7 @@
 //           ior param_b, entering if param_c > 0, thin-walled if param_d > 0: (wi.xyz, weight.r)
 //   mode 3: GGX conductor sampling (bsdf/microfacet.glsl), F0 = 1, for wo at cos(theta) = param_a and
 //           alpha = param_b: (wi.x, wi.y, pdf, weight.r); pdf 0 marks a rejected sample.
-//           The reported pdf is also checked against ggx_pdf (NaN weight on a mismatch).
+//           The reported pdf is also checked against ggx_pdf (negated on a mismatch).
 #version 460
 #extension GL_GOOGLE_include_directive : require
 layout(local_size_x = 64, local_size_y = 1, local_size_z = 1) in;
@@ -59,7 +59,7 @@ void main() {
         float p2 = ggx_pdf(test_push.param_b, wo, wi);
         // h is recomputed from wi in ggx_pdf: float rounding of a steep D at small alpha allows 1e-3.
         bool same = abs(p2 - pdf) <= 1e-3 * max(pdf, 1.0);
-        samples[i] = vec4(wi.x, wi.y, pdf, same ? w.r : uintBitsToFloat(0x7fc00000u));
+        samples[i] = vec4(wi.x, wi.y, same ? pdf : -pdf, w.r);
     } else if (test_push.mode == 2u) {
         float c = test_push.param_a;
         vec3 wo = vec3(sqrt(max(0.0, 1.0 - c * c)), 0.0, c);
