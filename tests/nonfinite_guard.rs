@@ -24,23 +24,7 @@ fn infinite_samples_are_dropped_and_counted() {
     for t in &triangles[..2] {
         assert!(t.normal_scaled().y > 0.0);
     }
-    let base = Material {
-        name: "floor".into(),
-        base_color: Vec3::splat(0.8),
-        metallic: 0.0,
-        roughness: 1.0,
-        emission: Vec3::ZERO,
-        double_sided: false,
-        transmission: 0.0,
-        ior: 1.5,
-        thin_walled: false,
-        base_color_texture: None,
-        metallic_roughness_texture: None,
-        emissive_texture: None,
-        attenuation: Vec3::ZERO,
-        normal_texture: None,
-        normal_scale: 1.0,
-    };
+    let base = Material::lambertian("floor", Vec3::splat(0.8));
     let scene = Scene {
         name: "overflow".into(),
         triangles,

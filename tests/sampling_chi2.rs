@@ -77,21 +77,8 @@ fn emitter_scene() -> Scene {
             material: i as u32,
         });
         materials.push(Material {
-            name: format!("e{i}"),
-            base_color: Vec3::splat(0.5),
-            metallic: 0.0,
-            roughness: 1.0,
             emission: Vec3::new(radiance, 0.5 * radiance, 0.25 * radiance),
-            double_sided: false,
-            transmission: 0.0,
-            ior: 1.5,
-            thin_walled: false,
-            base_color_texture: None,
-            metallic_roughness_texture: None,
-            emissive_texture: None,
-            attenuation: Vec3::ZERO,
-            normal_texture: None,
-            normal_scale: 1.0,
+            ..Material::lambertian(&format!("e{i}"), Vec3::splat(0.5))
         });
     }
     triangles.push(Triangle {

@@ -238,23 +238,7 @@ fn light_sampling_uses_the_emissive_texture() {
         triangles.push(t);
         uvs.push(uv);
     }
-    let floor = Material {
-        name: "floor".into(),
-        base_color: Vec3::splat(0.8),
-        metallic: 0.0,
-        roughness: 1.0,
-        emission: Vec3::ZERO,
-        double_sided: false,
-        transmission: 0.0,
-        ior: 1.5,
-        thin_walled: false,
-        base_color_texture: None,
-        metallic_roughness_texture: None,
-        emissive_texture: None,
-        attenuation: Vec3::ZERO,
-        normal_texture: None,
-        normal_scale: 1.0,
-    };
+    let floor = Material::lambertian("floor", Vec3::splat(0.8));
     let light = Material {
         name: "light".into(),
         base_color: Vec3::ZERO,

@@ -89,12 +89,12 @@ pub struct Material {
 }
 
 impl Material {
-    pub fn default_material() -> Material {
-        // The glTF default material: baseColor 1, metallic 1, roughness 1 (rendered as Lambert for now).
+    /// A one-sided Lambertian material of albedo `base_color` (metallic 0, roughness 1), nothing else.
+    pub fn lambertian(name: &str, base_color: Vec3) -> Material {
         Material {
-            name: "(glTF default material)".into(),
-            base_color: Vec3::ONE,
-            metallic: 1.0,
+            name: name.into(),
+            base_color,
+            metallic: 0.0,
             roughness: 1.0,
             emission: Vec3::ZERO,
             double_sided: false,
@@ -108,6 +108,10 @@ impl Material {
             normal_texture: None,
             normal_scale: 1.0,
         }
+    }
+    pub fn default_material() -> Material {
+        // The glTF default material: baseColor 1, metallic 1, roughness 1.
+        Material { metallic: 1.0, ..Material::lambertian("(glTF default material)", Vec3::ONE) }
     }
     /// The material's textures in the shader's slot order: baseColor, metallicRoughness, emissive.
     pub fn texture_slots(&self) -> [Option<TextureRef>; 4] {
