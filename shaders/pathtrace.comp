@@ -11,8 +11,10 @@
 //   INTEGRATOR_STRATEGY         0: BSDF sampling only (emission on every hit); 1: light sampling (NEE,
 //                               emitters reached by BSDF-sampled rays not counted); 2: both, combined
 //                               by multiple importance sampling (power heuristic)
-//   FEATURE_SPECULAR            delta lobes: mirrors and smooth glass
-//   FEATURE_MICROFACET          GGX conductors (rough metals)
+//   FEATURE_SPECULAR            delta lobes: mirrors, smooth glass, the smooth dielectric coat
+//   FEATURE_MICROFACET          GGX reflection: rough metals and the rough dielectric coat
+//   FEATURE_ROUGH_GLASS         GGX transmission (rough glass, Walter et al. 2007)
+//   FEATURE_COAT                glTF's dielectric specular layer over the diffuse
 //   FEATURE_TEXTURES            baseColor textures (texel buffers, TEXCOORD_0)
 //   FEATURE_VOLUME              Beer-Lambert absorption inside solid glass
 //   FEATURE_NORMAL_MAP          tangent-space normal maps
@@ -130,17 +132,18 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
         Material m = resolve_material(si);
         apply_normal_map(si, m);
         Frame frame = frame_from_normal(si.ns);
-        Lobes lobes = material_lobes(m);
+        vec3 wo_local = to_local(frame, si.wo);
+        Lobes lobes = material_lobes(m, wo_local);
 
         // ---- Light sampling (next-event estimation) for the non-delta part: adds segment depth + 1 ----
 #if USE_LIGHT_SAMPLING
-        if (lobes.diffuse + lobes.rough_metal > 0.0) {
-            add_contribution(ps, beta * estimate_direct(si, frame, m, rng, counts.shadow, counts.capped), depth);
+        if (lobes_nondelta(lobes) > 0.0) {
+            add_contribution(ps, beta * estimate_direct(si, frame, m, lobes, rng, counts.shadow, counts.capped), depth);
         }
 #endif
 
         // ---- BSDF sampling: the next direction ----
-#if defined(FEATURE_SPECULAR) || defined(FEATURE_MICROFACET)
+#ifdef BSDF_HAS_LOBES
         float u_lobe = rng_next(rng);
 #else
         float u_lobe = 0.0;  // one lobe: no number drawn (keeps the random streams of diffuse scenes)
@@ -149,7 +152,7 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
 #if INTEGRATOR_KIND == KIND_WHITTED
         // Whitted: no indirect diffuse. Continue only through a delta lobe, chosen among the delta
         // lobes (the factor p_delta keeps the estimate of their total contribution unbiased).
-        float p_delta = lobes.metal + lobes.glass;
+        float p_delta = lobes_delta(lobes);
         if (p_delta <= 0.0) {
             break;
         }
@@ -158,10 +161,13 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
         vec3 wi_local;
         float pdf;
         bool delta;
-        vec3 weight = bsdf_sample(m, to_local(frame, si.wo), u, si.front, wi_local, pdf, delta);
+        vec3 weight = bsdf_sample(m, wo_local, u, si.front, wi_local, pdf, delta);
         vec3 wi = to_world(frame, wi_local);
+        // Through the surface: a refraction if the sample left the shading hemisphere of a transmissive
+        // material; otherwise a shading-normal direction below the geometric surface, which ends the path.
         bool transmitted = dot(wi, si.ng) <= 0.0;
-        if (all(equal(weight, vec3(0.0))) || (transmitted && !delta)) {
+        bool refracted = transmitted && wi_local.z < 0.0 && lobes.glass > 0.0;
+        if (all(equal(weight, vec3(0.0))) || (transmitted && !refracted && !delta)) {
             break;  // no valid sample, or a shading-normal direction below the geometric surface
         }
 #if INTEGRATOR_KIND == KIND_WHITTED
@@ -170,9 +176,9 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
         beta *= weight;
         pdf_bsdf_prev = pdf;
         specular_prev = delta;
-#ifdef FEATURE_SPECULAR
-        if (delta && transmitted && (floatBitsToUint(m.params.z) & MATERIAL_FLAG_THIN_WALLED) == 0u) {
-            float eta = si.front ? m.params.w : 1.0 / m.params.w;
+#if defined(FEATURE_SPECULAR) || defined(FEATURE_ROUGH_GLASS)
+        if (refracted && !mat_thin(m)) {
+            float eta = glass_eta(m, si.front);
             eta_scale *= eta * eta;
 #ifdef FEATURE_VOLUME
             medium = si.front ? si.material : INVALID_INDEX;  // entering or leaving the solid

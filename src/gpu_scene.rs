@@ -38,6 +38,8 @@ pub struct GpuScene {
     pub triangle_count: u32,
     /// With textures: the texture table, the texels, and TEXCOORD_0 per triangle vertex.
     pub textures: Option<(Option<Buffer>, Buffer, Buffer, Buffer)>,
+    /// With the dielectric coat: its albedo tables (src/bsdf_tables.rs).
+    pub coat_albedo: Option<Buffer>,
     /// Light-selection probability of each triangle (BVH order), for MIS; kept on the host and
     /// uploaded only by integrators that need it.
     pub light_pmf_per_triangle: Vec<f32>,
@@ -63,10 +65,16 @@ pub fn scene_features(scene: &Scene, emitters: &[GpuEmitter], background: Vec3) 
     if scene.materials.iter().zip(&used).any(|(m, &u)| u && m.is_specular()) {
         f.insert(Feature::Specular);
     }
-    if scene.materials.iter().zip(&used).any(|(m, &u)| u && m.is_rough_metal()) {
+    if scene.materials.iter().zip(&used).any(|(m, &u)| u && m.has_rough_reflection()) {
         f.insert(Feature::Microfacet);
     }
-    if scene.materials.iter().zip(&used).any(|(m, &u)| u && m.attenuation.max_element() > 0.0 && m.is_specular()) {
+    if scene.materials.iter().zip(&used).any(|(m, &u)| u && m.has_rough_transmission()) {
+        f.insert(Feature::RoughGlass);
+    }
+    if scene.materials.iter().zip(&used).any(|(m, &u)| u && m.has_coat()) {
+        f.insert(Feature::Coat);
+    }
+    if scene.materials.iter().zip(&used).any(|(m, &u)| u && m.has_volume()) {
         f.insert(Feature::Volume);
     }
     if !scene.tangents.is_empty() && scene.materials.iter().zip(&used).any(|(m, &u)| u && m.normal_texture.is_some()) {
@@ -78,6 +86,11 @@ pub fn scene_features(scene: &Scene, emitters: &[GpuEmitter], background: Vec3) 
         f.insert(Feature::Textures);
     }
     f
+}
+
+/// The coat albedo tables as a storage buffer.
+pub fn coat_albedo_buffer(ctx: &Arc<Context>) -> Result<Buffer> {
+    Buffer::storage_with_data(ctx, "coat albedo tables", bytemuck::cast_slice(crate::bsdf_tables::coat_albedo_table()))
 }
 
 impl GpuScene {
@@ -129,6 +142,7 @@ impl GpuScene {
                     [slot(0), slot(1), slot(2), slot(3)]
                 },
                 volume: [m.attenuation.x, m.attenuation.y, m.attenuation.z, m.normal_scale],
+                specular: [m.specular_color.x, m.specular_color.y, m.specular_color.z, m.specular],
                 tex_xform: {
                     let mut rows = [[0f32; 4]; 8];
                     for (k, slot) in m.texture_slots().iter().enumerate() {
@@ -167,6 +181,7 @@ impl GpuScene {
         } else {
             None
         };
+        let coat_albedo = if features.contains(&Feature::Coat) { Some(coat_albedo_buffer(ctx)?) } else { None };
         let bvh_nodes = Buffer::storage_with_data(ctx, "CWBVH nodes", bvh.node_bytes())?;
         let tri_verts = Buffer::storage_with_data(ctx, "triangle vertices", bytemuck::cast_slice(&verts))?;
         let materials_buf = Buffer::storage_with_data(ctx, "materials", bytemuck::cast_slice(&materials))?;
@@ -180,6 +195,7 @@ impl GpuScene {
             + materials_buf.size
             + tri_normals.as_ref().map(|b| b.size).unwrap_or(0)
             + emitters_buf.as_ref().map(|b| b.size).unwrap_or(0)
+            + coat_albedo.as_ref().map(|b| b.size).unwrap_or(0)
             + textures
                 .as_ref()
                 .map(|(t, a, b, c)| t.as_ref().map(|t| t.size).unwrap_or(0) + a.size + b.size + c.size)
@@ -190,6 +206,7 @@ impl GpuScene {
         }
         Ok(GpuScene {
             textures,
+            coat_albedo,
             light_pmf_per_triangle,
             stats: SceneStats {
                 triangles: scene.triangles.len(),

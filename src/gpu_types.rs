@@ -20,6 +20,7 @@ pub mod binding {
     pub const TEXELS: u32 = 13;
     pub const TRI_UVS: u32 = 14;
     pub const TRI_TANGENTS: u32 = 15;
+    pub const COAT_ALBEDO: u32 = 16;
     pub const TEST_IN: u32 = 8;
     pub const TEST_OUT: u32 = 9;
 }
@@ -73,6 +74,8 @@ pub struct GpuMaterial {
     pub tex_xform: [[f32; 4]; 8],
     /// rgb: absorption coefficient inside (KHR_materials_volume), w: normal map scale
     pub volume: [f32; 4],
+    /// KHR_materials_specular: rgb specularColorFactor, w specularFactor (0: Lambertian base)
+    pub specular: [f32; 4],
 }
 
 /// One texture of the texel buffer (shaders/materials/textures.glsl).
@@ -119,7 +122,7 @@ pub struct TestRay {
 
 const _: () = {
     assert!(std::mem::size_of::<Globals>() == 128);
-    assert!(std::mem::size_of::<GpuMaterial>() == 208);
+    assert!(std::mem::size_of::<GpuMaterial>() == 224);
     assert!(std::mem::size_of::<GpuTexture>() == 16);
     assert!(std::mem::size_of::<GpuEmitter>() == 16);
     assert!(std::mem::size_of::<PathPush>() == 8);

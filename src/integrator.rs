@@ -339,6 +339,9 @@ impl PathTracer {
         if let Some(p) = &tri_light_pmf {
             bindings.push((binding::TRI_LIGHT_PMF, p));
         }
+        if let Some(c) = &gpu.coat_albedo {
+            bindings.push((binding::COAT_ALBEDO, c));
+        }
         if let Some((tangents, table, texels, uvs)) = &gpu.textures {
             bindings.extend([(binding::TEXTURES, table), (binding::TEXELS, texels), (binding::TRI_UVS, uvs)]);
             if let Some(t) = tangents {

@@ -5,6 +5,7 @@
 //! specialised per scene) → [`output::Image`] (EXR/PNG).
 
 pub mod bench;
+pub mod bsdf_tables;
 pub mod bvh;
 pub mod converge;
 pub mod gpu_scene;

@@ -22,10 +22,14 @@ pub enum Feature {
     VertexNormals,
     /// Auxiliary output layers (`--aov`): per-bounce radiance, albedo, normal, depth, second moments.
     Aov,
-    /// Delta lobes: mirrors (metal at roughness 0) and smooth glass (transmission at roughness 0).
+    /// Delta lobes (roughness 0): mirrors, smooth glass, the smooth dielectric coat.
     Specular,
-    /// GGX conductor lobes: metals at roughness > 0.
+    /// GGX reflection lobes (roughness > 0): rough metals and the rough dielectric coat.
     Microfacet,
+    /// GGX transmission (Walter 2007): transmissive materials at roughness > 0.
+    RoughGlass,
+    /// glTF's dielectric specular layer over the diffuse (non-metals with specularFactor > 0).
+    Coat,
     /// baseColor textures (texel buffers and TEXCOORD_0).
     Textures,
     /// Beer-Lambert absorption inside solid glass (KHR_materials_volume).
@@ -35,13 +39,15 @@ pub enum Feature {
 }
 
 impl Feature {
-    pub const ALL: [Feature; 9] = [
+    pub const ALL: [Feature; 11] = [
         Feature::EmissiveTriangles,
         Feature::Background,
         Feature::VertexNormals,
         Feature::Aov,
         Feature::Specular,
         Feature::Microfacet,
+        Feature::RoughGlass,
+        Feature::Coat,
         Feature::Textures,
         Feature::Volume,
         Feature::NormalMap,
@@ -55,6 +61,8 @@ impl Feature {
             Feature::Aov => "FEATURE_AOV",
             Feature::Specular => "FEATURE_SPECULAR",
             Feature::Microfacet => "FEATURE_MICROFACET",
+            Feature::RoughGlass => "FEATURE_ROUGH_GLASS",
+            Feature::Coat => "FEATURE_COAT",
             Feature::Textures => "FEATURE_TEXTURES",
             Feature::Volume => "FEATURE_VOLUME",
             Feature::NormalMap => "FEATURE_NORMAL_MAP",
@@ -69,6 +77,8 @@ impl Feature {
             Feature::Aov => "aov",
             Feature::Specular => "specular",
             Feature::Microfacet => "microfacet",
+            Feature::RoughGlass => "rough-glass",
+            Feature::Coat => "coat",
             Feature::Textures => "textures",
             Feature::Volume => "volume",
             Feature::NormalMap => "normal-map",

@@ -72,6 +72,15 @@ pub enum SamplingRoutine {
     /// GGX conductor (F0 = 1) sampling: (wi.x, wi.y, pdf, weight) for cos(theta_o) and alpha; pdf 0
     /// marks a rejected sample, a negative pdf one that ggx_pdf does not reproduce.
     Ggx = 3,
+    /// The whole material BSDF (lobe choice, one-sample MIS, delta lobes): (wi.xyz, code) for cos(theta_o),
+    /// -, entering (> 0), material index; code = pdf of a non-delta sample, -1 delta, 0 rejected, NaN
+    /// inconsistent with bsdf_pdf / bsdf_eval.
+    BsdfSample = 4,
+    /// The same samples' weights: (weight.rgb, 1 for a delta sample).
+    BsdfWeight = 5,
+    /// bsdf_pdf and bsdf_eval on a grid over the sphere (count cells, params[1] rows in cos theta):
+    /// (pdf or NaN where eval < 0, eval(wo, wi).g, eval(wi, wo).g for wi.z > 0, P(delta)).
+    BsdfGrid = 6,
 }
 
 /// Draw `count` samples (keyed by index and `seed`) from a GLSL sampling routine. The scene must have
@@ -106,6 +115,7 @@ pub fn draw_samples_with(
     let globals = Buffer::storage_with_data(ctx, "test globals", bytemuck::bytes_of(&globals))?;
     let output = Buffer::storage_zeroed(ctx, "test samples", count as u64 * 16)?;
     let compiled = shaders::compile("tests/sampling.comp", &[])?;
+    let coat_albedo = crate::gpu_scene::coat_albedo_buffer(ctx)?;
     let pipeline = ComputePipeline::new(
         ctx,
         "sampling",
@@ -116,6 +126,7 @@ pub fn draw_samples_with(
             (binding::MATERIALS, &gpu.materials),
             (binding::EMITTERS, emitters),
             (binding::TEST_OUT, &output),
+            (binding::COAT_ALBEDO, &coat_albedo),
         ],
         28,
     )?;

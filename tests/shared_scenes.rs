@@ -34,7 +34,6 @@ fn expected_warnings(name: &str) -> &'static [&'static str] {
         "SpecularTest.glb" => &["KHR_materials_specular"],
         "Cameras.gltf" => &["orthographic"],
         "ClearCoatTest.glb" => &["KHR_materials_clearcoat"],
-        "MetalRoughSpheresNoTextures.glb" => &["rough dielectrics"],
         _ => &[],
     }
 }

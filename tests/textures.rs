@@ -60,13 +60,15 @@ fn textured_quad_with(
     let yfov = 2.0 * (1.0f64 / 3.0).atan();
     let doc = json!({
         "asset": {"version": "2.0"},
-        "extensionsUsed": ["KHR_texture_transform"],
+        "extensionsUsed": ["KHR_texture_transform", "KHR_materials_specular"],
         "scene": 0,
         "scenes": [{"nodes": [0, 1]}],
         "nodes": [{"mesh": 0}, {"camera": 0, "translation": [0.0, 0.0, 3.0]}],
         "cameras": [{"type": "perspective", "perspective": {"yfov": yfov, "znear": 0.01}}],
         "meshes": [{"primitives": [{"attributes": {"POSITION": 0, "TEXCOORD_0": 1}, "indices": 2, "material": 0}]}],
-        "materials": [match slot {
+        // Every non-metal without glTF's dielectric specular layer (specularFactor 0): Lambertian,
+        // so the expected values are the texels themselves.
+        "materials": [with_lambertian_base(match slot {
             "baseColor" => json!({"pbrMetallicRoughness": {"baseColorTexture": texture_info, "metallicFactor": 0.0, "roughnessFactor": 1.0}}),
             "emissive" => json!({"emissiveTexture": texture_info, "emissiveFactor": [1.0, 1.0, 1.0],
                                  "pbrMetallicRoughness": {"baseColorFactor": [0.0, 0.0, 0.0, 1.0], "metallicFactor": 0.0, "roughnessFactor": 1.0}}),
@@ -74,7 +76,7 @@ fn textured_quad_with(
                                                                                      "metallicFactor": 0.0, "roughnessFactor": 1.0}}),
             _ => json!({"pbrMetallicRoughness": {"metallicRoughnessTexture": texture_info, "baseColorFactor": [0.5, 0.5, 0.5, 1.0],
                                                  "metallicFactor": 1.0, "roughnessFactor": 1.0}}),
-        }],
+        })],
         "textures": [{"source": 0, "sampler": 0}],
         "samplers": [{"magFilter": mag_filter, "minFilter": 9728, "wrapS": 10497, "wrapT": 10497}],
         "images": [{"uri": format!("data:image/png;base64,{}", b64(&png_bytes))}],
@@ -93,6 +95,11 @@ fn textured_quad_with(
     let path = dir.join(format!("quad-{slot}-{mag_filter}-{}.gltf", doc.to_string().len()));
     std::fs::write(&path, serde_json::to_vec(&doc).unwrap()).unwrap();
     path
+}
+
+fn with_lambertian_base(mut material: serde_json::Value) -> serde_json::Value {
+    material["extensions"] = json!({"KHR_materials_specular": {"specularFactor": 0.0}});
+    material
 }
 
 fn render(path: &std::path::Path, spp: u32) -> ashlight::output::Image {

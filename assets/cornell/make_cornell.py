@@ -459,7 +459,7 @@ def build_gltf():
     while len(buf) % 4:
         buf.append(0)
 
-    # Materials: Lambertian -> pbrMetallicRoughness with metallic 0, roughness 1.
+    # Materials: Lambertian -> pbrMetallicRoughness with metallic 0, roughness 1, no specular layer.
     def pbr(rgb):
         return {
             "baseColorFactor": [rgb[0], rgb[1], rgb[2], 1.0],
@@ -467,7 +467,11 @@ def build_gltf():
             "roughnessFactor": 1.0,
         }
 
-    materials = [{"name": m, "pbrMetallicRoughness": pbr(MATERIALS[m]), "doubleSided": False}
+    # KHR_materials_specular with specularFactor 0 removes glTF's dielectric specular layer (F0 0.04
+    # GGX over the diffuse), leaving exactly the Lambertian the reference is defined with.
+    lambertian = {"KHR_materials_specular": {"specularFactor": 0.0}}
+    materials = [{"name": m, "pbrMetallicRoughness": pbr(MATERIALS[m]), "extensions": dict(lambertian),
+                  "doubleSided": False}
                  for m in ("white", "green", "red")]
     strength = max(LIGHT_RADIANCE)
     materials.append(
@@ -475,7 +479,7 @@ def build_gltf():
             "name": "light",
             "pbrMetallicRoughness": pbr(MATERIALS[LIGHT_REFLECTANCE]),
             "emissiveFactor": [c / strength for c in LIGHT_RADIANCE],
-            "extensions": {"KHR_materials_emissive_strength": {"emissiveStrength": strength}},
+            "extensions": {"KHR_materials_emissive_strength": {"emissiveStrength": strength}, **lambertian},
             "doubleSided": False,
             "extras": {
                 "radiance_rgb": list(LIGHT_RADIANCE),
@@ -510,7 +514,7 @@ def build_gltf():
             "version": "2.0",
             "generator": "ashlight assets/cornell/make_cornell.py (Mitsuba 3 mi.cornell_box() numbers)",
         },
-        "extensionsUsed": ["KHR_materials_emissive_strength"],
+        "extensionsUsed": ["KHR_materials_emissive_strength", "KHR_materials_specular"],
         "scene": 0,
         "scenes": [{"name": "cornell_box", "nodes": list(range(len(nodes)))}],
         "nodes": nodes,

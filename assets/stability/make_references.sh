@@ -17,10 +17,13 @@ cd "$HERE"
 
 python3 make_scenes.py
 
-# Every scene must convert without an approximate mapping ("differs") or any warning.
+# Every scene must convert without an approximate mapping ("differs") or any warning, but one: the
+# converter ignores KHR_materials_specular, whose specularFactor 0 on every material (checked by
+# make_scenes.py) asks for exactly the Lambertian the converter produces for metallic 0.
 check() {  # scene.gltf [converter options]
   local log
-  log="$(python "$P/gltf2mitsuba.py" "$@" --res 64x64 2>&1)"
+  log="$(python "$P/gltf2mitsuba.py" "$@" --res 64x64 2>&1 \
+         | grep -vE '^gltf2mitsuba: warning: KHR_materials_specular is not modelled and was ignored \[')"
   if grep -qiE "differs|warning" <<<"$log"; then
     echo "$log"; echo "make_references: $1 converts only approximately" >&2; exit 1
   fi

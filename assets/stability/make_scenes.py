@@ -5,6 +5,7 @@ Each scene is a glTF 2.0 file with one embedded base64 buffer, one mesh per shap
 TRIANGLES primitive with POSITION + NORMAL), one node per shape (world-space vertices, no
 transform) and one perspective camera node. Materials are Lambertian by the project's convention:
 pbrMetallicRoughness with metallicFactor 0, roughnessFactor 1, baseColorFactor = albedo,
+KHR_materials_specular specularFactor 0 (no dielectric specular layer: exactly Lambertian),
 doubleSided false; emission is emissiveFactor (max component 1) x KHR_materials_emissive_strength.
 
 The Cornell-box scenes reuse the numbers of assets/cornell/make_cornell.py (imported, so there is
@@ -469,6 +470,8 @@ def material_json(name, m):
     out = {"name": name,
            "pbrMetallicRoughness": {"baseColorFactor": [r, g, b, 1.0], "metallicFactor": 0.0,
                                     "roughnessFactor": 1.0},
+           # specularFactor 0: no glTF dielectric specular layer, exactly the Lambertian of the references
+           "extensions": {"KHR_materials_specular": {"specularFactor": 0.0}},
            "doubleSided": False}
     if m["radiance"] is not None:
         L = m["radiance"]
@@ -476,7 +479,7 @@ def material_json(name, m):
         assert s > 0
         out["emissiveFactor"] = [c / s for c in L]
         assert max(out["emissiveFactor"]) == 1.0
-        out["extensions"] = {"KHR_materials_emissive_strength": {"emissiveStrength": s}}
+        out["extensions"]["KHR_materials_emissive_strength"] = {"emissiveStrength": s}
         out["extras"] = {"radiance_rgb": list(L),
                          "note": "emissiveFactor * emissiveStrength = radiance (linear RGB); front side only"}
     return out
@@ -542,8 +545,8 @@ def build_gltf(sc):
         "buffers": [{"byteLength": len(buf),
                      "uri": DATA_PREFIX + base64.b64encode(bytes(buf)).decode("ascii")}],
     }
-    if any("extensions" in m for m in materials):
-        gltf["extensionsUsed"] = ["KHR_materials_emissive_strength"]
+    gltf["extensionsUsed"] = (["KHR_materials_emissive_strength"] if any(
+        "KHR_materials_emissive_strength" in m["extensions"] for m in materials) else []) + ["KHR_materials_specular"]
     return gltf
 
 
@@ -620,6 +623,7 @@ def verify(path, sc):
     for m in g["materials"]:
         pb = m["pbrMetallicRoughness"]
         assert pb["metallicFactor"] == 0.0 and pb["roughnessFactor"] == 1.0 and m["doubleSided"] is False
+        assert m["extensions"]["KHR_materials_specular"] == {"specularFactor": 0.0}
     return {"triangles": tot_tris, "degenerate": tot_deg, "emissive_triangles": emit_tris,
             "emitted_power_rgb": power, "bounds": (lo, hi)}
 

@@ -81,10 +81,16 @@ def quad(centre, u, v):
     return [(c[0], c[1], c[2]), (c[0], c[2], c[3])]
 
 
+# Non-metals without glTF's dielectric specular layer (specularFactor 0): the floor, wall and lights
+# are purely Lambertian, so only the plates are glossy.
+LAMBERTIAN = {"KHR_materials_specular": {"specularFactor": 0.0}}
+
+
 def build():
     shapes = []  # (name, material index, triangles)
     materials = [
-        {"name": "dark-diffuse", "pbrMetallicRoughness": {"baseColorFactor": [0.1, 0.1, 0.1, 1], "metallicFactor": 0.0, "roughnessFactor": 1.0}},
+        {"name": "dark-diffuse", "pbrMetallicRoughness": {"baseColorFactor": [0.1, 0.1, 0.1, 1], "metallicFactor": 0.0, "roughnessFactor": 1.0},
+         "extensions": dict(LAMBERTIAN)},
     ]
     light_centre = (0.0, LIGHT_CENTRE_Y, LIGHT_Z)
     for i, (y, z, rough) in enumerate(PLATES):
@@ -101,7 +107,7 @@ def build():
     for i, (x, r) in enumerate(LIGHTS):
         radiance = LIGHT_POWER_RADIANCE / (r * r)
         materials.append({"name": f"light-{i}-radius-{r}", "emissiveFactor": [1.0, 1.0, 1.0],
-                          "extensions": {"KHR_materials_emissive_strength": {"emissiveStrength": radiance}},
+                          "extensions": {"KHR_materials_emissive_strength": {"emissiveStrength": radiance}, **LAMBERTIAN},
                           "pbrMetallicRoughness": {"baseColorFactor": [0, 0, 0, 1], "metallicFactor": 0.0, "roughnessFactor": 1.0}})
         shapes.append((f"light-{i}", len(materials) - 1, icosphere((x, LIGHT_CENTRE_Y, LIGHT_Z), r)))
     # Floor (y = -1.6, facing up) and back wall (z = -4, facing the camera).
@@ -138,7 +144,7 @@ def write(path):
     nodes.append({"name": "camera", "camera": 0, "translation": list(CAMERA), "rotation": q})
     gltf = {
         "asset": {"version": "2.0", "generator": "ashlight assets/veach/make_veach.py"},
-        "extensionsUsed": ["KHR_materials_emissive_strength"],
+        "extensionsUsed": ["KHR_materials_emissive_strength", "KHR_materials_specular"],
         "scene": 0,
         "scenes": [{"nodes": list(range(len(nodes)))}],
         "nodes": nodes,

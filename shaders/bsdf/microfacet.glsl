@@ -55,14 +55,9 @@ float ggx_pdf(float alpha, vec3 wo, vec3 wi) {
     return ggx_d(h, a2) / ((1.0 + ggx_lambda(wo, a2)) * 4.0 * wo.z);
 }
 
-vec3 ggx_sample(vec3 f0, float alpha, vec3 wo, vec2 u, out vec3 wi, out float pdf) {
-    alpha = max(alpha, GGX_MIN_ALPHA);
-    pdf = 0.0;
-    wi = vec3(0.0);
-    if (wo.z <= 0.0) {
-        return vec3(0.0);
-    }
-    // Stretch the view direction, sample the projected hemisphere, unstretch (Heitz 2018, listing 1).
+// A visible normal for wo (wo.z > 0): Heitz 2018, listing 1 (stretch the view direction, sample the
+// projected hemisphere, unstretch). Its density is G1(wo) max(0, wo.h) D(h) / wo.z.
+vec3 ggx_sample_visible_normal(float alpha, vec3 wo, vec2 u) {
     vec3 vh = normalize(vec3(alpha * wo.x, alpha * wo.y, wo.z));
     float lensq = vh.x * vh.x + vh.y * vh.y;
     vec3 t1 = lensq > 0.0 ? vec3(-vh.y, vh.x, 0.0) * inversesqrt(lensq) : vec3(1.0, 0.0, 0.0);
@@ -74,7 +69,17 @@ vec3 ggx_sample(vec3 f0, float alpha, vec3 wo, vec2 u, out vec3 wi, out float pd
     float s = 0.5 * (1.0 + vh.z);
     p2 = (1.0 - s) * sqrt(max(0.0, 1.0 - p1 * p1)) + s * p2;
     vec3 nh = p1 * t1 + p2 * t2 + sqrt(max(0.0, 1.0 - p1 * p1 - p2 * p2)) * vh;
-    vec3 h = normalize(vec3(alpha * nh.x, alpha * nh.y, max(1e-7, nh.z)));
+    return normalize(vec3(alpha * nh.x, alpha * nh.y, max(1e-7, nh.z)));
+}
+
+vec3 ggx_sample(vec3 f0, float alpha, vec3 wo, vec2 u, out vec3 wi, out float pdf) {
+    alpha = max(alpha, GGX_MIN_ALPHA);
+    pdf = 0.0;
+    wi = vec3(0.0);
+    if (wo.z <= 0.0) {
+        return vec3(0.0);
+    }
+    vec3 h = ggx_sample_visible_normal(alpha, wo, u);
     wi = reflect(-wo, h);
     if (wi.z <= 0.0) {
         return vec3(0.0);  // reflected below the surface: the sample carries nothing

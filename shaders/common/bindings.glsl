@@ -34,6 +34,10 @@ layout(std430, set = 0, binding = BINDING_TRI_UVS) readonly buffer TriUvs { vec2
 layout(std430, set = 0, binding = BINDING_TRI_TANGENTS) readonly buffer TriTangents { vec4 tri_tangents[]; };
 #endif
 #endif
+#ifdef FEATURE_COAT
+// The GGX coat's directional albedo tables (src/bsdf_tables.rs, shaders/bsdf/coat_albedo.glsl).
+layout(std430, set = 0, binding = BINDING_COAT_ALBEDO) readonly buffer CoatAlbedo { float coat_albedo[]; };
+#endif
 #ifdef FEATURE_AOV
 layout(std430, set = 0, binding = BINDING_AOV) buffer Aov { vec4 aov[]; };
 #endif

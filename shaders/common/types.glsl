@@ -27,6 +27,7 @@
 #define BINDING_TEXELS 13
 #define BINDING_TRI_UVS 14
 #define BINDING_TRI_TANGENTS 15
+#define BINDING_COAT_ALBEDO 16
 // Test entry points only.
 #define BINDING_TEST_IN 8
 #define BINDING_TEST_OUT 9
@@ -68,7 +69,7 @@ struct Globals {
 };
 
 struct Material {
-    vec4 base_color;  // rgb: glTF baseColorFactor (Lambert albedo, mirror F0, glass tint)
+    vec4 base_color;  // rgb: glTF baseColorFactor (diffuse albedo, metal F0, glass tint)
     vec4 emission;    // rgb: emitted radiance (emissiveFactor * emissive_strength), front side only;
                       // w: KHR_materials_transmission factor
     vec4 params;      // x metallic, y roughness, z flags (uint bits), w index of refraction
@@ -77,6 +78,8 @@ struct Material {
     vec4 tex_xform[8];// KHR_texture_transform rows of slot k: u' = dot(tex_xform[2k].xyz, vec3(uv, 1)),
                       // v' = dot(tex_xform[2k + 1].xyz, vec3(uv, 1))
     vec4 volume;      // rgb: absorption coefficient inside (KHR_materials_volume), w: normal scale
+    vec4 specular;    // KHR_materials_specular: rgb specularColorFactor, w specularFactor (the weight of
+                      // the dielectric coat over the diffuse; 0: Lambertian base)
 };
 #define MATERIAL_FLAG_DOUBLE_SIDED 1u
 #define MATERIAL_FLAG_THIN_WALLED 2u  // transmission without KHR_materials_volume (glTF: thin-walled)

@@ -19,8 +19,8 @@ float power_heuristic(float a, float b) {
 }
 
 #ifdef FEATURE_EMISSIVE_TRIANGLES
-vec3 estimate_direct(SurfaceInteraction si, Frame frame, Material m, inout Rng rng, inout uint shadow_rays,
-                     inout uint capped_rays) {
+vec3 estimate_direct(SurfaceInteraction si, Frame frame, Material m, Lobes lobes, inout Rng rng,
+                     inout uint shadow_rays, inout uint capped_rays) {
     float u_select = rng_next(rng);
     vec2 u_point = rng_next2(rng);
     EmitterSample ls = sample_emitter(u_select, u_point);
@@ -33,16 +33,23 @@ vec3 estimate_direct(SurfaceInteraction si, Frame frame, Material m, inout Rng r
     float dist = sqrt(dist2);
     vec3 wi = to_light / dist;
     float cos_light = dot(ls.n, -wi);
-    if (cos_light <= 0.0 || dot(si.ng, wi) <= 0.0) {
-        return vec3(0.0);  // back of a one-sided emitter, or light below the surface
+    // Light below the surface reaches x only through a rough transmission lobe.
+    bool below = dot(si.ng, wi) <= 0.0;
+    if (cos_light <= 0.0 || (below && !lobes_rough_transmission(lobes))) {
+        return vec3(0.0);  // back of a one-sided emitter, or light below an opaque surface
     }
-    vec3 f_cos = bsdf_eval(m, to_local(frame, si.wo), to_local(frame, wi));
+    vec3 wo_local = to_local(frame, si.wo);
+    vec3 wi_local = to_local(frame, wi);
+    if (below != (wi_local.z < 0.0)) {
+        return vec3(0.0);  // the shading and geometric normals disagree about the side: no light
+    }
+    vec3 f_cos = bsdf_eval(m, wo_local, wi_local, si.front);
     if (all(equal(f_cos, vec3(0.0)))) {
         return vec3(0.0);
     }
 
     // Shadow ray between the two offset end points, so neither surface occludes itself.
-    vec3 o = spawn_origin(si.p, si.ng);
+    vec3 o = spawn_origin(si.p, below ? -si.ng : si.ng);
     vec3 target = spawn_origin(ls.p, ls.n);
     vec3 seg = target - o;
     float seg_len = length(seg);
@@ -61,7 +68,7 @@ vec3 estimate_direct(SurfaceInteraction si, Frame frame, Material m, inout Rng r
 #ifdef USE_MIS
     // Multiple importance sampling: weigh by the power heuristic against the chance that BSDF
     // sampling would have found this direction.
-    float w = power_heuristic(pdf_solid_angle, bsdf_pdf(m, to_local(frame, si.wo), to_local(frame, wi)));
+    float w = power_heuristic(pdf_solid_angle, bsdf_pdf_lobes(m, lobes, wo_local, wi_local, si.front));
 #else
     float w = 1.0;
 #endif

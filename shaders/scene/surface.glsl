@@ -55,10 +55,10 @@ SurfaceInteraction surface_interaction(Ray ray, Hit hit) {
     si.tri = hit.tri;
     si.front = dot(si.ng, si.wo) > 0.0;
     bool double_sided = (floatBitsToUint(materials[si.material].params.z) & MATERIAL_FLAG_DOUBLE_SIDED) != 0u;
-    // Smooth transmissive materials scatter from both sides (rays inside the glass hit back faces).
+    // Transmissive materials scatter from both sides (rays inside the glass hit back faces).
     bool transmissive = false;
-#ifdef FEATURE_SPECULAR
-    transmissive = materials[si.material].emission.w > 0.0 && materials[si.material].params.y == 0.0;
+#if defined(FEATURE_SPECULAR) || defined(FEATURE_ROUGH_GLASS)
+    transmissive = materials[si.material].emission.w > 0.0;
 #endif
     si.scatters = si.front || double_sided || transmissive;
     if (!si.front) {

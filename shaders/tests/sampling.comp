@@ -9,12 +9,25 @@
 //   mode 3: GGX conductor sampling (bsdf/microfacet.glsl), F0 = 1, for wo at cos(theta) = param_a and
 //           alpha = param_b: (wi.x, wi.y, pdf, weight.r); pdf 0 marks a rejected sample.
 //           The reported pdf is also checked against ggx_pdf (negated on a mismatch).
+//   The whole material BSDF (bsdf/common.glsl: lobe choice, one-sample MIS, delta lobes) for material
+//   index param_d, wo at cos(theta) = param_a in the xz-plane, entering if param_c > 0:
+//   mode 4: bsdf_sample: (wi.xyz, code); code = the pdf (> 0) of a non-delta sample, -1 a delta
+//           sample, 0 a rejected one, NaN where the pdf differs from bsdf_pdf(wi) or the weight from
+//           bsdf_eval / pdf.
+//   mode 5: the same samples' weights: (weight.rgb, 1 for a delta sample else 0).
+//   mode 6: the density and BSDF on a grid of count cells, param_b rows in cos(theta) over [-1, 1]
+//           (midpoints) by count / param_b columns in phi: (bsdf_pdf, bsdf_eval(wo, wi).g,
+//           bsdf_eval(wi, wo).g where wi.z > 0 (reciprocity) else 0, P(delta lobe)); the pdf is NaN
+//           where any channel of bsdf_eval is negative or not finite.
 #version 460
 #extension GL_GOOGLE_include_directive : require
 layout(local_size_x = 64, local_size_y = 1, local_size_z = 1) in;
 
 #define FEATURE_EMISSIVE_TRIANGLES 1
 #define FEATURE_MICROFACET 1
+#define FEATURE_SPECULAR 1
+#define FEATURE_ROUGH_GLASS 1
+#define FEATURE_COAT 1
 #include "common/bindings.glsl"
 #include "sampling/rng.glsl"
 #include "bsdf/common.glsl"
@@ -42,7 +55,7 @@ void main() {
         Material m = Material(vec4(0.7, 0.5, 0.3, 1.0), vec4(0.0), vec4(0.0, 1.0, 0.0, 1.5),
                               vec4(uintBitsToFloat(INVALID_INDEX)),
                               vec4[8](vec4(0.0), vec4(0.0), vec4(0.0), vec4(0.0), vec4(0.0), vec4(0.0),
-                                      vec4(0.0), vec4(0.0)), vec4(0.0));
+                                      vec4(0.0), vec4(0.0)), vec4(0.0), vec4(0.0));
         vec3 wi;
         float pdf;
         bool delta;
@@ -60,6 +73,48 @@ void main() {
         // h is recomputed from wi in ggx_pdf: float rounding of a steep D at small alpha allows 1e-3.
         bool same = abs(p2 - pdf) <= 1e-3 * max(pdf, 1.0);
         samples[i] = vec4(wi.x, wi.y, same ? pdf : -pdf, w.r);
+    } else if (test_push.mode == 4u || test_push.mode == 5u) {
+        Material m = materials[uint(test_push.param_d)];
+        float c = test_push.param_a;
+        bool entering = test_push.param_c > 0.0;
+        vec3 wo = vec3(sqrt(max(0.0, 1.0 - c * c)), 0.0, c);
+        vec3 wi;
+        float pdf;
+        bool delta;
+        vec3 u = vec3(rng_next(rng), rng_next2(rng));
+        vec3 w = bsdf_sample(m, wo, u, entering, wi, pdf, delta);
+        if (test_push.mode == 5u) {
+            samples[i] = vec4(w, delta ? 1.0 : 0.0);
+            return;
+        }
+        float code;
+        if (all(equal(w, vec3(0.0)))) {
+            code = 0.0;
+        } else if (delta) {
+            code = -1.0;
+        } else {
+            float p2 = bsdf_pdf(m, wo, wi, entering);
+            vec3 w2 = bsdf_eval(m, wo, wi, entering) / p2;
+            bool same = abs(p2 - pdf) <= 1e-4 * pdf && all(lessThanEqual(abs(w2 - w), 1e-4 * max(w, vec3(1e-3))));
+            code = same && pdf > 0.0 ? pdf : uintBitsToFloat(0x7fc00000u);
+        }
+        samples[i] = vec4(wi, code);
+    } else if (test_push.mode == 6u) {
+        Material m = materials[uint(test_push.param_d)];
+        float c = test_push.param_a;
+        bool entering = test_push.param_c > 0.0;
+        vec3 wo = vec3(sqrt(max(0.0, 1.0 - c * c)), 0.0, c);
+        uint rows = uint(test_push.param_b);
+        uint cols = test_push.count / rows;
+        float mu = -1.0 + 2.0 * (float(i / cols) + 0.5) / float(rows);
+        float phi = 2.0 * PI * (float(i % cols) + 0.5) / float(cols);
+        float st = sqrt(max(0.0, 1.0 - mu * mu));
+        vec3 wi = vec3(st * cos(phi), st * sin(phi), mu);
+        float pdf = bsdf_pdf(m, wo, wi, entering);
+        vec3 f = bsdf_eval(m, wo, wi, entering);
+        float f_rev = wi.z > 0.0 ? bsdf_eval(m, wi, wo, entering).g : 0.0;
+        bool ok = all(greaterThanEqual(f, vec3(0.0))) && !any(isinf(f)) && !isinf(pdf) && pdf >= 0.0;
+        samples[i] = vec4(ok ? pdf : uintBitsToFloat(0x7fc00000u), f.g, f_rev, lobes_delta(material_lobes(m, wo)));
     } else if (test_push.mode == 2u) {
         float c = test_push.param_a;
         vec3 wo = vec3(sqrt(max(0.0, 1.0 - c * c)), 0.0, c);

@@ -27,13 +27,13 @@ const SUPPORTED_EXTENSIONS: &[&str] = &[
     "KHR_materials_ior",
     "KHR_materials_transmission",
     "KHR_materials_volume",
+    "KHR_materials_specular",
     "KHR_xmp",
     "KHR_xmp_json_ld",
 ];
 
 /// Extensions whose use is warned about per material or node below (so no extension-level line).
-const WARNED_IN_DETAIL: &[&str] =
-    &["KHR_materials_specular", "KHR_materials_unlit", "KHR_lights_punctual", "KHR_texture_transform"];
+const WARNED_IN_DETAIL: &[&str] = &["KHR_materials_unlit", "KHR_lights_punctual", "KHR_texture_transform"];
 
 const KNOWN_EXTENSIONS: &[&str] = &[
     "KHR_materials_emissive_strength",
@@ -165,30 +165,13 @@ fn load_inner(bytes: &[u8], name: &str, base_dir: Option<&Path>, opts: &LoadOpti
         let bc = pbr.base_color_factor();
         let strength = m.emissive_strength().unwrap_or(1.0);
         let emission = Vec3::from(m.emissive_factor()) * strength;
-        for (what, present) in [("occlusion", m.occlusion_texture().is_some())] {
-            if present {
-                warnings
-                    .add(&format!("{what} textures are not supported yet: the factor alone is used"), mname.clone());
-            }
+        if m.occlusion_texture().is_some() {
+            // Baked ambient occlusion approximates what path tracing computes; applying it would darken
+            // twice (Cycles and Mitsuba ignore it too).
+            warnings.add("occlusion textures are ignored: the path tracer computes occlusion itself", mname.clone());
         }
         let transmission = m.transmission().map(|t| t.transmission_factor()).unwrap_or(0.0);
         let (metallic, roughness) = (pbr.metallic_factor(), pbr.roughness_factor());
-        // Exact now: Lambert (metallic 0, by the reference's convention, at roughness 1), perfect
-        // mirrors (metal at roughness 0) and smooth glass (transmission at roughness 0), and their mixes.
-        // Rough metals are GGX conductors now; the dielectric part of glTF's model (the specular coat
-        // over diffuse, rough transmission) is not.
-        if roughness > 0.0 && metallic < 1.0 && (roughness < 1.0 || transmission > 0.0) {
-            warnings.add(
-                "rough dielectrics (the glTF specular coat over diffuse at roughness < 1, rough glass) are not implemented yet: their non-metal part is rendered as Lambertian with the baseColor",
-                mname.clone(),
-            );
-        }
-        if roughness == 0.0 && metallic < 1.0 && transmission < 1.0 {
-            warnings.add(
-                "the smooth dielectric coat over diffuse (glTF at roughness 0, metallic < 1) is not implemented yet: its diffuse part is Lambertian without the coat",
-                mname.clone(),
-            );
-        }
         let volume = m.volume();
         let thin_walled = volume.as_ref().map(|v| v.thickness_factor() <= 0.0).unwrap_or(true);
         // KHR_materials_volume: Beer-Lambert absorption inside solid transmissive meshes.
@@ -199,8 +182,25 @@ fn load_inner(bytes: &[u8], name: &str, base_dir: Option<&Path>, opts: &LoadOpti
             }
             _ => Vec3::ZERO,
         };
-        if m.specular().is_some() {
-            warnings.add("KHR_materials_specular is not supported yet", mname.clone());
+        // KHR_materials_specular: the factors; its textures are not read.
+        let (specular, specular_color) = match m.specular() {
+            None => (1.0, Vec3::ONE),
+            Some(sp) => {
+                if sp.specular_texture().is_some() || sp.specular_color_texture().is_some() {
+                    warnings.add(
+                        "KHR_materials_specular textures are not supported yet: the factors alone are used",
+                        mname.clone(),
+                    );
+                }
+                (sp.specular_factor(), Vec3::from(sp.specular_color_factor()))
+            }
+        };
+        if !(specular.is_finite()
+            && specular >= 0.0
+            && specular_color.is_finite()
+            && specular_color.min_element() >= 0.0)
+        {
+            bail!("{name}: {mname} has a non-finite or negative KHR_materials_specular factor");
         }
         if m.alpha_mode() != gltf::material::AlphaMode::Opaque {
             warnings.add("alphaMode MASK/BLEND is not supported yet: surfaces are opaque", mname.clone());
@@ -285,6 +285,8 @@ fn load_inner(bytes: &[u8], name: &str, base_dir: Option<&Path>, opts: &LoadOpti
             transmission: transmission.clamp(0.0, 1.0),
             ior: m.ior().unwrap_or(1.5),
             thin_walled,
+            specular: specular.min(1.0),
+            specular_color,
         });
     }
     let default_material = materials.len() as u32;

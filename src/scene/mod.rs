@@ -60,9 +60,9 @@ impl TextureRef {
 #[derive(Clone, Debug)]
 pub struct Material {
     pub name: String,
-    /// Linear RGB baseColorFactor; the Lambertian albedo.
+    /// Linear RGB baseColorFactor: diffuse albedo, metal F0, transmission tint.
     pub base_color: Vec3,
-    /// Kept for the glTF metallic-roughness BRDF (not evaluated yet).
+    /// glTF metallicFactor and roughnessFactor (alpha = roughness^2).
     pub metallic: f32,
     pub roughness: f32,
     /// emissiveFactor * KHR_materials_emissive_strength: radiance from the front face.
@@ -86,10 +86,16 @@ pub struct Material {
     /// normalTexture (tangent space, through TEXCOORD_0) and its scale.
     pub normal_texture: Option<TextureRef>,
     pub normal_scale: f32,
+    /// KHR_materials_specular specularFactor: the weight of the dielectric specular layer (F0 0.04 GGX,
+    /// or from the ior) over the diffuse of the non-metal (1 when absent; 0: a Lambertian base).
+    pub specular: f32,
+    /// KHR_materials_specular specularColorFactor: scales F0 of that layer.
+    pub specular_color: Vec3,
 }
 
 impl Material {
-    /// A one-sided Lambertian material of albedo `base_color` (metallic 0, roughness 1), nothing else.
+    /// A one-sided Lambertian material of albedo `base_color`: metallic 0, roughness 1, and no
+    /// dielectric specular layer (KHR_materials_specular specularFactor 0), nothing else.
     pub fn lambertian(name: &str, base_color: Vec3) -> Material {
         Material {
             name: name.into(),
@@ -107,23 +113,47 @@ impl Material {
             attenuation: Vec3::ZERO,
             normal_texture: None,
             normal_scale: 1.0,
+            specular: 0.0,
+            specular_color: Vec3::ONE,
         }
     }
     pub fn default_material() -> Material {
         // The glTF default material: baseColor 1, metallic 1, roughness 1.
-        Material { metallic: 1.0, ..Material::lambertian("(glTF default material)", Vec3::ONE) }
+        Material { metallic: 1.0, specular: 1.0, ..Material::lambertian("(glTF default material)", Vec3::ONE) }
     }
     /// The material's textures in the shader's slot order: baseColor, metallicRoughness, emissive.
     pub fn texture_slots(&self) -> [Option<TextureRef>; 4] {
         [self.base_color_texture, self.metallic_roughness_texture, self.emissive_texture, self.normal_texture]
     }
-    /// Has a GGX conductor lobe (metal at roughness > 0).
-    pub fn is_rough_metal(&self) -> bool {
-        self.roughness > 0.0 && self.metallic > 0.0
+    /// The metallic factor can fall below 1 somewhere (the factor, or a metallicRoughness texture).
+    fn has_nonmetal_part(&self) -> bool {
+        self.metallic < 1.0 || self.metallic_roughness_texture.is_some()
     }
-    /// Has a delta lobe: a mirror (metal at roughness 0) or smooth glass (transmission at roughness 0).
+    /// Has glTF's dielectric specular layer over the diffuse (non-metal, not fully transmissive,
+    /// specularFactor > 0).
+    pub fn has_coat(&self) -> bool {
+        self.has_nonmetal_part()
+            && self.transmission < 1.0
+            && self.specular > 0.0
+            && self.specular_color.max_element() > 0.0
+    }
+    /// Has a GGX reflection lobe: a rough metal or a rough coat.
+    pub fn has_rough_reflection(&self) -> bool {
+        self.roughness > 0.0 && (self.metallic > 0.0 || self.has_coat())
+    }
+    /// Has a rough (GGX, Walter 2007) transmission lobe.
+    pub fn has_rough_transmission(&self) -> bool {
+        self.roughness > 0.0 && self.transmission > 0.0 && self.has_nonmetal_part()
+    }
+    /// Has a delta lobe: a mirror, smooth glass or a smooth coat (roughness 0), or glass of ior 1 at any
+    /// roughness (index-matched: light goes straight through).
     pub fn is_specular(&self) -> bool {
-        self.roughness == 0.0 && (self.metallic > 0.0 || self.transmission > 0.0)
+        (self.roughness == 0.0 && (self.metallic > 0.0 || self.transmission > 0.0 || self.has_coat()))
+            || (self.transmission > 0.0 && self.ior == 1.0)
+    }
+    /// Absorbs inside (KHR_materials_volume on a solid transmissive mesh).
+    pub fn has_volume(&self) -> bool {
+        self.transmission > 0.0 && !self.thin_walled && self.attenuation.max_element() > 0.0
     }
     pub fn is_emissive(&self) -> bool {
         self.emission.max_element() > 0.0
