@@ -319,3 +319,39 @@ fn normal_map_tilts_the_shading_normal() {
     eprintln!("normal map: mean {:.5} expected {expected:.5} (cos theta {cos_theta:.4}, se {:.1e})", mean[0], se[0]);
     assert!((mean[0] - expected).abs() < 5.0 * se[0] + 1e-6, "normal-mapped quad {} vs {expected}", mean[0]);
 }
+
+/// TANGENT attributes are used as authored (not regenerated): the normal-mapped quad with a TANGENT of
+/// (0, 1, 0, -1) on every vertex, under a node that mirrors x. The loader must return that tangent
+/// transformed as a direction (y unchanged by the mirror) with the bitangent sign flipped by the
+/// mirroring transform (-1 -> +1), where MikkTSpace would have produced the uv direction (+-1, 0, 0).
+#[test]
+fn authored_tangents_are_read_and_transformed() {
+    let dir = common::temp_dir("textures-tangent");
+    let path = textured_quad_with(&dir, 9728, None, [[128, 128, 255, 255]; 4], "normal");
+    let mut doc: serde_json::Value = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+    let tangents: [f32; 16] = [0.0, 1.0, 0.0, -1.0, 0.0, 1.0, 0.0, -1.0, 0.0, 1.0, 0.0, -1.0, 0.0, 1.0, 0.0, -1.0];
+    let b64 = base64::engine::general_purpose::STANDARD.encode(bytemuck::cast_slice(&tangents));
+    doc["buffers"]
+        .as_array_mut()
+        .unwrap()
+        .push(json!({"byteLength": 64, "uri": format!("data:application/octet-stream;base64,{b64}")}));
+    doc["bufferViews"].as_array_mut().unwrap().push(json!({"buffer": 1, "byteOffset": 0, "byteLength": 64}));
+    doc["accessors"]
+        .as_array_mut()
+        .unwrap()
+        .push(json!({"bufferView": 3, "componentType": 5126, "count": 4, "type": "VEC4"}));
+    doc["meshes"][0]["primitives"][0]["attributes"]["TANGENT"] = json!(3);
+    doc["nodes"][0]["scale"] = json!([-1.0, 1.0, 1.0]);
+    let tpath = dir.join("quad-tangent.gltf");
+    std::fs::write(&tpath, serde_json::to_vec(&doc).unwrap()).unwrap();
+    let scene = load_gltf(&tpath, &LoadOptions::default()).unwrap();
+    assert_eq!(scene.tangents.len(), 2);
+    for t in scene.tangents.iter().flatten() {
+        assert!((t.truncate() - Vec3::Y).length() < 1e-6 && t.w == 1.0, "tangent {t:?} is not the authored one");
+    }
+    // Without the attribute the same quad gets MikkTSpace tangents along the mirrored u axis.
+    let generated = load_gltf(&path, &LoadOptions::default()).unwrap();
+    for t in generated.tangents.iter().flatten() {
+        assert!((t.truncate().abs() - Vec3::X).length() < 1e-5, "MikkTSpace tangent {t:?}");
+    }
+}

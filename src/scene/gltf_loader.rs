@@ -371,7 +371,8 @@ fn load_inner(bytes: &[u8], name: &str, base_dir: Option<&Path>, opts: &LoadOpti
                     }
                 };
                 let first = triangles.len();
-                load_primitive(
+                let needs_tangents = prim.material().normal_texture().is_some();
+                let authored_tangents = load_primitive(
                     name,
                     &where_,
                     &prim,
@@ -381,9 +382,12 @@ fn load_inner(bytes: &[u8], name: &str, base_dir: Option<&Path>, opts: &LoadOpti
                     &mut triangles,
                     &mut uvs,
                     &mut warnings,
+                    needs_tangents,
                 )?;
-                let needs_tangents = prim.material().normal_texture().is_some();
-                tangents.extend(primitive_tangents(&triangles[first..], &uvs[first..], needs_tangents));
+                match authored_tangents {
+                    Some(t) => tangents.extend(t),
+                    None => tangents.extend(primitive_tangents(&triangles[first..], &uvs[first..], needs_tangents)),
+                }
             }
         }
         for c in node.children().collect::<Vec<_>>().into_iter().rev() {
@@ -477,6 +481,7 @@ fn check_accessor(
                     || (acc.normalized() && matches!(acc.data_type(), DataType::U8 | DataType::U16))),
             "VEC2 FLOAT or normalized UNSIGNED_BYTE/SHORT",
         ),
+        "TANGENT" => (acc.dimensions() == Dimensions::Vec4 && acc.data_type() == DataType::F32, "VEC4 FLOAT"),
         _ => (
             acc.dimensions() == Dimensions::Vec3 && acc.data_type() == DataType::F32,
             "VEC3 FLOAT (quantized attributes are not supported)",
@@ -526,7 +531,8 @@ fn load_primitive(
     out: &mut Vec<Triangle>,
     out_uvs: &mut Vec<[Vec2; 3]>,
     warnings: &mut Warnings,
-) -> Result<()> {
+    read_tangents: bool,
+) -> Result<Option<Vec<[Vec4; 3]>>> {
     use gltf::mesh::Mode;
     match prim.mode() {
         Mode::Triangles => {}
@@ -594,6 +600,27 @@ fn load_primitive(
             Some(t)
         }
     };
+    // TANGENT (xyz, w = bitangent sign), read when a normal map needs it.
+    let tangents: Option<Vec<Vec4>> = match prim.get(&gltf::Semantic::Tangents) {
+        Some(acc) if read_tangents => {
+            check_accessor(name, where_, "TANGENT", &acc, buffers)?;
+            let t: Vec<Vec4> = reader
+                .read_tangents()
+                .ok_or_else(|| anyhow!("{name}: {where_}: cannot read TANGENT"))?
+                .map(Vec4::from)
+                .collect();
+            if t.len() != positions.len() || t.iter().any(|v| !v.is_finite()) {
+                warnings.add(
+                    "TANGENT with non-finite values or a wrong count: MikkTSpace tangents are generated instead",
+                    where_.to_string(),
+                );
+                None
+            } else {
+                Some(t)
+            }
+        }
+        _ => None,
+    };
     let indices: Vec<u32> = match reader.read_indices() {
         Some(r) => r.into_u32().collect(),
         None => (0..positions.len() as u32).collect(),
@@ -623,6 +650,18 @@ fn load_primitive(
             })
             .collect()
     });
+    // Tangents are surface directions: transformed by the matrix itself; a mirroring transform flips
+    // the bitangent's handedness relative to the transformed normal.
+    let wt: Option<Vec<Vec4>> = tangents.as_ref().map(|ts| {
+        ts.iter()
+            .map(|t| {
+                let v = (m3 * DVec3::new(t.x as f64, t.y as f64, t.z as f64)).normalize_or_zero().as_vec3();
+                let sign = if (t.w < 0.0) != flip { -1.0 } else { 1.0 };
+                v.extend(sign)
+            })
+            .collect()
+    });
+    let mut out_tangents = wt.as_ref().map(|_| Vec::with_capacity(indices.len() / 3));
     out.reserve(indices.len() / 3);
     for tri in indices.chunks_exact(3) {
         let mut idx = [tri[0] as usize, tri[1] as usize, tri[2] as usize];
@@ -634,8 +673,11 @@ fn load_primitive(
             Some(t) => idx.map(|i| t[i]),
             None => [Vec2::ZERO; 3],
         });
+        if let (Some(o), Some(t)) = (out_tangents.as_mut(), wt.as_ref()) {
+            o.push(idx.map(|i| t[i]));
+        }
     }
-    Ok(())
+    Ok(out_tangents)
 }
 
 /// Decode a glTF texture's image to 8-bit RGBA, with its sampler's wrap modes and filter.
@@ -720,8 +762,7 @@ fn load_texture(
 
 /// Tangents per triangle vertex of the primitive just loaded (zeros when its material has no normal
 /// map): MikkTSpace, generated from the world-space triangles, their normals and TEXCOORD_0. The glTF
-/// spec asks for MikkTSpace when TANGENT is absent; a TANGENT attribute is not read yet (for assets
-/// whose tangents were baked with MikkTSpace, as the spec recommends, the result is the same).
+/// spec asks for MikkTSpace when TANGENT is absent (a TANGENT attribute is used as authored).
 fn primitive_tangents(tris: &[Triangle], uvs: &[[Vec2; 3]], needed: bool) -> Vec<[Vec4; 3]> {
     if !needed {
         return vec![[Vec4::ZERO; 3]; tris.len()];
