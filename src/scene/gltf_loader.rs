@@ -172,6 +172,9 @@ fn load_inner(bytes: &[u8], name: &str, base_dir: Option<&Path>, opts: &LoadOpti
         }
         let transmission = m.transmission().map(|t| t.transmission_factor()).unwrap_or(0.0);
         let (metallic, roughness) = (pbr.metallic_factor(), pbr.roughness_factor());
+        if m.transmission().and_then(|t| t.transmission_texture()).is_some() {
+            warnings.add("transmission textures are not supported yet: the factor alone is used", mname.clone());
+        }
         let volume = m.volume();
         let thin_walled = volume.as_ref().map(|v| v.thickness_factor() <= 0.0).unwrap_or(true);
         // KHR_materials_volume: Beer-Lambert absorption inside solid transmissive meshes.
