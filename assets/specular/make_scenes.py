@@ -6,12 +6,20 @@ Scenes (see README.md and manifest.json):
                         glass sphere (radius 0.3, ior 1.5) resting on the floor where it stood
   cornell_mirror        the mirror only (the short box stays, white Lambertian)
   cornell_glass         the glass sphere only (the tall box stays, white Lambertian)
+  kajiya                Kajiya 1986: a caustic through glass and colour bleeding. The same glass
+                        sphere floats 0.15 above the floor at (0.3, -0.55, 0.3) and focuses a light of
+                        a quarter of cornell's area at 4x the radiance (the same power) into a small
+                        bright spot on the floor; the tall box is a saturated blue Lambertian; the
+                        short box is removed
 
 Walls, light, camera and the kept boxes are exactly those of assets/cornell/make_cornell.py
 (imported, so there is one copy of the numbers), and checked against assets/cornell/cornell.gltf.
 
 Materials:
-  white/green/red/light  Lambertian as in cornell.gltf (metallic 0, roughness 1)
+  white/green/red/light  Lambertian as in cornell.gltf (metallic 0, roughness 1, and
+                         KHR_materials_specular specularFactor 0: no glTF specular layer)
+  blue/small-light       (kajiya) the same kind of Lambertian: albedo (0.05, 0.12, 0.75); the white
+                         albedo with radiance 4x cornell's
   mirror                 baseColorFactor [1,1,1,1], metallic 1, roughness 0: glTF's Schlick
                          Fresnel with F0 = 1 is exactly 1, i.e. a perfect mirror (Mitsuba
                          `conductor`, material none, specular_reflectance 1)
@@ -166,7 +174,7 @@ def icosahedron():
     return V, out
 
 
-def geodesic_sphere(name, material, centre, radius, freq):
+def geodesic_sphere(name, material, centre, radius, freq, on_floor=True):
     """Class-I geodesic sphere: each icosahedron face (a, b, c) is cut into freq^2 triangles.
     A point is named by its barycentric weights on the icosahedron's corners (weights summing to
     freq), so points on shared edges and corners are one vertex, computed once."""
@@ -193,13 +201,14 @@ def geodesic_sphere(name, material, centre, radius, freq):
                     tris.append((P(i + 1, j), P(i + 1, j + 1), P(i, j + 1)))
     assert len(unit) == 10 * freq * freq + 2 and len(tris) == 20 * freq * freq
     verts = [add(centre, mul(u, radius)) for u in unit]
-    # The bottom pole exactly on the floor (float64 -0.7 - 0.3 need not be -1 exactly).
-    (bottom,) = [k for k, u in enumerate(unit) if u == (0.0, -1.0, 0.0)]
-    assert abs(verts[bottom][1] - FLOOR_Y) < 1e-12
-    verts[bottom] = (verts[bottom][0], FLOOR_Y, verts[bottom][2])
+    if on_floor:
+        # The bottom pole exactly on the floor (float64 -0.7 - 0.3 need not be -1 exactly).
+        (bottom,) = [k for k, u in enumerate(unit) if u == (0.0, -1.0, 0.0)]
+        assert abs(verts[bottom][1] - FLOOR_Y) < 1e-12
+        verts[bottom] = (verts[bottom][0], FLOOR_Y, verts[bottom][2])
     return {"name": name, "material": material, "vertices": verts, "normals": list(unit),
             "triangles": tris, "facing": ("away", tuple(centre)), "smooth": True,
-            "sphere": (tuple(centre), radius)}
+            "sphere": (tuple(centre), radius, on_floor)}
 
 
 def shape_by_name(shapes, name):
@@ -218,10 +227,58 @@ def with_glass(shapes):
     return shapes
 
 
+# ---------------------------------------------------------------------------
+# kajiya: caustics through glass and colour bleeding (Kajiya 1986, "The rendering equation")
+# ---------------------------------------------------------------------------
+
+# The light: cornell's quad shrunk about its centre to half its sides (a quarter of the area) at 4x
+# the radiance, so it emits the same power from a smaller source (a sharper caustic and shadows).
+KAJIYA_LIGHT_SHRINK = 0.5
+KAJIYA_RADIANCE = tuple(4.0 * c for c in MC.LIGHT_RADIANCE)  # (73.548, 55.9492, 27.01428)
+# The glass sphere: the same sphere and material as in cornell_glass, floating 0.15 above the floor,
+# front right. A ball lens of ior 1.5 has its paraxial focus 1.5 r = 0.45 from its centre; the small
+# light, 1.60 away, has its paraxial image 0.63 beyond the centre, and the floor is 0.47 beyond it
+# along the line from the light, where the ball's strong spherical aberration makes the smallest,
+# brightest spot (a light tracer gave the highest peak irradiance for centre heights near -0.55).
+# The caustic lands on the floor near (0.39, -1, 0.39), inside the sphere's shadow and below the
+# sphere as the camera sees it.
+KAJIYA_SPHERE_RADIUS = SPHERE_RADIUS  # so the glass material (thickness = diameter) is the same
+KAJIYA_SPHERE_CENTRE = (0.3, -0.55, 0.3)
+# The tall box, strongly saturated blue (the walls are red and green, the light orange): its
+# colour bleeds onto the white floor and back wall beside it.
+KAJIYA_BLUE = (0.05, 0.12, 0.75)
+
+
+def kajiya_shapes():
+    shapes = cornell_shapes()
+    light = shape_by_name(shapes, MC.LIGHT_SHAPE)
+    c = centroid(light["vertices"])
+    light["name"] = light["material"] = "small-light"
+    light["vertices"] = [tuple(round(c[k] + KAJIYA_LIGHT_SHRINK * (v[k] - c[k]), 12) for k in range(3))
+                         for v in light["vertices"]]
+    shape_by_name(shapes, "large-box")["material"] = "blue"
+    k = [s["name"] for s in shapes].index("small-box")
+    shapes[k] = geodesic_sphere("glass-sphere", "glass", KAJIYA_SPHERE_CENTRE, KAJIYA_SPHERE_RADIUS,
+                                SPHERE_FREQUENCY, on_floor=False)
+    return shapes
+
+
 SCENES = {
     "cornell_mirror_glass": lambda: with_glass(with_mirror(cornell_shapes())),
     "cornell_mirror": lambda: with_mirror(cornell_shapes()),
     "cornell_glass": lambda: with_glass(cornell_shapes()),
+    "kajiya": kajiya_shapes,
+}
+
+# Exactly the materials (in file order) and extensionsUsed of each scene (checked by verify()).
+_EXT_GLASS = ["KHR_materials_emissive_strength", "KHR_materials_ior", "KHR_materials_specular",
+              "KHR_materials_transmission", "KHR_materials_volume"]
+EXPECTED_MATERIALS = {
+    "cornell_mirror_glass": (["white", "green", "red", "glass", "mirror", "light"], _EXT_GLASS),
+    "cornell_mirror": (["white", "green", "red", "mirror", "light"],
+                       ["KHR_materials_emissive_strength", "KHR_materials_specular"]),
+    "cornell_glass": (["white", "green", "red", "glass", "light"], _EXT_GLASS),
+    "kajiya": (["white", "green", "red", "glass", "blue", "small-light"], _EXT_GLASS),
 }
 
 
@@ -233,18 +290,34 @@ FLOAT, UNSIGNED_SHORT, ARRAY_BUFFER, ELEMENT_ARRAY_BUFFER, TRIANGLES = 5126, 512
 DATA_PREFIX = "data:application/octet-stream;base64,"
 
 
+# glTF's non-metal has an F0 = 0.04 GGX specular layer over the diffuse; KHR_materials_specular with
+# specularFactor 0 removes it, leaving exactly the Lambertian of the references. Every Lambertian
+# material carries it, as in ../cornell/make_cornell.py (checked against cornell.gltf's materials).
+NO_SPECULAR_LAYER = {"KHR_materials_specular": {"specularFactor": 0.0}}
+# Lambertian materials: name -> (albedo, emitted radiance or None). white, green, red and light are
+# cornell.gltf's.
+LAMBERTIAN = {
+    "white": (MC.MATERIALS["white"], None),
+    "green": (MC.MATERIALS["green"], None),
+    "red": (MC.MATERIALS["red"], None),
+    "light": (MC.MATERIALS[MC.LIGHT_REFLECTANCE], MC.LIGHT_RADIANCE),
+    "blue": (KAJIYA_BLUE, None),  # kajiya
+    "small-light": (MC.MATERIALS[MC.LIGHT_REFLECTANCE], KAJIYA_RADIANCE),  # kajiya
+}
+
+
 def material_json(name):
-    if name in ("white", "green", "red", "light"):
-        rgb = MC.MATERIALS[MC.LIGHT_REFLECTANCE if name == "light" else name]
+    if name in LAMBERTIAN:
+        rgb, L = LAMBERTIAN[name]
         out = {"name": name,
                "pbrMetallicRoughness": {"baseColorFactor": [rgb[0], rgb[1], rgb[2], 1.0],
                                         "metallicFactor": 0.0, "roughnessFactor": 1.0},
+               "extensions": dict(NO_SPECULAR_LAYER),
                "doubleSided": False}
-        if name == "light":
-            L = MC.LIGHT_RADIANCE
+        if L is not None:
             s = max(L)
             out["emissiveFactor"] = [c / s for c in L]
-            out["extensions"] = {"KHR_materials_emissive_strength": {"emissiveStrength": s}}
+            out["extensions"] = {"KHR_materials_emissive_strength": {"emissiveStrength": s}, **NO_SPECULAR_LAYER}
             out["extras"] = {"radiance_rgb": list(L),
                              "note": "emissiveFactor * emissiveStrength = radiance (linear RGB); front side only"}
         return out
@@ -429,7 +502,7 @@ def dist_point_segment_2d(p, a, b):
     return math.hypot(p[0] - q[0], p[1] - q[1])
 
 
-def check_sphere(name, P, Nn, T, centre, radius, others):
+def check_sphere(name, P, Nn, T, centre, radius, on_floor, others):
     check_closed_manifold(name, T)
     c = f32v(centre)
     for p, n in zip(P, Nn):
@@ -437,8 +510,11 @@ def check_sphere(name, P, Nn, T, centre, radius, others):
         assert abs(r - radius) < 1e-6, ("vertex off the sphere", name, p, r)
         assert dot(normalize(sub(p, c)), n) > 1 - 1e-6, ("normal not radial", name, p, n)
     ymin = min(p[1] for p in P)
-    assert ymin == FLOOR_Y, ("the sphere must touch the floor in its bottom vertex", ymin)
-    assert sum(1 for p in P if p[1] == FLOOR_Y) == 1
+    if on_floor:
+        assert ymin == FLOOR_Y, ("the sphere must touch the floor in its bottom vertex", ymin)
+        assert sum(1 for p in P if p[1] == FLOOR_Y) == 1
+    else:
+        assert ymin > FLOOR_Y + 0.05, ("a floating sphere must clear the floor", ymin)
     # Clear of the walls and the ceiling.
     for k in (0, 2):
         assert -1.0 < c[k] - radius and c[k] + radius < 1.0
@@ -485,9 +561,10 @@ def verify(path, name, shapes):
         rec = {"triangles": len(T), "vertices": len(P), "area": area, "material": mat["name"]}
         if "sphere" in s:
             rec["clearance_to_tall_box"] = check_sphere(s["name"], P, Nn, T, *s["sphere"], meshes)
+            rec["centre"], rec["radius"], rec["on_floor"] = s["sphere"]
             rec["worst_normal_dot"] = worst
             # Area of the inscribed polyhedron vs the sphere's 4 pi r^2.
-            rec["area_ratio"] = area / (4 * math.pi * SPHERE_RADIUS ** 2)
+            rec["area_ratio"] = area / (4 * math.pi * s["sphere"][1] ** 2)
         info["shapes"][s["name"]] = rec
         info["triangles"] += len(T)
     # Materials.
@@ -505,12 +582,54 @@ def verify(path, name, shapes):
         assert m["extensions"] == {"KHR_materials_transmission": {"transmissionFactor": 1.0},
                                    "KHR_materials_ior": {"ior": 1.5},
                                    "KHR_materials_volume": {"thicknessFactor": 0.6}}
+    # Every Lambertian material: metallic 0, roughness 1, its albedo, and no specular layer
+    # (KHR_materials_specular specularFactor 0), plus the emission for emitters; nothing else.
+    for m in g["materials"]:
+        if m["name"] not in LAMBERTIAN:
+            assert "KHR_materials_specular" not in m.get("extensions", {}), m["name"]
+            continue
+        rgb, L = LAMBERTIAN[m["name"]]
+        assert m["pbrMetallicRoughness"] == {"baseColorFactor": [rgb[0], rgb[1], rgb[2], 1.0],
+                                             "metallicFactor": 0.0, "roughnessFactor": 1.0}, m["name"]
+        ext = dict(NO_SPECULAR_LAYER)
+        if L is not None:
+            ext["KHR_materials_emissive_strength"] = {"emissiveStrength": max(L)}
+            radiance = [f * max(L) for f in m["emissiveFactor"]]
+            assert all(abs(a - b) <= 1e-12 * b for a, b in zip(radiance, L)), (m["name"], radiance, L)
+        else:
+            assert "emissiveFactor" not in m, m["name"]
+        assert m["extensions"] == ext, (m["name"], m["extensions"])
     used = {e for m in g["materials"] for e in m.get("extensions", {})}
     assert set(g["extensionsUsed"]) == used and "extensionsRequired" not in g
-    assert ("mirror" in mats) == ("mirror" in name) and ("glass" in mats) == ("glass" in name)
+    assert ([m["name"] for m in g["materials"]], g["extensionsUsed"]) == EXPECTED_MATERIALS[name], (
+        name, [m["name"] for m in g["materials"]], g["extensionsUsed"])
     info["materials"] = [m["name"] for m in g["materials"]]
     info["extensionsUsed"] = g["extensionsUsed"]
+    if name == "kajiya":
+        info["kajiya"] = verify_kajiya(g, meshes, info)
     return info
+
+
+def verify_kajiya(g, meshes, info):
+    """The small light emits the power of cornell's (a quarter of the area at 4x the radiance),
+    from the same centre, facing down; the sphere floats clear of the floor."""
+    _, ref = read_meshes(os.path.join(CORNELL_DIR, "cornell.gltf"))
+    P0, N0, T0, M0 = ref[MC.LIGHT_SHAPE]
+    P, N, T, M = meshes["small-light"]
+    area0 = check_triangles("light", P0, N0, T0, ("dir", (0.0, -1.0, 0.0)), False)[0]
+    area = info["shapes"]["small-light"]["area"]
+    assert abs(area / area0 - 0.25) < 1e-6, (area, area0)
+    assert abs(sum(centroid(P)[k] - centroid(P0)[k] for k in range(3))) < 1e-6 and all(p[1] == P0[0][1] for p in P)
+    L0 = M0["extras"]["radiance_rgb"]
+    L = [f * M["extensions"]["KHR_materials_emissive_strength"]["emissiveStrength"] for f in M["emissiveFactor"]]
+    power = [math.pi * area * c for c in L]
+    power0 = [math.pi * area0 * c for c in L0]
+    assert all(abs(a / b - 1) < 1e-6 for a, b in zip(power, power0)), (power, power0)
+    sp = meshes["glass-sphere"][0]
+    return ("light %.4f x %.4f (area %.6f = cornell's / 4), radiance %s, power pi A L = %s (cornell's); "
+            "sphere %.3f above the floor" % (
+                max(p[0] for p in P) - min(p[0] for p in P), max(p[2] for p in P) - min(p[2] for p in P), area,
+                [round(c, 6) for c in L], [round(c, 5) for c in power], min(p[1] for p in sp) - FLOOR_Y))
 
 
 # ---------------------------------------------------------------------------
@@ -565,6 +684,16 @@ MANIFEST = {
         "max_depth 4: the directly lit room seen through the sphere (in, out, direct light), one more "
         "bounce in the mirror; the depth count through delta vertices",
         "equals its own reference"),
+    "kajiya": ("kajiya", 8, 26000, 65536,
+        "Kajiya 1986 (The rendering equation): a caustic through glass and colour bleeding. The solid glass "
+        "sphere of cornell_glass (ior 1.5) floats 0.15 above the floor and focuses a light of a quarter of "
+        "cornell's area at 4x its radiance (the same power) into a small, sharp spot on the floor, inside the "
+        "sphere's shadow, ~40x brighter than the shadow around it (light -> glass -> floor: found only by "
+        "BSDF-sampled paths from the floor through the sphere to the small light; the direct integrator "
+        "leaves it black); the tall box strongly saturated blue beside the white back wall and floor, and the "
+        "red and green walls: colour bleeding by indirect diffuse light; diffuse -> glass -> light paths "
+        "from every surface are rare and bright (fireflies), so the image mean needs many samples",
+        "equals its own reference (image mean and the caustic pixels, see tests/specular_reference.rs)"),
 }
 
 
@@ -591,7 +720,8 @@ def manifest():
         "about": "ashlight specular suite: the unit Cornell box with a perfect mirror (the tall box) and a solid "
                  "glass sphere (replacing the short box), each with a Mitsuba 3.9.1 reference (llvm_ad_rgb, path "
                  "integrator, box filter, rr_depth 5, 16 passes with seeds seed..seed+15, variance of the mean in "
-                 "*_var.exr); the _d2/_d3/_d4 entries are cornell_mirror_glass at max_depth 2, 3, 4. Written by "
+                 "*_var.exr); the _d2/_d3/_d4 entries are cornell_mirror_glass at max_depth 2, 3, 4; kajiya is a "
+                 "caustic through a floating glass sphere from a small light, and colour bleeding. Written by "
                  "make_scenes.py; references made by make_references.sh. File paths are relative to this "
                  "folder, mitsuba.script to the repository root; ashlight_args are to be given after "
                  "`ashlight render FILE` (add --spp).",
@@ -603,7 +733,7 @@ def main():
     outdir = sys.argv[1] if len(sys.argv) > 1 else HERE
     os.makedirs(outdir, exist_ok=True)
     print("%-22s %6s %9s  %s" % ("scene", "tris", "bytes", "materials / extensionsUsed"))
-    sphere = None
+    spheres = {}
     for name, fn in SCENES.items():
         shapes = fn()
         path = os.path.join(outdir, name + ".gltf")
@@ -611,13 +741,18 @@ def main():
             json.dump(build_gltf(name, shapes), fh, separators=(",", ":"))
             fh.write("\n")
         r = verify(path, name, shapes)
-        sphere = r["shapes"].get("glass-sphere", sphere)
+        if "glass-sphere" in r["shapes"]:
+            spheres.setdefault(tuple(r["shapes"]["glass-sphere"]["centre"]), (name, r["shapes"]["glass-sphere"]))
         print("%-22s %6d %9d  %s / %s" % (name, r["triangles"], os.path.getsize(path),
                                           ",".join(r["materials"]), ",".join(r["extensionsUsed"])))
-    print("glass-sphere: %d triangles, %d vertices, centre %s, radius %g, area %.4f%% of the true sphere's, "
-          "worst face.vertex normal dot %.5f, %.3f clear of the tall box"
-          % (sphere["triangles"], sphere["vertices"], list(SPHERE_CENTRE), SPHERE_RADIUS,
-             100 * sphere["area_ratio"], sphere["worst_normal_dot"], sphere["clearance_to_tall_box"]))
+        if "kajiya" in r:
+            print("  kajiya: %s" % r["kajiya"])
+    for name, sphere in spheres.values():
+        print("glass-sphere (%s): %d triangles, %d vertices, centre %s, radius %g, %s, area %.4f%% of the true "
+              "sphere's, worst face.vertex normal dot %.5f, %.3f clear of the tall box"
+              % (name, sphere["triangles"], sphere["vertices"], list(sphere["centre"]), sphere["radius"],
+                 "on the floor" if sphere["on_floor"] else "floating", 100 * sphere["area_ratio"],
+                 sphere["worst_normal_dot"], sphere["clearance_to_tall_box"]))
     print("all windings, facings, the closed sphere, and the kept shapes == assets/cornell/cornell.gltf passed")
     mpath = os.path.join(outdir, "manifest.json")
     with open(mpath, "w") as fh:

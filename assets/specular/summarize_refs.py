@@ -2,7 +2,7 @@
 """Summarise and sanity-check the specular references in refs/ (run by make_references.sh).
 
 For every entry of manifest.json: checks that refs/<entry>.json was rendered with the manifest's
-options (and with no converter warning beyond the two that README.md explains), and prints spp,
+options (and with no converter warning beyond the three that README.md explains), and prints spp,
 render/wall time, the image mean RGB, its standard error sqrt(sum var) / npixels (var from
 <entry>_var.exr, the variance of each pixel's mean), the median per-pixel relative standard error
 and the count of non-finite pixels. Then the depth series of cornell_mirror_glass: each max_depth
@@ -32,10 +32,27 @@ sys.path.insert(0, peer_dir())
 import metrics  # noqa: E402
 
 # The converter warnings README.md explains (see "Material mapping"); anything else is an error.
+SPECULAR_WARNING = "KHR_materials_specular is not modelled and was ignored"
 ALLOWED_WARNING_PREFIXES = (
     "KHR_materials_volume is not modelled and was ignored",
     "metal mapped to Mitsuba conductor (material 'none' x baseColor): Fresnel is the constant baseColor",
+    SPECULAR_WARNING,
 )
+
+
+def check_specular_warning(rec, w):
+    """The KHR_materials_specular warning may name only materials with specularFactor 0 (the
+    Lambertian ones: no specular layer, exactly Mitsuba's `diffuse`), and must name all of them.
+    References rendered before the scenes carried the extension have no such warning."""
+    with open(os.path.join(HERE, rec["file"])) as fh:
+        mats = json.load(fh)["materials"]
+    want = ["material %d '%s'" % (i, m["name"]) for i, m in enumerate(mats)
+            if m.get("extensions", {}).get("KHR_materials_specular") == {"specularFactor": 0.0}]
+    listed = w[len(SPECULAR_WARNING):].strip()
+    if listed != "[%s]" % ", ".join(want):
+        return "the KHR_materials_specular warning names %s, not the specularFactor-0 materials [%s]" % (
+            listed, ", ".join(want))
+    return None
 
 
 def load(rec):
@@ -69,6 +86,8 @@ def check_meta(name, rec, meta):
     for w in meta.get("warnings", []):
         if not any(w.startswith(p) for p in ALLOWED_WARNING_PREFIXES):
             problems.append("unexpected warning: %s" % w)
+        elif w.startswith(SPECULAR_WARNING) and check_specular_warning(rec, w):
+            problems.append(check_specular_warning(rec, w))
     if problems:
         sys.exit("summarize_refs: refs/%s.json does not match manifest.json: %s" % (name, "; ".join(problems)))
 
