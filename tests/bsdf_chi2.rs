@@ -23,7 +23,6 @@ use ashlight::gpu_scene::GpuScene;
 use ashlight::scene::{Material, PerspectiveCamera, Scene, Triangle};
 use ashlight::test_kernels::{draw_samples_with, SamplingRoutine};
 use glam::Vec3;
-use statrs::distribution::{ChiSquared, ContinuousCDF};
 use std::f64::consts::TAU;
 
 const SAMPLES: u32 = 1 << 20;
@@ -102,26 +101,6 @@ fn scene(specs: &[Spec]) -> Scene {
     }
 }
 
-/// Pearson's statistic with cells of expected count < 5 pooled into one; returns (statistic, dof, p).
-fn chi_square(observed: &[f64], expected: &[f64]) -> (f64, f64, f64) {
-    let (mut stat, mut cells, mut pool_o, mut pool_e) = (0.0, 0usize, 0.0, 0.0);
-    for (&o, &e) in observed.iter().zip(expected) {
-        if e < 5.0 {
-            pool_o += o;
-            pool_e += e;
-        } else {
-            stat += (o - e).powi(2) / e;
-            cells += 1;
-        }
-    }
-    if pool_e > 0.0 || pool_o > 0.0 {
-        stat += if pool_e > 0.0 { (pool_o - pool_e).powi(2) / pool_e } else { f64::INFINITY };
-        cells += 1;
-    }
-    let dof = (cells - 1) as f64;
-    (stat, dof, 1.0 - ChiSquared::new(dof).unwrap().cdf(stat))
-}
-
 fn cell_of(w: [f32; 3]) -> usize {
     let mu = w[2].clamp(-1.0, 1.0);
     let r = (((mu + 1.0) * 0.5 * ROWS as f32) as usize).min(ROWS - 1);
@@ -191,7 +170,7 @@ fn material_bsdf_sampling_chi_square() {
         let p_delta = grid[0][3] as f64;
         expected[ROWS * COLS] = n * p_delta;
         expected[ROWS * COLS + 1] = n * (1.0 - mass - p_delta).max(0.0);
-        let (stat, dof, pv) = chi_square(&observed, &expected);
+        let (stat, dof, pv) = common::chi_square(&observed, &expected);
         let mean = w_sum / n;
         let se = ((w2_sum / n - mean * mean) / n).sqrt();
         eprintln!(

@@ -14,7 +14,6 @@ use ashlight::gpu_scene::GpuScene;
 use ashlight::scene::{Material, PerspectiveCamera, Scene, Triangle};
 use ashlight::test_kernels::{draw_samples, draw_samples_with, SamplingRoutine};
 use glam::Vec3;
-use statrs::distribution::{ChiSquared, ContinuousCDF};
 
 const SAMPLES: u32 = 1 << 20;
 /// Chi-square tests in this file, for the Sidak correction.
@@ -38,29 +37,6 @@ const DIELECTRIC_CASES: [(f32, f32, bool, bool); 7] = [
 
 fn alpha() -> f64 {
     1.0 - (1.0 - 0.01f64).powf(1.0 / TESTS as f64)
-}
-
-/// Pearson's statistic with cells of expected count < 5 pooled into one; returns (statistic, dof, p).
-fn chi_square(observed: &[f64], expected: &[f64]) -> (f64, f64, f64) {
-    let (mut stat, mut cells, mut pool_o, mut pool_e) = (0.0, 0usize, 0.0, 0.0);
-    for (&o, &e) in observed.iter().zip(expected) {
-        if e < 5.0 {
-            pool_o += o;
-            pool_e += e;
-        } else {
-            stat += (o - e).powi(2) / e;
-            cells += 1;
-        }
-    }
-    if pool_e > 0.0 || pool_o > 0.0 {
-        // Observations where nothing is expected (e.g. a non-emissive triangle chosen) make the
-        // statistic infinite: the routine fails.
-        stat += if pool_e > 0.0 { (pool_o - pool_e).powi(2) / pool_e } else { f64::INFINITY };
-        cells += 1;
-    }
-    let dof = (cells - 1) as f64;
-    let p = 1.0 - ChiSquared::new(dof).unwrap().cdf(stat);
-    (stat, dof, p)
 }
 
 /// Six emissive triangles of different areas and radiances (and one that does not emit), so the power
@@ -136,7 +112,7 @@ fn lambert_cosine_sampling_chi_square() {
             n * (m1 * m1 - m0 * m0) / 2.0 * (std::f64::consts::TAU / np as f64) / std::f64::consts::PI
         })
         .collect();
-    let (stat, dof, p) = chi_square(&observed, &expected);
+    let (stat, dof, p) = common::chi_square(&observed, &expected);
     eprintln!("Lambert: chi2 {stat:.1} with {dof} dof, p = {p:.4} (alpha {:.5})", alpha());
     assert!(p > alpha(), "cosine sampling fails the chi-square test: p = {p}");
     common::assert_no_validation_messages(&ctx);
@@ -179,7 +155,7 @@ fn emitter_selection_and_uniform_triangle_points_chi_square() {
     let n = SAMPLES as f64;
     let expected: Vec<f64> =
         (0..slots).map(|slot| n * power(&scene.triangles[bvh.order[slot] as usize]) / total).collect();
-    let (stat, dof, p) = chi_square(&chosen, &expected);
+    let (stat, dof, p) = common::chi_square(&chosen, &expected);
     eprintln!("emitter choice: chi2 {stat:.2} with {dof} dof, p = {p:.4}");
     assert!(p > alpha(), "emitter selection fails the chi-square test: p = {p}");
 
@@ -189,7 +165,7 @@ fn emitter_selection_and_uniform_triangle_points_chi_square() {
     for &slot in &by_count[..2] {
         let m = chosen[slot];
         let e = vec![m / (grid * grid) as f64; grid * grid];
-        let (stat, dof, p) = chi_square(&cells[slot], &e);
+        let (stat, dof, p) = common::chi_square(&cells[slot], &e);
         eprintln!("uniform points on emitter slot {slot} ({m} samples): chi2 {stat:.1} with {dof} dof, p = {p:.4}");
         assert!(p > alpha(), "points on a triangle are not uniform: p = {p}");
     }
@@ -251,7 +227,7 @@ fn dielectric_reflect_refract_choice_chi_square() {
             assert_eq!(reflected, n, "total internal reflection must reflect every sample");
             continue;
         }
-        let (stat, dof, pv) = chi_square(&[reflected, n - reflected], &[n * r, n * (1.0 - r)]);
+        let (stat, dof, pv) = common::chi_square(&[reflected, n - reflected], &[n * r, n * (1.0 - r)]);
         eprintln!(
             "dielectric cos {cos_o} ior {ior} entering {entering} thin {thin}: reflected {:.5} vs F {r:.5}, chi2 {stat:.2} ({dof} dof), p = {pv:.4}",
             reflected / n
@@ -333,7 +309,7 @@ fn ggx_vndf_sampling_chi_square() {
             }
         }
         expected[nm * np] = n * (1.0 - total).max(0.0);
-        let (stat, dof, pv) = chi_square(&observed, &expected);
+        let (stat, dof, pv) = common::chi_square(&observed, &expected);
         let accepted = n - observed[nm * np];
         let albedo = wsum / n;
         let se = ((w2sum / n - albedo * albedo) / n).sqrt();

@@ -152,3 +152,26 @@ pub fn furnace_scene() -> Scene {
         bounds_max: Vec3::splat(1.0),
     }
 }
+
+/// Pearson's chi-square statistic with cells of expected count < 5 pooled into one (Mitsuba's and
+/// pbrt's practice); returns (statistic, degrees of freedom, p-value). Observations in cells where
+/// nothing is expected make the statistic infinite: the routine fails.
+pub fn chi_square(observed: &[f64], expected: &[f64]) -> (f64, f64, f64) {
+    use statrs::distribution::{ChiSquared, ContinuousCDF};
+    let (mut stat, mut cells, mut pool_o, mut pool_e) = (0.0, 0usize, 0.0, 0.0);
+    for (&o, &e) in observed.iter().zip(expected) {
+        if e < 5.0 {
+            pool_o += o;
+            pool_e += e;
+        } else {
+            stat += (o - e).powi(2) / e;
+            cells += 1;
+        }
+    }
+    if pool_e > 0.0 || pool_o > 0.0 {
+        stat += if pool_e > 0.0 { (pool_o - pool_e).powi(2) / pool_e } else { f64::INFINITY };
+        cells += 1;
+    }
+    let dof = (cells - 1) as f64;
+    (stat, dof, 1.0 - ChiSquared::new(dof).unwrap().cdf(stat))
+}
