@@ -320,6 +320,23 @@ def f32(x):
     return struct.unpack("<f", struct.pack("<f", x))[0]
 
 
+def add(a, b):
+    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
+
+
+def mul(a, s):
+    return (a[0] * s, a[1] * s, a[2] * s)
+
+
+def f32v(v):
+    return tuple(f32(c) for c in v)
+
+
+def centroid(pts):
+    n = float(len(pts))
+    return (sum(p[0] for p in pts) / n, sum(p[1] for p in pts) / n, sum(p[2] for p in pts) / n)
+
+
 # ---------------------------------------------------------------------------
 # Geometry checks: winding vs. the given normals
 # ---------------------------------------------------------------------------
@@ -397,6 +414,7 @@ UNSIGNED_SHORT = 5123
 ARRAY_BUFFER = 34962
 ELEMENT_ARRAY_BUFFER = 34963
 TRIANGLES = 4
+DATA_PREFIX = "data:application/octet-stream;base64,"
 
 
 def build_gltf():
@@ -526,11 +544,63 @@ def build_gltf():
         "buffers": [
             {
                 "byteLength": len(buf),
-                "uri": "data:application/octet-stream;base64," + base64.b64encode(bytes(buf)).decode("ascii"),
+                "uri": DATA_PREFIX + base64.b64encode(bytes(buf)).decode("ascii"),
             }
         ],
     }
     return gltf, report, rotation
+
+
+# ---------------------------------------------------------------------------
+# Reading back and checking scenes of ours (also used by ../stability and ../specular)
+# ---------------------------------------------------------------------------
+
+
+def read_meshes(path):
+    """{mesh name: (positions, normals, triangles, material dict)} from a file of ours."""
+    with open(path) as fh:
+        g = json.load(fh)
+    uri = g["buffers"][0]["uri"]
+    assert uri.startswith(DATA_PREFIX)
+    data = base64.b64decode(uri[len(DATA_PREFIX):])
+    assert len(data) == g["buffers"][0]["byteLength"]
+    ncomp, csize, fmt = {"SCALAR": 1, "VEC3": 3}, {FLOAT: 4, UNSIGNED_SHORT: 2}, {FLOAT: "f", UNSIGNED_SHORT: "H"}
+
+    def acc(i):
+        a = g["accessors"][i]
+        v = g["bufferViews"][a["bufferView"]]
+        off = v.get("byteOffset", 0) + a.get("byteOffset", 0)
+        n = a["count"] * ncomp[a["type"]]
+        assert off % csize[a["componentType"]] == 0
+        assert off + n * csize[a["componentType"]] <= v.get("byteOffset", 0) + v["byteLength"] <= len(data)
+        vals = struct.unpack_from("<%d%s" % (n, fmt[a["componentType"]]), data, off)
+        k = ncomp[a["type"]]
+        return [tuple(vals[j:j + k]) for j in range(0, n, k)] if k > 1 else list(vals)
+
+    out = {}
+    for mesh in g["meshes"]:
+        (prim,) = mesh["primitives"]
+        assert prim.get("mode", TRIANGLES) == TRIANGLES
+        P, Nn = acc(prim["attributes"]["POSITION"]), acc(prim["attributes"]["NORMAL"])
+        idx = acc(prim["indices"])
+        assert len(idx) % 3 == 0 and max(idx) < len(P)
+        T = [tuple(idx[j:j + 3]) for j in range(0, len(idx), 3)]
+        out[mesh["name"]] = (P, Nn, T, g["materials"][prim["material"]])
+    return g, out
+
+
+def check_facing(rule, fn, tri_pts, where):
+    """Face normal fn of the triangle tri_pts against a rule: ("dir", d) along d, ("toward", p) or
+    ("away", p) from the point p."""
+    kind, x = rule
+    if kind == "dir":
+        assert dot(fn, normalize(x)) > 0.9999, ("faces the wrong way", where, fn, x)
+    elif kind == "toward":
+        assert dot(fn, sub(x, centroid(tri_pts))) > 0.0, ("does not face towards", where, fn, x)
+    elif kind == "away":
+        assert dot(fn, sub(centroid(tri_pts), x)) > 0.0, ("does not face away from", where, fn, x)
+    else:
+        raise AssertionError(kind)
 
 
 def self_check(path):
@@ -538,9 +608,8 @@ def self_check(path):
     with open(path) as fh:
         g = json.load(fh)
     uri = g["buffers"][0]["uri"]
-    prefix = "data:application/octet-stream;base64,"
-    assert uri.startswith(prefix)
-    data = base64.b64decode(uri[len(prefix):])
+    assert uri.startswith(DATA_PREFIX)
+    data = base64.b64decode(uri[len(DATA_PREFIX):])
     assert len(data) == g["buffers"][0]["byteLength"]
     sizes = {"SCALAR": 1, "VEC3": 3}
     csize = {FLOAT: 4, UNSIGNED_SHORT: 2}

@@ -52,29 +52,17 @@ def _load_make_cornell():
 MC = _load_make_cornell()
 
 # ---------------------------------------------------------------------------
-# Vector helpers
+# Helpers shared with make_cornell.py (one copy of them)
 # ---------------------------------------------------------------------------
 
-
-# Small vector helpers shared with make_cornell.py (one copy of them).
 sub, dot, cross, length, normalize, f32 = MC.sub, MC.dot, MC.cross, MC.length, MC.normalize, MC.f32
+add, mul, f32v, centroid = MC.add, MC.mul, MC.f32v, MC.centroid
+read_meshes, check_facing = MC.read_meshes, MC.check_facing
+FLOAT, UNSIGNED_SHORT, ARRAY_BUFFER, ELEMENT_ARRAY_BUFFER, TRIANGLES = (
+    MC.FLOAT, MC.UNSIGNED_SHORT, MC.ARRAY_BUFFER, MC.ELEMENT_ARRAY_BUFFER, MC.TRIANGLES)
+DATA_PREFIX = MC.DATA_PREFIX
 
 
-def add(a, b):
-    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
-
-
-def mul(a, s):
-    return (a[0] * s, a[1] * s, a[2] * s)
-
-
-def f32v(v):
-    return tuple(f32(c) for c in v)
-
-
-def centroid(pts):
-    n = float(len(pts))
-    return (sum(p[0] for p in pts) / n, sum(p[1] for p in pts) / n, sum(p[2] for p in pts) / n)
 
 
 # ---------------------------------------------------------------------------
@@ -421,18 +409,6 @@ def tri_normal(v, t):
     return cross(sub(v[t[1]], v[t[0]]), sub(v[t[2]], v[t[0]]))
 
 
-def check_facing(rule, fn, tri_pts, where):
-    kind, x = rule
-    if kind == "dir":
-        assert dot(fn, normalize(x)) > 0.9999, ("faces the wrong way", where, fn, x)
-    elif kind == "toward":
-        assert dot(fn, sub(x, centroid(tri_pts))) > 0.0, ("does not face towards", where, fn, x)
-    elif kind == "away":
-        assert dot(fn, sub(centroid(tri_pts), x)) > 0.0, ("does not face away from", where, fn, x)
-    else:
-        raise AssertionError(kind)
-
-
 def check_triangles(name, verts, norms, tris, degenerate, rules):
     """verts are float32-rounded positions. Returns (#non-degenerate, #degenerate, area)."""
     nd, area = 0, 0.0
@@ -461,8 +437,6 @@ def check_triangles(name, verts, norms, tris, degenerate, rules):
 # glTF writer
 # ---------------------------------------------------------------------------
 
-FLOAT, UNSIGNED_SHORT, ARRAY_BUFFER, ELEMENT_ARRAY_BUFFER, TRIANGLES = 5126, 5123, 34962, 34963, 4
-DATA_PREFIX = "data:application/octet-stream;base64,"
 
 
 def material_json(name, m):
@@ -553,39 +527,6 @@ def build_gltf(sc):
 # ---------------------------------------------------------------------------
 # Reading a written file back (for the checks)
 # ---------------------------------------------------------------------------
-
-
-def read_meshes(path):
-    """{mesh name: (positions, normals, triangles, material dict)} from a file of ours."""
-    with open(path) as fh:
-        g = json.load(fh)
-    uri = g["buffers"][0]["uri"]
-    assert uri.startswith(DATA_PREFIX)
-    data = base64.b64decode(uri[len(DATA_PREFIX):])
-    assert len(data) == g["buffers"][0]["byteLength"]
-    ncomp, csize, fmt = {"SCALAR": 1, "VEC3": 3}, {FLOAT: 4, UNSIGNED_SHORT: 2}, {FLOAT: "f", UNSIGNED_SHORT: "H"}
-
-    def acc(i):
-        a = g["accessors"][i]
-        v = g["bufferViews"][a["bufferView"]]
-        off = v.get("byteOffset", 0) + a.get("byteOffset", 0)
-        n = a["count"] * ncomp[a["type"]]
-        assert off % csize[a["componentType"]] == 0
-        assert off + n * csize[a["componentType"]] <= v.get("byteOffset", 0) + v["byteLength"] <= len(data)
-        vals = struct.unpack_from("<%d%s" % (n, fmt[a["componentType"]]), data, off)
-        k = ncomp[a["type"]]
-        return [tuple(vals[j:j + k]) for j in range(0, n, k)] if k > 1 else list(vals)
-
-    out = {}
-    for mesh in g["meshes"]:
-        (prim,) = mesh["primitives"]
-        assert prim.get("mode", TRIANGLES) == TRIANGLES
-        P, Nn = acc(prim["attributes"]["POSITION"]), acc(prim["attributes"]["NORMAL"])
-        idx = acc(prim["indices"])
-        assert len(idx) % 3 == 0 and max(idx) < len(P)
-        T = [tuple(idx[j:j + 3]) for j in range(0, len(idx), 3)]
-        out[mesh["name"]] = (P, Nn, T, g["materials"][prim["material"]])
-    return g, out
 
 
 def emissive_rgb(m):
