@@ -20,47 +20,19 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 
 
-def peer_dir():
-    for d in (os.environ.get("MITSUBA_PEER"), os.path.join(HERE, "..", "..", "..", "shared", "peers", "mitsuba"),
-              "/work/shared/peers/mitsuba"):
-        if d and os.path.exists(os.path.join(d, "metrics.py")):
-            return os.path.abspath(d)
-    sys.exit("summarize_refs: cannot find the Mitsuba peer scripts (set MITSUBA_PEER)")
+sys.path.insert(0, os.path.join(HERE, ".."))
+sys.dont_write_bytecode = True  # no __pycache__ in assets/
+import reference_tools as rt  # noqa: E402
 
-
-sys.path.insert(0, peer_dir())
-import metrics  # noqa: E402
+metrics = rt.peer_metrics("summarize_refs")
 
 # The converter warnings README.md explains (see "Material mapping"); anything else is an error.
-SPECULAR_WARNING = "KHR_materials_specular is not modelled and was ignored"
+SPECULAR_WARNING = rt.SPECULAR_WARNING
 ALLOWED_WARNING_PREFIXES = (
     "KHR_materials_volume is not modelled and was ignored",
     "metal mapped to Mitsuba conductor (material 'none' x baseColor): Fresnel is the constant baseColor",
     SPECULAR_WARNING,
 )
-
-
-def check_specular_warning(rec, w):
-    """The KHR_materials_specular warning may name only materials with specularFactor 0 (the
-    Lambertian ones: no specular layer, exactly Mitsuba's `diffuse`), and must name all of them.
-    References rendered before the scenes carried the extension have no such warning."""
-    with open(os.path.join(HERE, rec["file"])) as fh:
-        mats = json.load(fh)["materials"]
-    want = ["material %d '%s'" % (i, m["name"]) for i, m in enumerate(mats)
-            if m.get("extensions", {}).get("KHR_materials_specular") == {"specularFactor": 0.0}]
-    listed = w[len(SPECULAR_WARNING):].strip()
-    if listed != "[%s]" % ", ".join(want):
-        return "the KHR_materials_specular warning names %s, not the specularFactor-0 materials [%s]" % (
-            listed, ", ".join(want))
-    return None
-
-
-def load(rec):
-    img = metrics.read_exr(os.path.join(HERE, rec["reference"])).astype(np.float64)
-    var = metrics.read_exr(os.path.join(HERE, rec["reference_var"])).astype(np.float64)
-    with open(os.path.join(HERE, rec["reference_meta"])) as fh:
-        meta = json.load(fh)
-    return img, var, meta
 
 
 def arg(rec, flag):
@@ -86,14 +58,10 @@ def check_meta(name, rec, meta):
     for w in meta.get("warnings", []):
         if not any(w.startswith(p) for p in ALLOWED_WARNING_PREFIXES):
             problems.append("unexpected warning: %s" % w)
-        elif w.startswith(SPECULAR_WARNING) and check_specular_warning(rec, w):
-            problems.append(check_specular_warning(rec, w))
+        elif w.startswith(SPECULAR_WARNING):
+            problems += [p for p in [rt.check_specular_warning(HERE, rec, w)] if p]
     if problems:
         sys.exit("summarize_refs: refs/%s.json does not match manifest.json: %s" % (name, "; ".join(problems)))
-
-
-def fmt3(v, f="%.6g"):
-    return ", ".join(f % x for x in v)
 
 
 def main():
@@ -110,7 +78,7 @@ def main():
         if not os.path.exists(os.path.join(HERE, rec["reference_meta"])):
             print("| %s | (not rendered) | | | | | | |" % name)
             continue
-        img, var, meta = load(rec)
+        img, var, meta = rt.load(HERE, rec, metrics)
         check_meta(name, rec, meta)
         n = img.shape[0] * img.shape[1]
         m = img.reshape(-1, 3).mean(0)
@@ -125,8 +93,8 @@ def main():
                      "median_rel_se_green": float(rel), "black_pixels": int((img.sum(-1) == 0).sum()),
                      "nonfinite": nonfinite, "warnings": meta.get("warnings", [])}
         print("| %s | %d | %d | %.1f | %.1f | %s | %s | %.2f %% |" % (
-            name, meta["options"]["max_depth"], meta["spp"], meta["render_s"], meta["wall_s"], fmt3(m),
-            fmt3(se, "%.2g"), 100 * rel))
+            name, meta["options"]["max_depth"], meta["spp"], meta["render_s"], meta["wall_s"], rt.fmt3(m),
+            rt.fmt3(se, "%.2g"), 100 * rel))
         if nonfinite:
             sys.exit("summarize_refs: %s has %d non-finite values" % (name, nonfinite))
 

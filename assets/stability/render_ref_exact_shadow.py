@@ -31,14 +31,9 @@ import sys
 HERE = os.path.dirname(os.path.abspath(__file__))
 SHADOW_REL_EPS = 1e-5
 
-
-def peer_dir():
-    for d in (os.environ.get("MITSUBA_PEER"), os.path.join(HERE, "..", "..", "..", "shared", "peers", "mitsuba"),
-              "/work/shared/peers/mitsuba"):
-        if d and os.path.exists(os.path.join(d, "render_ref.py")):
-            return os.path.abspath(d)
-    sys.exit("render_ref_exact_shadow: cannot find the Mitsuba peer scripts (set MITSUBA_PEER)")
-
+sys.path.insert(0, os.path.join(HERE, ".."))
+sys.dont_write_bytecode = True  # no __pycache__ in assets/
+import reference_tools as rt  # noqa: E402
 
 dr = mi = None  # imported by register(), as module globals: @dr.syntax resolves names there
 
@@ -138,7 +133,7 @@ def register():
 
 def main(argv=None):
     argv = list(sys.argv[1:] if argv is None else argv)
-    sys.path.insert(0, peer_dir())
+    sys.path.insert(0, rt.peer_dir("render_ref.py", "render_ref_exact_shadow"))
     import gltf2mitsuba as g2m
     import render_ref
 

@@ -22,24 +22,11 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 
 
-def peer_dir():
-    for d in (os.environ.get("MITSUBA_PEER"), os.path.join(HERE, "..", "..", "..", "shared", "peers", "mitsuba"),
-              "/work/shared/peers/mitsuba"):
-        if d and os.path.exists(os.path.join(d, "metrics.py")):
-            return os.path.abspath(d)
-    sys.exit("summarize_refs: cannot find the Mitsuba peer scripts (set MITSUBA_PEER)")
+sys.path.insert(0, os.path.join(HERE, ".."))
+sys.dont_write_bytecode = True  # no __pycache__ in assets/
+import reference_tools as rt  # noqa: E402
 
-
-sys.path.insert(0, peer_dir())
-import metrics  # noqa: E402
-
-
-def load(rec):
-    img = metrics.read_exr(os.path.join(HERE, rec["reference"])).astype(np.float64)
-    var = metrics.read_exr(os.path.join(HERE, rec["reference_var"])).astype(np.float64)
-    with open(os.path.join(HERE, rec["reference_meta"])) as fh:
-        meta = json.load(fh)
-    return img, var, meta
+metrics = rt.peer_metrics("summarize_refs")
 
 
 def mean_se(img, var, mask=None):
@@ -63,14 +50,15 @@ def check_meta(name, rec, meta):
             problems.append("%s=%r (manifest: %r)" % (k, o.get(k), v))
     if meta.get("integrator", "path") != m["integrator"]:
         problems.append("integrator %s (manifest: %s)" % (meta.get("integrator", "path"), m["integrator"]))
-    if meta.get("warnings"):
-        problems.append("warnings: %s" % meta["warnings"])
+    for w in meta.get("warnings", []):
+        # The only warning allowed: the converter ignoring KHR_materials_specular, naming exactly the
+        # specularFactor-0 materials (every material here; make_references.sh allows the same line).
+        if not w.startswith(rt.SPECULAR_WARNING):
+            problems.append("warning: %s" % w)
+        else:
+            problems += [p for p in [rt.check_specular_warning(HERE, rec, w)] if p]
     if problems:
         sys.exit("summarize_refs: refs/%s.json does not match manifest.json: %s" % (name, "; ".join(problems)))
-
-
-def fmt3(v, f="%.6g"):
-    return ", ".join(f % x for x in v)
 
 
 def main():
@@ -87,7 +75,7 @@ def main():
         if not os.path.exists(os.path.join(HERE, rec["reference_meta"])):
             print("| %s | (not rendered) | | | | | |" % name)
             continue
-        img, var, meta = load(rec)
+        img, var, meta = rt.load(HERE, rec, metrics)
         check_meta(name, rec, meta)
         m, se = mean_se(img, var)
         data[name] = (img, var)
@@ -95,7 +83,7 @@ def main():
                      "integrator": rec["mitsuba"]["integrator"], "mean_rgb": m.tolist(), "se_rgb": se.tolist(),
                      "nonfinite": int((~np.isfinite(img)).sum())}
         print("| %s | %s | %d | %.1f | %.1f | %s | %s |" % (name, rec["mitsuba"]["integrator"], meta["spp"],
-              meta["render_s"], meta["wall_s"], fmt3(m), fmt3(se, "%.2g")))
+              meta["render_s"], meta["wall_s"], rt.fmt3(m), rt.fmt3(se, "%.2g")))
 
     print()
     if "cornell_unit" in data:
@@ -117,7 +105,7 @@ def main():
                                             "block4_frac_lt3": zt["z_frac_lt3"],
                                             "pixel_frac_lt3": zp["z_frac_lt3"], "block4_z_mean": zt["z_mean"]}
             print("  %-19s diff %s (rel %s) = %s SE; block-4 |z|<3: %.4f (mean z %+.2f); pixels |z|<3: %.4f; "
-                  "relMSE %.2e" % (name, fmt3(d, "%+.2e"), fmt3(rel, "%+.2e"), fmt3(d / sed, "%+.1f"),
+                  "relMSE %.2e" % (name, rt.fmt3(d, "%+.2e"), rt.fmt3(rel, "%+.2e"), rt.fmt3(d / sed, "%+.1f"),
                                    zt["z_frac_lt3"], zt["z_mean"], zp["z_frac_lt3"], c["relmse"]))
 
     if "tiny_light" in data:
@@ -131,15 +119,15 @@ def main():
             mask[y, x] = False
             add += np.array(hp["direct_emission_rgb"])
             print("  pixel (x=%d, y=%d): reference %s +- %s; expected direct emission alone %s"
-                  % (x, y, fmt3(ti[y, x], "%.4g"), fmt3(np.sqrt(tv[y, x]), "%.2g"),
-                     fmt3(hp["direct_emission_rgb"], "%.4g")))
+                  % (x, y, rt.fmt3(ti[y, x], "%.4g"), rt.fmt3(np.sqrt(tv[y, x]), "%.2g"),
+                     rt.fmt3(hp["direct_emission_rgb"], "%.4g")))
         m, se = mean_se(ti, tv, mask)
         npix = ti.shape[0] * ti.shape[1]
         out["tiny_light"]["mean_without_hot_pixels"] = m.tolist()
         out["tiny_light"]["se_without_hot_pixels"] = se.tolist()
         out["tiny_light"]["hot_pixel_direct_term_in_image_mean"] = (add / npix).tolist()
         print("  image mean without them: %s +- %s; the direct term adds %s to the full image mean"
-              % (fmt3(m), fmt3(se, "%.2g"), fmt3(add / npix, "%.4g")))
+              % (rt.fmt3(m), rt.fmt3(se, "%.2g"), rt.fmt3(add / npix, "%.4g")))
 
     if "grazing_plane" in data:
         gi, gv = data["grazing_plane"]
@@ -162,7 +150,7 @@ def main():
         print("\ngrazing_plane vs analytic: sky rows %.6f +- %.1g (1), plane rows %.6f +- %.1g (0.5), horizon row "
               "%.6f +- %.1g (%.6f); image mean - analytic = %s (SE %s); pixels |z|<3: %.4f"
               % (sky[0], sky[1], plane[0], plane[1], hor[0], hor[1], an["horizon_row_value"],
-                 fmt3(m - an["image_mean"], "%+.2e"), fmt3(se, "%.1e"), (np.abs(z) < 3).mean()))
+                 rt.fmt3(m - an["image_mean"], "%+.2e"), rt.fmt3(se, "%.1e"), (np.abs(z) < 3).mean()))
 
     if "huge_dim_light" in data:
         hi, hv = data["huge_dim_light"]
