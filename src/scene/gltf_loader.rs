@@ -154,8 +154,7 @@ fn load_inner(bytes: &[u8], name: &str, base_dir: Option<&Path>, opts: &LoadOpti
 
     // ---- Materials ----
     let mut materials: Vec<Material> = Vec::new();
-    let mut textures: Vec<Texture> = Vec::new();
-    let mut texture_of: std::collections::HashMap<(usize, bool), u32> = std::collections::HashMap::new();
+    let mut textures = TextureCache::default();
     for m in doc.materials() {
         let mname = m
             .name()
@@ -229,15 +228,7 @@ fn load_inner(bytes: &[u8], name: &str, base_dir: Option<&Path>, opts: &LoadOpti
                 );
                 return Ok(None);
             }
-            let key = (info.texture().index(), srgb);
-            let index = match texture_of.get(&key) {
-                Some(&i) => i,
-                None => {
-                    textures.push(load_texture(name, base_dir, &buffers, &info.texture(), srgb)?);
-                    texture_of.insert(key, textures.len() as u32 - 1);
-                    textures.len() as u32 - 1
-                }
-            };
+            let index = textures.index(name, base_dir, &buffers, &info.texture(), srgb)?;
             let transform = match tt {
                 None => TextureRef::IDENTITY,
                 Some(t) => {
@@ -259,16 +250,8 @@ fn load_inner(bytes: &[u8], name: &str, base_dir: Option<&Path>, opts: &LoadOpti
                 (None, 1.0)
             }
             Some(nt) => {
-                // NormalTexture is not a texture::Info: the same cache by hand (linear data).
-                let key = (nt.texture().index(), false);
-                let index = match texture_of.get(&key) {
-                    Some(&i) => i,
-                    None => {
-                        textures.push(load_texture(name, base_dir, &buffers, &nt.texture(), false)?);
-                        texture_of.insert(key, textures.len() as u32 - 1);
-                        textures.len() as u32 - 1
-                    }
-                };
+                // NormalTexture is not a texture::Info (and takes no transform): linear data.
+                let index = textures.index(name, base_dir, &buffers, &nt.texture(), false)?;
                 (Some(TextureRef { texture: index, transform: TextureRef::IDENTITY }), nt.scale())
             }
         };
@@ -439,7 +422,7 @@ fn load_inner(bytes: &[u8], name: &str, base_dir: Option<&Path>, opts: &LoadOpti
     Ok(Scene {
         uvs,
         tangents,
-        textures,
+        textures: textures.textures,
         name: name.to_string(),
         triangles,
         materials,
@@ -681,6 +664,34 @@ fn load_primitive(
         }
     }
     Ok(out_tangents)
+}
+
+/// The decoded textures, each glTF texture decoded once per colour space it is used in.
+#[derive(Default)]
+struct TextureCache {
+    textures: Vec<Texture>,
+    index_of: std::collections::HashMap<(usize, bool), u32>,
+}
+
+impl TextureCache {
+    /// The index of `texture` decoded as sRGB or linear data, decoding it on first use.
+    fn index(
+        &mut self,
+        name: &str,
+        base_dir: Option<&Path>,
+        buffers: &[gltf::buffer::Data],
+        texture: &gltf::Texture,
+        srgb: bool,
+    ) -> Result<u32> {
+        let key = (texture.index(), srgb);
+        if let Some(&i) = self.index_of.get(&key) {
+            return Ok(i);
+        }
+        self.textures.push(load_texture(name, base_dir, buffers, texture, srgb)?);
+        let i = self.textures.len() as u32 - 1;
+        self.index_of.insert(key, i);
+        Ok(i)
+    }
 }
 
 /// Decode a glTF texture's image to 8-bit RGBA, with its sampler's wrap modes and filter.
