@@ -47,9 +47,9 @@ vec3 rough_dielectric_half(float eta, bool thin, vec3 wo, vec3 wi) {
     return h;
 }
 
-// Fresnel reflectance at microfacet h (thin-walled: of the two-interface slab).
-float rough_dielectric_fresnel(float eta, float ior, bool thin, vec3 wo, vec3 h) {
-    float cos_t;
+// Fresnel reflectance at microfacet h (thin-walled: of the two-interface slab); cos_t receives the
+// refracted cosine about h.
+float rough_dielectric_fresnel(float eta, float ior, bool thin, vec3 wo, vec3 h, out float cos_t) {
     float F = fresnel_dielectric(dot(wo, h), thin ? ior : eta, cos_t);
     if (thin) {
         F = F < 1.0 ? 2.0 * F / (1.0 + F) : 1.0;
@@ -67,7 +67,8 @@ vec3 rough_dielectric_eval(vec3 tint, float alpha, float eta, float ior, bool th
         return vec3(0.0);
     }
     float a2 = alpha * alpha;
-    float F = rough_dielectric_fresnel(eta, ior, thin, wo, h);
+    float cos_t;
+    float F = rough_dielectric_fresnel(eta, ior, thin, wo, h, cos_t);
     float dg = ggx_d(h, a2) / (1.0 + ggx_lambda(wo, a2) + ggx_lambda(wi, a2));
     if (wi.z > 0.0) {
         return vec3(F * dg / (4.0 * wo.z));
@@ -90,7 +91,8 @@ float rough_dielectric_pdf(float alpha, float eta, float ior, bool thin, vec3 wo
         return 0.0;
     }
     float a2 = alpha * alpha;
-    float F = rough_dielectric_fresnel(eta, ior, thin, wo, h);
+    float cos_t;
+    float F = rough_dielectric_fresnel(eta, ior, thin, wo, h, cos_t);
     float ho = dot(wo, h);
     float visible = ggx_d(h, a2) * ho / ((1.0 + ggx_lambda(wo, a2)) * wo.z);
     if (wi.z > 0.0) {
@@ -115,7 +117,8 @@ bool rough_dielectric_sample(float alpha, float eta, float ior, bool thin, vec3 
         return false;
     }
     vec3 h = ggx_sample_visible_normal(alpha, wo, u_h);
-    float F = rough_dielectric_fresnel(eta, ior, thin, wo, h);
+    float cos_t;
+    float F = rough_dielectric_fresnel(eta, ior, thin, wo, h, cos_t);
     if (u_choice < F || thin) {
         wi = reflect(-wo, h);
         if (wi.z <= 0.0) {
@@ -126,9 +129,7 @@ bool rough_dielectric_sample(float alpha, float eta, float ior, bool thin, vec3 
         }
         return true;
     }
-    float cos_t;
     float ho = dot(wo, h);
-    fresnel_dielectric(ho, eta, cos_t);
     wi = normalize(-wo / eta + (ho / eta - cos_t) * h);
     return wi.z < 0.0;
 }
