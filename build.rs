@@ -9,7 +9,14 @@
 //!    the specialisation space (all features off, all on), so a GLSL error fails `cargo build`.
 //!    The build script cannot link the shaderc library itself: link directives emitted here apply to
 //!    the crate, not to the build script's own binary.
+//! 4. Computes the BSDF tables (src/bsdf_tables/compute.rs) into `$OUT_DIR/coat_albedo.bin`, embedded
+//!    by the library, so no render pays for them at start-up.
 use std::path::{Path, PathBuf};
+
+/// The BSDF tables' computation, shared with the library (src/bsdf_tables/mod.rs).
+#[path = "src/bsdf_tables/compute.rs"]
+#[allow(dead_code)]
+mod bsdf_tables_compute;
 use std::process::Command;
 
 /// Feature defines; keep in sync with `src/shaders.rs::Feature::ALL`.
@@ -73,6 +80,8 @@ fn main() {
     }
     tree.push_str("];\n");
     std::fs::write(out.join("shader_tree.rs"), tree).unwrap();
+
+    coat_albedo_table(&root, &out);
 
     let glslc = std::env::var("GLSLC").unwrap_or_else(|_| "glslc".into());
     let mut failures = Vec::new();
@@ -166,4 +175,20 @@ fn git_revision(root: &Path) {
         None => "unknown".to_string(),
     };
     println!("cargo:rustc-env=ASHLIGHT_GIT_REVISION={rev}");
+}
+
+/// The coat albedo table as little-endian f32, recomputed only when its source changes (the build
+/// script also reruns for every shader edit, and the computation takes seconds unoptimised).
+fn coat_albedo_table(root: &Path, out: &Path) {
+    let src_path = root.join("src/bsdf_tables/compute.rs");
+    println!("cargo:rerun-if-changed={}", src_path.display());
+    let src = std::fs::read(&src_path).unwrap();
+    let (bin, stamp) = (out.join("coat_albedo.bin"), out.join("coat_albedo.src"));
+    if bin.exists() && std::fs::read(&stamp).ok().as_deref() == Some(&src[..]) {
+        return;
+    }
+    let bytes: Vec<u8> =
+        bsdf_tables_compute::compute_coat_albedo_table().iter().flat_map(|x| x.to_le_bytes()).collect();
+    std::fs::write(&bin, bytes).unwrap();
+    std::fs::write(&stamp, &src).unwrap();
 }

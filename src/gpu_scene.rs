@@ -38,7 +38,7 @@ pub struct GpuScene {
     pub triangle_count: u32,
     /// With textures: the texture table, the texels, and TEXCOORD_0 per triangle vertex.
     pub textures: Option<(Option<Buffer>, Buffer, Buffer, Buffer)>,
-    /// With the dielectric coat: its albedo tables (src/bsdf_tables.rs).
+    /// With the dielectric coat: its albedo tables (src/bsdf_tables/).
     pub coat_albedo: Option<Buffer>,
     /// Light-selection probability of each triangle (BVH order), for MIS; kept on the host and
     /// uploaded only by integrators that need it.

@@ -196,7 +196,7 @@ fn material_bsdf_sampling_chi_square() {
 /// be created (<= 1 + 5 se + 2e-3); what single-scattering GGX loses (metal, glass) is printed as the
 /// table of the closing note. Smooth glass and the smooth mirror must be lossless (1 within 5 se), and
 /// the coat over a white base reflects 1 at every roughness (its diffuse base receives what the coat
-/// does not reflect: albedo scaling, src/bsdf_tables.rs).
+/// does not reflect: albedo scaling, src/bsdf_tables/).
 #[test]
 fn white_furnace_per_bsdf() {
     let roughness = [0.0f32, 0.2, 0.5, 1.0];

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
 // Role: the GGX coat's directional albedo E(mu, roughness, F0) = F0 (A - B) + B, and its cosine-weighted
-// average, read from the host-computed tables (src/bsdf_tables.rs: layout and derivation), bilinear in
+// average, read from the host-computed tables (src/bsdf_tables/: layout and derivation), bilinear in
 // (roughness, mu). Used to weigh the diffuse base under the coat so that energy is conserved.
 #ifndef BSDF_COAT_ALBEDO_GLSL
 #define BSDF_COAT_ALBEDO_GLSL

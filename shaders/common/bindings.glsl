@@ -35,7 +35,7 @@ layout(std430, set = 0, binding = BINDING_TRI_TANGENTS) readonly buffer TriTange
 #endif
 #endif
 #ifdef FEATURE_COAT
-// The GGX coat's directional albedo tables (src/bsdf_tables.rs, shaders/bsdf/coat_albedo.glsl).
+// The GGX coat's directional albedo tables (src/bsdf_tables/, shaders/bsdf/coat_albedo.glsl).
 layout(std430, set = 0, binding = BINDING_COAT_ALBEDO) readonly buffer CoatAlbedo { float coat_albedo[]; };
 #endif
 #ifdef FEATURE_AOV

@@ -1,21 +1,7 @@
-//! Tables the BSDF reads at run time, computed here on the host (deterministic, ~4M samples, a few
-//! milliseconds in release) and uploaded with scenes that use glTF's dielectric coat.
-//!
-//! The coat's directional albedo. The GGX coat with Schlick Fresnel reflects, for light arriving at
-//! cos(theta) = mu with roughness r (alpha = r^2, Smith height-correlated),
-//!
-//!   E(mu, r, F0) = integral of F(wo.h) D G2 / (4 mu) d(wi) = F0 (A - B) + B,
-//!   A(mu, r) = integral of D G2 / (4 mu),   B(mu, r) = integral of (1 - wo.h)^5 D G2 / (4 mu)
-//!
-//! (Schlick's F is linear in F0, so two tables cover every F0). The diffuse base under the coat is
-//! weighed by (1 - s E(cos_o)) (1 - s E(cos_i)) / (1 - s E_avg) (albedo scaling, Kelemen and
-//! Szirmay-Kalos 2001, Kulla and Conty 2017), which conserves energy: a white base under any coat
-//! reflects exactly 1 (shaders/bsdf/common.glsl; measured in tests/bsdf_chi2.rs).
-//! E_avg(r) = integral of 2 mu E(mu) over [0, 1], taken exactly from the piecewise-linear interpolant
-//! the shader uses, so the shader's energy balance holds to float rounding.
-//!
-//! Layout (floats): A[r][mu], then B[r][mu] (ROUGHNESS_NODES x MU_NODES each, nodes at i / (n - 1)),
-//! then A_avg[r], then B_avg[r]. Keep in sync with shaders/bsdf/coat_albedo.glsl.
+//! The computation of the BSDF tables (documented in src/bsdf_tables/mod.rs). Standard library only:
+//! build.rs includes this file to compute the tables once at build time. Integer powers are written as
+//! products (no `powi`, whose lowering differs between optimisation levels), so the build script and
+//! the library compute the same bits.
 
 /// Nodes in roughness (r = i / (n - 1)) and in mu = cos(theta) (mu = j / (n - 1)).
 pub const ROUGHNESS_NODES: usize = 32;
@@ -77,7 +63,8 @@ fn albedo_node(mu: f64, roughness: f64) -> (f64, f64) {
             }
             let w = (1.0 + lo) / (1.0 + lo + lambda(wi, a2));
             a += w;
-            b += w * (1.0 - oh).clamp(0.0, 1.0).powi(5);
+            let m = (1.0 - oh).clamp(0.0, 1.0);
+            b += w * (m * m * m * m * m);
         }
     }
     let n = (STRATA * STRATA) as f64;
@@ -94,18 +81,13 @@ fn cosine_average(nodes: &[f64]) -> f64 {
         let x1 = x0 + h;
         let slope = (f1 - f0) / h;
         let c = f0 - slope * x0;
-        sum += c * (x1 * x1 - x0 * x0) + slope * 2.0 / 3.0 * (x1.powi(3) - x0.powi(3));
+        sum += c * (x1 * x1 - x0 * x0) + slope * 2.0 / 3.0 * (x1 * x1 * x1 - x0 * x0 * x0);
     }
     sum
 }
 
-/// The coat albedo table in the layout above (computed once per process).
-pub fn coat_albedo_table() -> &'static [f32] {
-    static TABLE: std::sync::OnceLock<Vec<f32>> = std::sync::OnceLock::new();
-    TABLE.get_or_init(compute_coat_albedo_table)
-}
-
-fn compute_coat_albedo_table() -> Vec<f32> {
+/// The coat albedo table in the layout of the module docs (src/bsdf_tables/mod.rs).
+pub fn compute_coat_albedo_table() -> Vec<f32> {
     let mut a = vec![0.0f64; ROUGHNESS_NODES * MU_NODES];
     let mut b = vec![0.0f64; ROUGHNESS_NODES * MU_NODES];
     for r in 0..ROUGHNESS_NODES {
