@@ -106,7 +106,7 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
 #ifdef FEATURE_VOLUME
         // ---- Absorption along the segment inside a medium (Beer-Lambert transmittance) ----
         if (medium != INVALID_INDEX) {
-            beta *= exp(-materials[medium].volume.rgb * hit.t);
+            beta *= exp(-material_absorption(medium) * hit.t);
         }
 #endif
         SurfaceInteraction si = surface_interaction(ray, hit);
@@ -120,8 +120,7 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
             add_contribution(ps, beta * surface_emission(si), depth - 1u);
         }
 #ifdef USE_MIS
-        else if (si.front && materials[si.material].emission.r + materials[si.material].emission.g
-                                 + materials[si.material].emission.b > 0.0) {
+        else if (si.front && dot(material_emission_factor(si.material), vec3(1.0)) > 0.0) {
             float w = power_heuristic(pdf_bsdf_prev, emitter_pdf_solid_angle(si.tri, ray.d, hit.t));
             add_contribution(ps, beta * surface_emission(si) * w, depth - 1u);
         }

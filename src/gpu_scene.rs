@@ -14,6 +14,7 @@ use crate::scene::Scene;
 use crate::scene::TextureRef;
 use crate::shaders::{Feature, FeatureSet};
 use crate::vk::{Buffer, Context};
+use ash::vk::Format;
 
 /// Figures about the scene for summaries and benchmarks.
 #[derive(Clone, Debug, Default)]
@@ -90,7 +91,12 @@ pub fn scene_features(scene: &Scene, emitters: &[GpuEmitter], background: Vec3) 
 
 /// The coat albedo tables as a storage buffer.
 pub fn coat_albedo_buffer(ctx: &Arc<Context>) -> Result<Buffer> {
-    Buffer::storage_with_data(ctx, "coat albedo tables", bytemuck::cast_slice(crate::bsdf_tables::coat_albedo_table()))
+    Buffer::texels_with_data(
+        ctx,
+        "coat albedo tables",
+        bytemuck::cast_slice(crate::bsdf_tables::coat_albedo_table()),
+        Format::R32_UINT,
+    )
 }
 
 impl GpuScene {
@@ -118,7 +124,7 @@ impl GpuScene {
                     normals.push([v.x, v.y, v.z, 0.0]);
                 }
             }
-            Some(Buffer::storage_with_data(ctx, "triangle normals", bytemuck::cast_slice(&normals))?)
+            Some(Buffer::texels_with_data(ctx, "triangle normals", bytemuck::cast_slice(&normals), Format::R32G32B32A32_UINT)?)
         } else {
             None
         };
@@ -168,27 +174,27 @@ impl GpuScene {
             let tangents = if features.contains(&Feature::NormalMap) {
                 let t: Vec<[f32; 4]> =
                     bvh.order.iter().flat_map(|&o| scene.tangents[o as usize].map(|v| v.to_array())).collect();
-                Some(Buffer::storage_with_data(ctx, "triangle tangents", bytemuck::cast_slice(&t))?)
+                Some(Buffer::texels_with_data(ctx, "triangle tangents", bytemuck::cast_slice(&t), Format::R32G32B32A32_UINT)?)
             } else {
                 None
             };
             Some((
                 tangents,
-                Buffer::storage_with_data(ctx, "texture table", bytemuck::cast_slice(&table))?,
-                Buffer::storage_with_data(ctx, "texels", bytemuck::cast_slice(&texels))?,
-                Buffer::storage_with_data(ctx, "triangle uvs", bytemuck::cast_slice(&uvs))?,
+                Buffer::texels_with_data(ctx, "texture table", bytemuck::cast_slice(&table), Format::R32G32B32A32_UINT)?,
+                Buffer::texels_with_data(ctx, "texels", bytemuck::cast_slice(&texels), Format::R32_UINT)?,
+                Buffer::texels_with_data(ctx, "triangle uvs", bytemuck::cast_slice(&uvs), Format::R32G32_UINT)?,
             ))
         } else {
             None
         };
         let coat_albedo = if features.contains(&Feature::Coat) { Some(coat_albedo_buffer(ctx)?) } else { None };
-        let bvh_nodes = Buffer::storage_with_data(ctx, "CWBVH nodes", bvh.node_bytes())?;
-        let tri_verts = Buffer::storage_with_data(ctx, "triangle vertices", bytemuck::cast_slice(&verts))?;
-        let materials_buf = Buffer::storage_with_data(ctx, "materials", bytemuck::cast_slice(&materials))?;
+        let bvh_nodes = Buffer::texels_with_data(ctx, "CWBVH nodes", bvh.node_bytes(), Format::R32G32B32A32_UINT)?;
+        let tri_verts = Buffer::texels_with_data(ctx, "triangle vertices", bytemuck::cast_slice(&verts), Format::R32G32B32A32_UINT)?;
+        let materials_buf = Buffer::texels_with_data(ctx, "materials", bytemuck::cast_slice(&materials), Format::R32G32B32A32_UINT)?;
         let emitters_buf = if emitters.is_empty() {
             None
         } else {
-            Some(Buffer::storage_with_data(ctx, "emitters", bytemuck::cast_slice(&emitters))?)
+            Some(Buffer::texels_with_data(ctx, "emitters", bytemuck::cast_slice(&emitters), Format::R32G32B32A32_UINT)?)
         };
         let device_bytes = bvh_nodes.size
             + tri_verts.size

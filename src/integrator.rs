@@ -286,7 +286,7 @@ impl PathTracer {
             params: [settings.seed, gpu.emitter_count, gpu.triangle_count, 0],
             scene: [(scene.bounds_max - scene.bounds_min).max_element().max(f32::MIN_POSITIVE), 0.0, 0.0, 0.0],
         };
-        let globals_buf = Buffer::storage_with_data(ctx, "globals", bytemuck::bytes_of(&globals))?;
+        let globals_buf = Buffer::uniform_with_data(ctx, "globals", bytemuck::bytes_of(&globals))?;
         let pixels = settings.width as u64 * settings.height as u64;
         let accum = Buffer::storage_zeroed(ctx, "accumulation", pixels * 16)?;
         let aov = if settings.aov {
@@ -329,10 +329,11 @@ impl PathTracer {
         // MIS weighs BSDF-sampled emitter hits by the light-sampling pdf: a per-triangle pmf table,
         // uploaded only for that strategy.
         let tri_light_pmf = match (settings.strategy, gpu.emitters.is_some()) {
-            (Strategy::Mis, true) => Some(Buffer::storage_with_data(
+            (Strategy::Mis, true) => Some(Buffer::texels_with_data(
                 ctx,
                 "triangle light pmf",
                 bytemuck::cast_slice(&gpu.light_pmf_per_triangle),
+                vk::Format::R32_UINT,
             )?),
             _ => None,
         };

@@ -112,7 +112,7 @@ pub fn draw_samples_with(
     }
     let globals =
         crate::gpu_types::Globals { params: [seed, gpu.emitter_count, gpu.triangle_count, 0], ..Default::default() };
-    let globals = Buffer::storage_with_data(ctx, "test globals", bytemuck::bytes_of(&globals))?;
+    let globals = Buffer::uniform_with_data(ctx, "test globals", bytemuck::bytes_of(&globals))?;
     let output = Buffer::storage_zeroed(ctx, "test samples", count as u64 * 16)?;
     let compiled = shaders::compile("tests/sampling.comp", &[])?;
     let coat_albedo = crate::gpu_scene::coat_albedo_buffer(ctx)?;

@@ -20,10 +20,10 @@ vec2 coat_albedo_ab(float mu, float roughness) {
     float fx = x - float(x0), fy = y - float(y0);
     int i00 = y0 * COAT_MU_NODES + x0;
     int i10 = i00 + COAT_MU_NODES;
-    vec2 v00 = vec2(coat_albedo[i00], coat_albedo[COAT_TABLE_B + i00]);
-    vec2 v01 = vec2(coat_albedo[i00 + 1], coat_albedo[COAT_TABLE_B + i00 + 1]);
-    vec2 v10 = vec2(coat_albedo[i10], coat_albedo[COAT_TABLE_B + i10]);
-    vec2 v11 = vec2(coat_albedo[i10 + 1], coat_albedo[COAT_TABLE_B + i10 + 1]);
+    vec2 v00 = vec2(coat_albedo(i00), coat_albedo(COAT_TABLE_B + i00));
+    vec2 v01 = vec2(coat_albedo(i00 + 1), coat_albedo(COAT_TABLE_B + i00 + 1));
+    vec2 v10 = vec2(coat_albedo(i10), coat_albedo(COAT_TABLE_B + i10));
+    vec2 v11 = vec2(coat_albedo(i10 + 1), coat_albedo(COAT_TABLE_B + i10 + 1));
     return mix(mix(v00, v01, fx), mix(v10, v11, fx), fy);
 }
 
@@ -33,8 +33,8 @@ vec2 coat_albedo_avg_ab(float roughness) {
     float y = clamp(roughness, 0.0, 1.0) * float(COAT_ROUGHNESS_NODES - 1);
     int y0 = min(int(y), COAT_ROUGHNESS_NODES - 2);
     float fy = y - float(y0);
-    vec2 v0 = vec2(coat_albedo[COAT_TABLE_AVG + y0], coat_albedo[COAT_TABLE_AVG + COAT_ROUGHNESS_NODES + y0]);
-    vec2 v1 = vec2(coat_albedo[COAT_TABLE_AVG + y0 + 1], coat_albedo[COAT_TABLE_AVG + COAT_ROUGHNESS_NODES + y0 + 1]);
+    vec2 v0 = vec2(coat_albedo(COAT_TABLE_AVG + y0), coat_albedo(COAT_TABLE_AVG + COAT_ROUGHNESS_NODES + y0));
+    vec2 v1 = vec2(coat_albedo(COAT_TABLE_AVG + y0 + 1), coat_albedo(COAT_TABLE_AVG + COAT_ROUGHNESS_NODES + y0 + 1));
     return mix(v0, v1, fy);
 }
 #endif

@@ -49,11 +49,11 @@ vec4 bvh_bytes4(uint w) {
 // Also returns the node's child/triangle base indices and imask.
 uint bvh_intersect_node(uint node, vec3 o, vec3 inv_d, float tmin, float tmax, uint oct_inv4,
                         out uint child_base, out uint prim_base, out uint imask) {
-    uvec4 q0 = bvh_nodes[5u * node + 0u];
-    uvec4 q1 = bvh_nodes[5u * node + 1u];
-    uvec4 q2 = bvh_nodes[5u * node + 2u];
-    uvec4 q3 = bvh_nodes[5u * node + 3u];
-    uvec4 q4 = bvh_nodes[5u * node + 4u];
+    uvec4 q0 = bvh_node_texel(5u * node + 0u);
+    uvec4 q1 = bvh_node_texel(5u * node + 1u);
+    uvec4 q2 = bvh_node_texel(5u * node + 2u);
+    uvec4 q3 = bvh_node_texel(5u * node + 3u);
+    uvec4 q4 = bvh_node_texel(5u * node + 4u);
     child_base = q1.x;
     prim_base = q1.y;
     imask = q0.w >> 24;

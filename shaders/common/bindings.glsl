@@ -1,42 +1,77 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
-// Role: the megakernel's descriptor set. Buffers of features the scene does not use are not declared
-// (and not bound): the host builds the descriptor set layout from the same feature set.
+// Role: the megakernel's descriptor set, and one accessor per read-only buffer. Buffers of features the
+// scene does not use are not declared (and not bound): the host builds the descriptor set layout from
+// the same feature set. Read-only scene data are uniform texel buffers of 32-bit unsigned texels (see
+// geometry/buffers.glsl for why); the per-render globals are a uniform buffer; what the kernel writes
+// (accumulation, counters, layers) are storage buffers.
 #ifndef COMMON_BINDINGS_GLSL
 #define COMMON_BINDINGS_GLSL
 #include "common/types.glsl"
 
-layout(std430, set = 0, binding = BINDING_GLOBALS) readonly buffer GlobalsBuf { Globals globals; };
+layout(std140, set = 0, binding = BINDING_GLOBALS) uniform GlobalsBuf { Globals globals; };
 #include "geometry/buffers.glsl"
 #ifdef FEATURE_VERTEX_NORMALS
-layout(std430, set = 0, binding = BINDING_TRI_NORMALS) readonly buffer TriNormals { vec4 tri_normals[]; };
+// Shading normal per triangle vertex (xyz), 3 per triangle (BVH order).
+layout(set = 0, binding = BINDING_TRI_NORMALS) uniform usamplerBuffer tri_normals;
+vec3 tri_normal(uint tri, uint k) { return uintBitsToFloat(texelFetch(tri_normals, int(3u * tri + k)).xyz); }
 #endif
-layout(std430, set = 0, binding = BINDING_MATERIALS) readonly buffer Materials { Material materials[]; };
+// MATERIAL_TEXELS RGBA32UI texels per material, in the order of struct Material.
+layout(set = 0, binding = BINDING_MATERIALS) uniform usamplerBuffer material_texels;
+vec4 material_texel(uint m, uint k) { return uintBitsToFloat(texelFetch(material_texels, int(MATERIAL_TEXELS * m + k))); }
+Material material_load(uint m) {
+    Material r;
+    r.base_color = material_texel(m, 0u);
+    r.emission = material_texel(m, 1u);
+    r.params = material_texel(m, 2u);
+    r.tex = material_texel(m, 3u);
+    for (uint k = 0u; k < 8u; ++k) {
+        r.tex_xform[k] = material_texel(m, 4u + k);
+    }
+    r.volume = material_texel(m, 12u);
+    r.specular = material_texel(m, 13u);
+    return r;
+}
+vec3 material_emission_factor(uint m) { return material_texel(m, 1u).rgb; }
+uint material_flags(uint m) { return floatBitsToUint(material_texel(m, 2u).z); }
+float material_transmission(uint m) { return material_texel(m, 1u).w; }
+vec3 material_absorption(uint m) { return material_texel(m, 12u).rgb; }
 #ifdef FEATURE_EMISSIVE_TRIANGLES
-layout(std430, set = 0, binding = BINDING_EMITTERS) readonly buffer Emitters { Emitter emitters[]; };
+// The alias table over emissive triangles (struct Emitter), one RGBA32UI texel each.
+layout(set = 0, binding = BINDING_EMITTERS) uniform usamplerBuffer emitter_texels;
+Emitter emitter_load(uint slot) {
+    uvec4 t = texelFetch(emitter_texels, int(slot));
+    return Emitter(uintBitsToFloat(t.x), t.y, t.z, uintBitsToFloat(t.w));
+}
 #if defined(INTEGRATOR_STRATEGY) && INTEGRATOR_STRATEGY == 2
 // MIS needs the light-sampling pdf of any emitter a BSDF-sampled ray hits: the selection probability
 // per triangle (BVH order; 0 for triangles that do not emit).
 #define USE_MIS 1
-layout(std430, set = 0, binding = BINDING_TRI_LIGHT_PMF) readonly buffer TriLightPmf { float tri_light_pmf[]; };
+layout(set = 0, binding = BINDING_TRI_LIGHT_PMF) uniform usamplerBuffer tri_light_pmf_texels;
+float tri_light_pmf(uint tri) { return uintBitsToFloat(texelFetch(tri_light_pmf_texels, int(tri)).x); }
 #endif
 #endif
 layout(std430, set = 0, binding = BINDING_ACCUM) buffer Accum { vec4 accum[]; };
 layout(std430, set = 0, binding = BINDING_STATS) buffer Stats { uint stats[]; };
 #ifdef FEATURE_TEXTURES
-// (width, height, first texel, flags) per texture; texels are RGBA8 packed in one uint each
-// (lavapipe has no descriptor indexing, so all textures share one storage buffer).
-layout(std430, set = 0, binding = BINDING_TEXTURES) readonly buffer Textures { uvec4 textures[]; };
-layout(std430, set = 0, binding = BINDING_TEXELS) readonly buffer Texels { uint texels[]; };
+// (width, height, first texel, flags) per texture; texels are RGBA8 packed in one R32UI texel each
+// (lavapipe has no descriptor indexing, so all textures share one texel buffer).
+layout(set = 0, binding = BINDING_TEXTURES) uniform usamplerBuffer texture_table;
+layout(set = 0, binding = BINDING_TEXELS) uniform usamplerBuffer texture_texels;
+uvec4 texture_info(uint t) { return texelFetch(texture_table, int(t)); }
+uint texture_texel(uint i) { return texelFetch(texture_texels, int(i)).x; }
 // TEXCOORD_0 per triangle vertex, 3 per triangle (BVH order).
-layout(std430, set = 0, binding = BINDING_TRI_UVS) readonly buffer TriUvs { vec2 tri_uvs[]; };
+layout(set = 0, binding = BINDING_TRI_UVS) uniform usamplerBuffer tri_uv_texels;
+vec2 tri_uv(uint tri, uint k) { return uintBitsToFloat(texelFetch(tri_uv_texels, int(3u * tri + k)).xy); }
 #ifdef FEATURE_NORMAL_MAP
 // Tangent per triangle vertex (xyz, w: bitangent sign), 3 per triangle (BVH order).
-layout(std430, set = 0, binding = BINDING_TRI_TANGENTS) readonly buffer TriTangents { vec4 tri_tangents[]; };
+layout(set = 0, binding = BINDING_TRI_TANGENTS) uniform usamplerBuffer tri_tangent_texels;
+vec4 tri_tangent(uint tri, uint k) { return uintBitsToFloat(texelFetch(tri_tangent_texels, int(3u * tri + k))); }
 #endif
 #endif
 #ifdef FEATURE_COAT
 // The GGX coat's directional albedo tables (src/bsdf_tables/, shaders/bsdf/coat_albedo.glsl).
-layout(std430, set = 0, binding = BINDING_COAT_ALBEDO) readonly buffer CoatAlbedo { float coat_albedo[]; };
+layout(set = 0, binding = BINDING_COAT_ALBEDO) uniform usamplerBuffer coat_albedo_texels;
+float coat_albedo(int i) { return uintBitsToFloat(texelFetch(coat_albedo_texels, i).x); }
 #endif
 #ifdef FEATURE_AOV
 layout(std430, set = 0, binding = BINDING_AOV) buffer Aov { vec4 aov[]; };

@@ -81,6 +81,7 @@ struct Material {
     vec4 specular;    // KHR_materials_specular: rgb specularColorFactor, w specularFactor (the weight of
                       // the dielectric coat over the diffuse; 0: Lambertian base)
 };
+#define MATERIAL_TEXELS 14u  // vec4s per Material (its texels in the material buffer)
 #define MATERIAL_FLAG_DOUBLE_SIDED 1u
 #define MATERIAL_FLAG_THIN_WALLED 2u  // transmission without KHR_materials_volume (glTF: thin-walled)
 

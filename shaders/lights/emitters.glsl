@@ -26,8 +26,10 @@ EmitterSample sample_emitter(float u_select, vec2 u_point) {
     float scaled = u_select * float(count);
     uint slot = min(uint(scaled), count - 1u);
     float frac = scaled - float(slot);
-    uint chosen = frac < emitters[slot].q ? slot : emitters[slot].alias;
-    Emitter e = emitters[chosen];
+    Emitter e = emitter_load(slot);
+    if (!(frac < e.q)) {
+        e = emitter_load(e.alias);
+    }
 
     vec3 v0 = tri_vertex(e.tri, 0u);
     vec3 v1 = tri_vertex(e.tri, 1u);
@@ -40,7 +42,7 @@ EmitterSample sample_emitter(float u_select, vec2 u_point) {
     s.p = b.x * v0 + b.y * v1 + b.z * v2;
     s.n = ng / (2.0 * area);
 #ifdef FEATURE_TEXTURES
-    vec2 uv = b.x * tri_uvs[3u * e.tri] + b.y * tri_uvs[3u * e.tri + 1u] + b.z * tri_uvs[3u * e.tri + 2u];
+    vec2 uv = b.x * tri_uv(e.tri, 0u) + b.y * tri_uv(e.tri, 1u) + b.z * tri_uv(e.tri, 2u);
 #else
     vec2 uv = vec2(0.0);
 #endif
@@ -56,7 +58,7 @@ float emitter_pdf_solid_angle(uint tri, vec3 d, float dist) {
     vec3 ng = tri_geometric_normal_scaled(tri);
     float area = 0.5 * length(ng);
     float cos_y = abs(dot(ng, d)) / (2.0 * area);
-    return cos_y > 0.0 ? tri_light_pmf[tri] / area * dist * dist / cos_y : 0.0;
+    return cos_y > 0.0 ? tri_light_pmf(tri) / area * dist * dist / cos_y : 0.0;
 }
 #endif
 #endif

@@ -29,7 +29,7 @@ vec4 fetch_texel(uvec4 t, int x, int y) {
     int w = int(t.x), h = int(t.y);
     x = wrap_texel(x, w, (t.w >> 1) & 3u);
     y = wrap_texel(y, h, (t.w >> 3) & 3u);
-    vec4 c = unpackUnorm4x8(texels[t.z + uint(y * w + x)]);
+    vec4 c = unpackUnorm4x8(texture_texel(t.z + uint(y * w + x)));
     if ((t.w & 1u) != 0u) {
         c.rgb = srgb_to_linear(c.rgb);
     }
@@ -38,7 +38,7 @@ vec4 fetch_texel(uvec4 t, int x, int y) {
 
 // uv (0, 0) is the image's top-left corner; texel centres at half-integers.
 vec4 sample_texture(uint index, vec2 uv) {
-    uvec4 t = textures[index];
+    uvec4 t = texture_info(index);
     vec2 p = uv * vec2(t.xy);
     if ((t.w & 32u) != 0u) {
         return fetch_texel(t, int(floor(p.x)), int(floor(p.y)));
@@ -66,7 +66,7 @@ vec4 material_texture(Material m, uint k, vec2 uv) {
 
 // Emitted radiance of material `index` at texture coordinate uv (front side).
 vec3 material_emission(uint index, vec2 uv) {
-    Material m = materials[index];
+    Material m = material_load(index);
 #ifdef FEATURE_TEXTURES
     return m.emission.rgb * material_texture(m, 2u, uv).rgb;
 #else
@@ -114,7 +114,7 @@ void apply_normal_map(inout SurfaceInteraction si, Material m) {
 // times baseColorTexture; metallic times the blue channel and roughness times the green channel of
 // metallicRoughnessTexture).
 Material resolve_material(SurfaceInteraction si) {
-    Material m = materials[si.material];
+    Material m = material_load(si.material);
 #ifdef FEATURE_TEXTURES
     m.base_color *= material_texture(m, 0u, si.uv);
     vec4 mr = material_texture(m, 1u, si.uv);

@@ -31,8 +31,7 @@ SurfaceInteraction surface_interaction(Ray ray, Hit hit) {
     si.p = b0 * v0 + hit.bary.x * v1 + hit.bary.y * v2;
     si.ng = normalize(cross(v1 - v0, v2 - v0));
 #ifdef FEATURE_VERTEX_NORMALS
-    vec3 n = b0 * tri_normals[3u * hit.tri].xyz + hit.bary.x * tri_normals[3u * hit.tri + 1u].xyz
-           + hit.bary.y * tri_normals[3u * hit.tri + 2u].xyz;
+    vec3 n = b0 * tri_normal(hit.tri, 0u) + hit.bary.x * tri_normal(hit.tri, 1u) + hit.bary.y * tri_normal(hit.tri, 2u);
     float len2 = dot(n, n);
     si.ns = len2 > 0.0 ? n * inversesqrt(len2) : si.ng;
     // Vertex normals are authored for the front side; keep them in the geometric normal's hemisphere.
@@ -44,21 +43,21 @@ SurfaceInteraction surface_interaction(Ray ray, Hit hit) {
 #endif
     si.wo = -ray.d;
 #ifdef FEATURE_NORMAL_MAP
-    si.tangent = b0 * tri_tangents[3u * hit.tri] + hit.bary.x * tri_tangents[3u * hit.tri + 1u]
-               + hit.bary.y * tri_tangents[3u * hit.tri + 2u];
-    si.tangent.w = tri_tangents[3u * hit.tri].w < 0.0 ? -1.0 : 1.0;
+    vec4 t0 = tri_tangent(hit.tri, 0u);
+    si.tangent = b0 * t0 + hit.bary.x * tri_tangent(hit.tri, 1u) + hit.bary.y * tri_tangent(hit.tri, 2u);
+    si.tangent.w = t0.w < 0.0 ? -1.0 : 1.0;
 #endif
 #ifdef FEATURE_TEXTURES
-    si.uv = b0 * tri_uvs[3u * hit.tri] + hit.bary.x * tri_uvs[3u * hit.tri + 1u] + hit.bary.y * tri_uvs[3u * hit.tri + 2u];
+    si.uv = b0 * tri_uv(hit.tri, 0u) + hit.bary.x * tri_uv(hit.tri, 1u) + hit.bary.y * tri_uv(hit.tri, 2u);
 #endif
     si.material = tri_material(hit.tri);
     si.tri = hit.tri;
     si.front = dot(si.ng, si.wo) > 0.0;
-    bool double_sided = (floatBitsToUint(materials[si.material].params.z) & MATERIAL_FLAG_DOUBLE_SIDED) != 0u;
+    bool double_sided = (material_flags(si.material) & MATERIAL_FLAG_DOUBLE_SIDED) != 0u;
     // Transmissive materials scatter from both sides (rays inside the glass hit back faces).
     bool transmissive = false;
 #if defined(FEATURE_SPECULAR) || defined(FEATURE_ROUGH_GLASS)
-    transmissive = materials[si.material].emission.w > 0.0;
+    transmissive = material_transmission(si.material) > 0.0;
 #endif
     si.scatters = si.front || double_sided || transmissive;
     if (!si.front) {

@@ -74,7 +74,7 @@ void main() {
         bool same = abs(p2 - pdf) <= 1e-3 * max(pdf, 1.0);
         samples[i] = vec4(wi.x, wi.y, same ? pdf : -pdf, w.r);
     } else if (test_push.mode == 4u || test_push.mode == 5u) {
-        Material m = materials[uint(test_push.param_d)];
+        Material m = material_load(uint(test_push.param_d));
         float c = test_push.param_a;
         bool entering = test_push.param_c > 0.0;
         vec3 wo = vec3(sqrt(max(0.0, 1.0 - c * c)), 0.0, c);
@@ -100,7 +100,7 @@ void main() {
         }
         samples[i] = vec4(wi, code);
     } else if (test_push.mode == 6u) {
-        Material m = materials[uint(test_push.param_d)];
+        Material m = material_load(uint(test_push.param_d));
         float c = test_push.param_a;
         bool entering = test_push.param_c > 0.0;
         vec3 wo = vec3(sqrt(max(0.0, 1.0 - c * c)), 0.0, c);
@@ -131,7 +131,7 @@ void main() {
         uint tri = INVALID_INDEX;
         vec2 bary = vec2(0.0);
         for (uint e = 0u; e < globals.params.y; ++e) {
-            uint t = emitters[e].tri;
+            uint t = emitter_load(e).tri;
             vec3 v0 = tri_vertex(t, 0u), v1 = tri_vertex(t, 1u), v2 = tri_vertex(t, 2u);
             vec3 n = cross(v1 - v0, v2 - v0);
             float area2 = dot(n, n);

@@ -1,5 +1,12 @@
 //! Buffers, all allocated through gpu-allocator, freed on drop. Device-local buffers are filled by a
 //! staging upload and read by a staging readback.
+//!
+//! A buffer knows how shaders read it ([`BufferKind`]), so a pipeline binds it with the right
+//! descriptor type. The read-only scene data (BVH nodes, triangles, materials, emitters, textures) are
+//! uniform texel buffers read with `texelFetch`: CPU drivers vectorise texel fetches at per-lane
+//! indices into gathers, where a storage-buffer load at a per-lane offset becomes a loop over the lanes
+//! (Mesa's gallivm), and a texel buffer may address up to maxTexelBufferElements texels (2^27 on
+//! lavapipe and most GPUs: 2 GiB of RGBA32), past the 128 MiB of one storage binding.
 
 use std::sync::Arc;
 
@@ -10,12 +17,37 @@ use gpu_allocator::MemoryLocation;
 
 use super::context::Context;
 
+/// How shaders read a buffer: the descriptor type it is bound with.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BufferKind {
+    /// A storage buffer (read-write data: accumulation, counters, test input and output).
+    Storage,
+    /// A uniform buffer (small, read at uniform offsets: the per-render globals).
+    Uniform,
+    /// A uniform texel buffer of 32-bit unsigned texels with 1, 2 or 4 channels (the shader converts
+    /// float data with uintBitsToFloat, so every bit pattern arrives exactly).
+    Texels(vk::Format),
+    /// Staging memory, never bound.
+    Staging,
+}
+
 pub struct Buffer {
     ctx: Arc<Context>,
     pub raw: vk::Buffer,
     pub size: u64,
     pub name: String,
+    pub kind: BufferKind,
     allocation: Option<Allocation>,
+}
+
+/// Bytes per texel of the texel formats scene buffers use.
+pub fn texel_bytes(format: vk::Format) -> u64 {
+    match format {
+        vk::Format::R32_UINT => 4,
+        vk::Format::R32G32_UINT => 8,
+        vk::Format::R32G32B32A32_UINT => 16,
+        _ => unreachable!("texel buffers use R32, R32G32 or R32G32B32A32 UINT"),
+    }
 }
 
 impl Buffer {
@@ -27,7 +59,21 @@ impl Buffer {
         location: MemoryLocation,
     ) -> Result<Buffer> {
         let size = size.max(16);
-        if usage.contains(vk::BufferUsageFlags::STORAGE_BUFFER) && size > ctx.limits.max_storage_buffer_range {
+        let kind = if usage.contains(vk::BufferUsageFlags::STORAGE_BUFFER) {
+            BufferKind::Storage
+        } else if usage.contains(vk::BufferUsageFlags::UNIFORM_BUFFER) {
+            BufferKind::Uniform
+        } else {
+            BufferKind::Staging
+        };
+        if kind == BufferKind::Uniform && size > ctx.limits.max_uniform_buffer_range {
+            bail!(
+                "buffer '{name}' needs {size} bytes, more than this device's largest uniform buffer binding ({} bytes on {})",
+                ctx.limits.max_uniform_buffer_range,
+                ctx.info.name
+            );
+        }
+        if kind == BufferKind::Storage && size > ctx.limits.max_storage_buffer_range {
             bail!(
                 "buffer '{name}' needs {} MiB, more than this device's largest storage buffer binding ({} MiB, maxStorageBufferRange on {})",
                 size.div_ceil(1 << 20),
@@ -58,7 +104,47 @@ impl Buffer {
             unsafe { device.destroy_buffer(raw, None) };
             bail!("vkBindBufferMemory '{name}': {e}");
         }
-        Ok(Buffer { ctx: ctx.clone(), raw, size, name: name.to_string(), allocation: Some(allocation) })
+        Ok(Buffer { ctx: ctx.clone(), raw, size, name: name.to_string(), kind, allocation: Some(allocation) })
+    }
+
+    /// A device-local uniform texel buffer holding `data` as texels of `format` (R32_UINT,
+    /// R32G32_UINT or R32G32B32A32_UINT). Refused with a clear error past maxTexelBufferElements.
+    pub fn texels_with_data(ctx: &Arc<Context>, name: &str, data: &[u8], format: vk::Format) -> Result<Buffer> {
+        let texel = texel_bytes(format);
+        let elements = (data.len() as u64).div_ceil(texel);
+        if elements > ctx.limits.max_texel_buffer_elements {
+            bail!(
+                "buffer '{name}' needs {elements} texels ({} MiB), more than this device's largest texel buffer ({} texels, maxTexelBufferElements on {})",
+                (data.len() as u64).div_ceil(1 << 20),
+                ctx.limits.max_texel_buffer_elements,
+                ctx.info.name
+            );
+        }
+        let mut buf = Buffer::new(
+            ctx,
+            name,
+            (data.len() as u64).max(texel),
+            vk::BufferUsageFlags::UNIFORM_TEXEL_BUFFER
+                | vk::BufferUsageFlags::TRANSFER_DST
+                | vk::BufferUsageFlags::TRANSFER_SRC,
+            MemoryLocation::GpuOnly,
+        )?;
+        buf.kind = BufferKind::Texels(format);
+        buf.upload(data)?;
+        Ok(buf)
+    }
+
+    /// A device-local uniform buffer holding `data` (at most maxUniformBufferRange bytes).
+    pub fn uniform_with_data(ctx: &Arc<Context>, name: &str, data: &[u8]) -> Result<Buffer> {
+        let buf = Buffer::new(
+            ctx,
+            name,
+            data.len() as u64,
+            vk::BufferUsageFlags::UNIFORM_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
+            MemoryLocation::GpuOnly,
+        )?;
+        buf.upload(data)?;
+        Ok(buf)
     }
 
     /// A device-local storage buffer holding `data` (uploaded through a staging buffer).

@@ -108,6 +108,9 @@ impl std::fmt::Display for DeviceInfo {
 #[derive(Clone, Copy, Debug)]
 pub struct Limits {
     pub max_storage_buffer_range: u64,
+    pub max_uniform_buffer_range: u64,
+    /// Elements one uniform texel buffer view may address (the read-only scene data lives in them).
+    pub max_texel_buffer_elements: u64,
     pub max_compute_work_group_count: [u32; 3],
     pub max_push_constants_size: u32,
     /// Nanoseconds per timestamp tick; None when the compute queue has no timestamps.
@@ -320,6 +323,8 @@ impl Context {
         let timestamp_valid = families[queue_family as usize].timestamp_valid_bits > 0 && l.timestamp_period > 0.0;
         let limits = Limits {
             max_storage_buffer_range: l.max_storage_buffer_range as u64,
+            max_uniform_buffer_range: l.max_uniform_buffer_range as u64,
+            max_texel_buffer_elements: l.max_texel_buffer_elements as u64,
             max_compute_work_group_count: l.max_compute_work_group_count,
             max_push_constants_size: l.max_push_constants_size,
             timestamp_period_ns: timestamp_valid.then_some(l.timestamp_period as f64),

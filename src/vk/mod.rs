@@ -3,6 +3,6 @@ pub mod buffer;
 pub mod context;
 pub mod pipeline;
 
-pub use buffer::Buffer;
+pub use buffer::{Buffer, BufferKind};
 pub use context::{list_devices, Context, ContextDesc, DeviceInfo};
 pub use pipeline::{ComputePipeline, TimestampPool};

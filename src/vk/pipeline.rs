@@ -1,12 +1,13 @@
-//! A compute pipeline whose descriptor set holds storage buffers only, at the binding numbers the
-//! shader declares, with one push-constant range. Owns its layout, pool, set and shader module.
+//! A compute pipeline whose descriptor set holds buffers at the binding numbers the shader declares
+//! (each bound as its [`BufferKind`] says: storage, uniform, or uniform texel buffer through a view
+//! this pipeline owns), with one push-constant range. Owns its layout, pool, set, views and module.
 
 use std::sync::Arc;
 
 use anyhow::{Context as _, Result};
 use ash::vk;
 
-use super::buffer::Buffer;
+use super::buffer::{Buffer, BufferKind};
 use super::context::Context;
 
 pub struct ComputePipeline {
@@ -16,6 +17,7 @@ pub struct ComputePipeline {
     set_layout: vk::DescriptorSetLayout,
     pool: vk::DescriptorPool,
     pub set: vk::DescriptorSet,
+    views: Vec<vk::BufferView>,
     module: vk::ShaderModule,
     pub push_constant_size: u32,
     /// Wall time spent in vkCreateComputePipelines (the driver's shader compile).
@@ -23,7 +25,7 @@ pub struct ComputePipeline {
 }
 
 impl ComputePipeline {
-    /// `bindings`: the storage-buffer binding numbers of set 0, each bound to the buffer given with it.
+    /// `bindings`: the binding numbers of set 0, each bound to the buffer given with it.
     pub fn new(
         ctx: &Arc<Context>,
         name: &str,
@@ -35,12 +37,20 @@ impl ComputePipeline {
         let module = unsafe { device.create_shader_module(&vk::ShaderModuleCreateInfo::default().code(spirv), None) }
             .with_context(|| format!("vkCreateShaderModule '{name}'"))?;
 
+        let descriptor_type = |buf: &Buffer| match buf.kind {
+            BufferKind::Storage => Ok(vk::DescriptorType::STORAGE_BUFFER),
+            BufferKind::Uniform => Ok(vk::DescriptorType::UNIFORM_BUFFER),
+            BufferKind::Texels(_) => Ok(vk::DescriptorType::UNIFORM_TEXEL_BUFFER),
+            BufferKind::Staging => Err(anyhow::anyhow!("pipeline '{name}': staging buffer '{}' bound", buf.name)),
+        };
+        let types = bindings.iter().map(|(_, buf)| descriptor_type(buf)).collect::<Result<Vec<_>>>()?;
         let layout_bindings: Vec<_> = bindings
             .iter()
-            .map(|(b, _)| {
+            .zip(&types)
+            .map(|((b, _), ty)| {
                 vk::DescriptorSetLayoutBinding::default()
                     .binding(*b)
-                    .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
+                    .descriptor_type(*ty)
                     .descriptor_count(1)
                     .stage_flags(vk::ShaderStageFlags::COMPUTE)
             })
@@ -74,9 +84,22 @@ impl ComputePipeline {
             .with_context(|| format!("vkCreateComputePipelines '{name}'"))?[0];
         let creation_time = t0.elapsed();
 
-        let pool_sizes = [vk::DescriptorPoolSize::default()
-            .ty(vk::DescriptorType::STORAGE_BUFFER)
-            .descriptor_count(bindings.len().max(1) as u32)];
+        let pool_sizes: Vec<_> = [
+            vk::DescriptorType::STORAGE_BUFFER,
+            vk::DescriptorType::UNIFORM_BUFFER,
+            vk::DescriptorType::UNIFORM_TEXEL_BUFFER,
+        ]
+        .into_iter()
+        .filter_map(|ty| {
+            let n = types.iter().filter(|t| **t == ty).count() as u32;
+            (n > 0).then(|| vk::DescriptorPoolSize::default().ty(ty).descriptor_count(n))
+        })
+        .collect();
+        let pool_sizes = if pool_sizes.is_empty() {
+            vec![vk::DescriptorPoolSize::default().ty(vk::DescriptorType::STORAGE_BUFFER).descriptor_count(1)]
+        } else {
+            pool_sizes
+        };
         let pool = unsafe {
             device.create_descriptor_pool(
                 &vk::DescriptorPoolCreateInfo::default().max_sets(1).pool_sizes(&pool_sizes),
@@ -92,15 +115,34 @@ impl ComputePipeline {
             .iter()
             .map(|(_, buf)| [vk::DescriptorBufferInfo::default().buffer(buf.raw).offset(0).range(vk::WHOLE_SIZE)])
             .collect();
+        let mut views: Vec<vk::BufferView> = Vec::new();
+        let mut view_of = Vec::with_capacity(bindings.len());
+        for (_, buf) in bindings {
+            if let BufferKind::Texels(format) = buf.kind {
+                let info = vk::BufferViewCreateInfo::default()
+                    .buffer(buf.raw)
+                    .format(format)
+                    .offset(0)
+                    .range(vk::WHOLE_SIZE);
+                let view = unsafe { device.create_buffer_view(&info, None) }
+                    .with_context(|| format!("vkCreateBufferView '{}'", buf.name))?;
+                views.push(view);
+                view_of.push([view]);
+            } else {
+                view_of.push([vk::BufferView::null()]);
+            }
+        }
         let writes: Vec<_> = bindings
             .iter()
-            .zip(&infos)
-            .map(|((b, _), info)| {
-                vk::WriteDescriptorSet::default()
-                    .dst_set(set)
-                    .dst_binding(*b)
-                    .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
-                    .buffer_info(info)
+            .zip(&types)
+            .zip(infos.iter().zip(&view_of))
+            .map(|(((b, _), ty), (info, view))| {
+                let w = vk::WriteDescriptorSet::default().dst_set(set).dst_binding(*b).descriptor_type(*ty);
+                if *ty == vk::DescriptorType::UNIFORM_TEXEL_BUFFER {
+                    w.texel_buffer_view(view)
+                } else {
+                    w.buffer_info(info)
+                }
             })
             .collect();
         unsafe { device.update_descriptor_sets(&writes, &[]) };
@@ -112,6 +154,7 @@ impl ComputePipeline {
             set_layout,
             pool,
             set,
+            views,
             module,
             push_constant_size,
             creation_time,
@@ -139,6 +182,9 @@ impl Drop for ComputePipeline {
             d.destroy_pipeline(self.raw, None);
             d.destroy_pipeline_layout(self.layout, None);
             d.destroy_descriptor_pool(self.pool, None);
+            for v in &self.views {
+                d.destroy_buffer_view(*v, None);
+            }
             d.destroy_descriptor_set_layout(self.set_layout, None);
             d.destroy_shader_module(self.module, None);
         }
