@@ -24,6 +24,10 @@
 //                               2 survival min(max(beta), 0.95) (throughput-driven)
 #version 460
 #extension GL_GOOGLE_include_directive : require
+#ifdef PROFILE_STAGES
+#extension GL_ARB_shader_clock : require
+#extension GL_KHR_shader_subgroup_basic : require
+#endif
 
 #ifndef WORKGROUP_SIZE_X
 #define WORKGROUP_SIZE_X 8
@@ -51,6 +55,7 @@
 layout(local_size_x = WORKGROUP_SIZE_X, local_size_y = WORKGROUP_SIZE_Y, local_size_z = 1) in;
 
 #include "common/bindings.glsl"
+#include "integrator/profile.glsl"
 #include "sampling/rng.glsl"
 #include "camera/pinhole.glsl"
 #include "scene/surface.glsl"
@@ -58,6 +63,7 @@ layout(local_size_x = WORKGROUP_SIZE_X, local_size_y = WORKGROUP_SIZE_Y, local_s
 #include "integrator/next_event.glsl"
 #include "materials/textures.glsl"
 #include "integrator/path_sample.glsl"
+#include "integrator/profile.glsl"
 
 // Per dispatch (src/gpu_types.rs PathPush).
 layout(push_constant) uniform Push {
@@ -91,7 +97,9 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
     for (uint depth = 1u; depth <= max_depth; ++depth) {
         Hit hit;
         bool capped;
+        PROFILE_START(t_trace);
         bool found = bvh_trace(ray, false, hit, capped);
+        PROFILE_STOP(t_trace, PROFILE_TRACE);
         if (capped) {
             counts.capped += 1u;
         }
@@ -109,7 +117,9 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
             beta *= exp(-material_absorption(medium) * hit.t);
         }
 #endif
+        PROFILE_START(t_surface);
         SurfaceInteraction si = surface_interaction(ray, hit);
+        PROFILE_STOP(t_surface, PROFILE_SURFACE);
         if (depth == 1u) {
             record_first_hit(ps, si, hit.t);
         }
@@ -128,20 +138,25 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
         if (!si.scatters || depth == max_depth) {
             break;  // back face of a one-sided surface is black; or the path is at its length limit
         }
+        PROFILE_START(t_material);
         Material m = resolve_material(si);
         apply_normal_map(si, m);
         Frame frame = frame_from_normal(si.ns);
         vec3 wo_local = to_local(frame, si.wo);
         Lobes lobes = material_lobes(m, wo_local);
+        PROFILE_STOP(t_material, PROFILE_SURFACE);
 
         // ---- Light sampling (next-event estimation) for the non-delta part: adds segment depth + 1 ----
 #if USE_LIGHT_SAMPLING
+        PROFILE_START(t_nee);
         if (lobes_nondelta(lobes) > 0.0) {
             add_contribution(ps, beta * estimate_direct(si, frame, m, lobes, rng, counts.shadow, counts.capped), depth);
         }
+        PROFILE_STOP(t_nee, PROFILE_NEE);
 #endif
 
         // ---- BSDF sampling: the next direction ----
+        PROFILE_START(t_bsdf);
 #ifdef BSDF_HAS_LOBES
         float u_lobe = rng_next(rng);
 #else
@@ -204,6 +219,7 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
         // ---- State update: the extension ray ----
         ray = Ray(spawn_origin(si.p, transmitted ? -si.ng : si.ng), 0.0, wi, FLOAT_INF);
         counts.extension += 1u;
+        PROFILE_STOP(t_bsdf, PROFILE_BSDF);
     }
 }
 
@@ -224,6 +240,10 @@ void main() {
     // seed and sample range. (Adding a per-dispatch partial sum instead would regroup them.)
     vec3 sum = accum[pixel_index].rgb;
     PixelSums sums = load_pixel_sums(pixel_index);
+#ifdef PROFILE_STAGES
+    profile_init();
+#endif
+    PROFILE_START(t_total);
     for (uint s = 0u; s < push.sample_count; ++s) {
         Rng rng = rng_init(pixel_index, push.sample_base + s, seed);
         Ray ray = camera_ray(globals, pixel, rng_next2(rng));
@@ -237,6 +257,10 @@ void main() {
             accumulate_pixel_sums(sums, ps);
         }
     }
+    PROFILE_STOP(t_total, PROFILE_TOTAL);
+#ifdef PROFILE_STAGES
+    profile_store(pixel_index);
+#endif
     accum[pixel_index] = vec4(sum, 0.0);
     store_pixel_sums(pixel_index, sums);
 

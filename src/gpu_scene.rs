@@ -124,7 +124,12 @@ impl GpuScene {
                     normals.push([v.x, v.y, v.z, 0.0]);
                 }
             }
-            Some(Buffer::texels_with_data(ctx, "triangle normals", bytemuck::cast_slice(&normals), Format::R32G32B32A32_UINT)?)
+            Some(Buffer::texels_with_data(
+                ctx,
+                "triangle normals",
+                bytemuck::cast_slice(&normals),
+                Format::R32G32B32A32_UINT,
+            )?)
         } else {
             None
         };
@@ -174,13 +179,23 @@ impl GpuScene {
             let tangents = if features.contains(&Feature::NormalMap) {
                 let t: Vec<[f32; 4]> =
                     bvh.order.iter().flat_map(|&o| scene.tangents[o as usize].map(|v| v.to_array())).collect();
-                Some(Buffer::texels_with_data(ctx, "triangle tangents", bytemuck::cast_slice(&t), Format::R32G32B32A32_UINT)?)
+                Some(Buffer::texels_with_data(
+                    ctx,
+                    "triangle tangents",
+                    bytemuck::cast_slice(&t),
+                    Format::R32G32B32A32_UINT,
+                )?)
             } else {
                 None
             };
             Some((
                 tangents,
-                Buffer::texels_with_data(ctx, "texture table", bytemuck::cast_slice(&table), Format::R32G32B32A32_UINT)?,
+                Buffer::texels_with_data(
+                    ctx,
+                    "texture table",
+                    bytemuck::cast_slice(&table),
+                    Format::R32G32B32A32_UINT,
+                )?,
                 Buffer::texels_with_data(ctx, "texels", bytemuck::cast_slice(&texels), Format::R32_UINT)?,
                 Buffer::texels_with_data(ctx, "triangle uvs", bytemuck::cast_slice(&uvs), Format::R32G32_UINT)?,
             ))
@@ -189,8 +204,14 @@ impl GpuScene {
         };
         let coat_albedo = if features.contains(&Feature::Coat) { Some(coat_albedo_buffer(ctx)?) } else { None };
         let bvh_nodes = Buffer::texels_with_data(ctx, "CWBVH nodes", bvh.node_bytes(), Format::R32G32B32A32_UINT)?;
-        let tri_verts = Buffer::texels_with_data(ctx, "triangle vertices", bytemuck::cast_slice(&verts), Format::R32G32B32A32_UINT)?;
-        let materials_buf = Buffer::texels_with_data(ctx, "materials", bytemuck::cast_slice(&materials), Format::R32G32B32A32_UINT)?;
+        let tri_verts = Buffer::texels_with_data(
+            ctx,
+            "triangle vertices",
+            bytemuck::cast_slice(&verts),
+            Format::R32G32B32A32_UINT,
+        )?;
+        let materials_buf =
+            Buffer::texels_with_data(ctx, "materials", bytemuck::cast_slice(&materials), Format::R32G32B32A32_UINT)?;
         let emitters_buf = if emitters.is_empty() {
             None
         } else {

@@ -21,6 +21,7 @@ pub mod binding {
     pub const TRI_UVS: u32 = 14;
     pub const TRI_TANGENTS: u32 = 15;
     pub const COAT_ALBEDO: u32 = 16;
+    pub const PROFILE: u32 = 17;
     pub const TEST_IN: u32 = 8;
     pub const TEST_OUT: u32 = 9;
 }
@@ -34,6 +35,21 @@ pub mod stat {
     pub const NONFINITE_SAMPLES: usize = 4;
     pub const COUNT: usize = 8;
 }
+
+/// Stages timed by `ashlight profile` (shaders/integrator/profile.glsl PROFILE_*), in that order.
+pub const PROFILE_SECTIONS: usize = 10;
+pub const PROFILE_STAGE_NAMES: [&str; PROFILE_SECTIONS] = [
+    "closest-hit traversal (camera + extension rays)",
+    "any-hit traversal (shadow rays)",
+    "next-event estimation (with its shadow ray)",
+    "surface: hit point, normals, material, frame",
+    "BSDF sampling, roulette, next ray",
+    "whole sample loop",
+    "node visits (per lane)",
+    "traversal iterations (per SIMD group)",
+    "triangle tests (per lane)",
+    "triangle-loop iterations (per SIMD group)",
+];
 
 /// Auxiliary layers (shaders/common/types.glsl AOV_*): vec4 running sums per pixel.
 pub const AOV_BOUNCE_BINS: usize = 5;

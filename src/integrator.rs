@@ -12,7 +12,7 @@ use glam::Vec3;
 use gpu_allocator::MemoryLocation;
 
 use crate::gpu_scene::GpuScene;
-use crate::gpu_types::{binding, stat, Globals, PathPush, AOV_STRIDE};
+use crate::gpu_types::{binding, stat, Globals, PathPush, AOV_STRIDE, PROFILE_SECTIONS};
 use crate::output::{AovImages, Image};
 use crate::scene::Scene;
 use crate::shaders::{self, Feature, WORKGROUP_SIZE};
@@ -97,6 +97,8 @@ pub struct RenderSettings {
     pub dispatch_seconds: f64,
     /// Reuse compiled SPIR-V from the disk cache (benchmarks turn this off to time the compile).
     pub shader_cache: bool,
+    /// Compile the in-kernel stage timers (`ashlight profile`; needs VK_KHR_shader_clock).
+    pub profile_stages: bool,
 }
 
 impl Default for RenderSettings {
@@ -116,6 +118,7 @@ impl Default for RenderSettings {
             background: Vec3::ZERO,
             dispatch_seconds: 0.25,
             shader_cache: true,
+            profile_stages: false,
         }
     }
 }
@@ -260,6 +263,8 @@ pub struct PathTracer {
     _tri_light_pmf: Option<Buffer>,
     stats: Buffer,
     _globals: Buffer,
+    /// With `profile_stages`: clock ticks per pixel and stage of the last dispatch.
+    profile: Option<Buffer>,
     timestamps: Option<TimestampPool>,
     cmd: vk::CommandBuffer,
     fence: vk::Fence,
@@ -308,6 +313,21 @@ impl PathTracer {
         }
         let mut defines = shaders::megakernel_defines(&features);
         defines.extend(settings.integrator_defines());
+        let profile = if settings.profile_stages {
+            if !ctx.limits.shader_clock {
+                bail!("stage profiling needs VK_KHR_shader_clock (shaderSubgroupClock), which {} lacks", ctx.info.name);
+            }
+            defines.push(("PROFILE_STAGES".into(), "1".into()));
+            Some(Buffer::new(
+                ctx,
+                "stage profile",
+                pixels * 4 * PROFILE_SECTIONS as u64,
+                vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_SRC,
+                MemoryLocation::GpuToCpu,
+            )?)
+        } else {
+            None
+        };
         let compiled = shaders::compile_with_cache("pathtrace.comp", &defines, settings.shader_cache)?;
         let mut bindings: Vec<(u32, &Buffer)> = vec![
             (binding::GLOBALS, &globals_buf),
@@ -325,6 +345,9 @@ impl PathTracer {
         }
         if let Some(a) = &aov {
             bindings.push((binding::AOV, a));
+        }
+        if let Some(p) = &profile {
+            bindings.push((binding::PROFILE, p));
         }
         // MIS weighs BSDF-sampled emitter hits by the light-sampling pdf: a per-triangle pmf table,
         // uploaded only for that strategy.
@@ -361,6 +384,7 @@ impl PathTracer {
             _tri_light_pmf: tri_light_pmf,
             stats,
             _globals: globals_buf,
+            profile,
             timestamps: TimestampPool::new(ctx)?,
             cmd,
             fence,
@@ -378,6 +402,20 @@ impl PathTracer {
 
     pub fn settings(&self) -> &RenderSettings {
         &self.settings
+    }
+
+    /// With `profile_stages`: the clock ticks of the last dispatch per stage (shaders/integrator/profile.glsl,
+    /// in its order), summed over pixels.
+    pub fn stage_ticks(&self) -> Option<[u64; PROFILE_SECTIONS]> {
+        let buf = self.profile.as_ref()?;
+        let raw: &[u32] = bytemuck::cast_slice(buf.mapped()?);
+        let mut sums = [0u64; PROFILE_SECTIONS];
+        for px in raw.chunks_exact(PROFILE_SECTIONS) {
+            for (s, v) in sums.iter_mut().zip(px) {
+                *s += *v as u64;
+            }
+        }
+        Some(sums)
     }
 
     /// Run one dispatch of `count` samples per pixel (the next ones after those already accumulated)

@@ -14,6 +14,7 @@ pub mod integrator;
 pub mod lights;
 pub mod metrics;
 pub mod output;
+pub mod profile;
 pub mod scene;
 pub mod shaders;
 pub mod test_kernels;

@@ -47,6 +47,23 @@ enum Command {
     Bench(BenchArgs),
     /// Error against a reference as a function of time, per estimator variant: CSV + chart.
     Converge(ConvergeArgs),
+    /// Where device time goes: memory-access microbenchmarks and the megakernel's stages.
+    Profile(ProfileArgs),
+}
+
+#[derive(Args)]
+struct ProfileArgs {
+    #[command(flatten)]
+    common: Common,
+    /// Film resolution of the megakernel stage runs, WIDTHxHEIGHT.
+    #[arg(long, default_value = "256x256", value_parser = parse_res)]
+    res: (u32, u32),
+    /// Timed repetitions per measurement (the median is reported).
+    #[arg(long, default_value_t = 5)]
+    repeats: u32,
+    /// Samples per pixel per dispatch of the stage profile.
+    #[arg(long = "spp-per-frame", default_value_t = 4)]
+    spp_per_frame: u32,
 }
 
 /// Scene, film and estimator options shared by render, bench and converge.
@@ -240,6 +257,7 @@ fn main() -> ExitCode {
         Command::Devices => devices(),
         Command::Bench(a) => bench_cmd(a),
         Command::Converge(a) => converge_cmd(a),
+        Command::Profile(a) => profile_cmd(a),
     };
     match r {
         Ok(()) => ExitCode::SUCCESS,
@@ -342,6 +360,47 @@ fn bench_cmd(a: BenchArgs) -> Result<()> {
         let json = serde_json::to_string_pretty(&report)?;
         std::fs::write(path, json + "\n").with_context(|| format!("cannot write {}", path.display()))?;
         eprintln!("wrote {}", path.display());
+    }
+    fail_on_validation(&ctx)
+}
+
+fn profile_cmd(a: ProfileArgs) -> Result<()> {
+    if a.repeats == 0 || a.spp_per_frame == 0 {
+        bail!("--repeats and --spp-per-frame must be at least 1");
+    }
+    let (scene, ctx, settings) = prepare(&a.common, a.res, |_| {})?;
+    println!("device    {}", ctx.info);
+    println!(
+        "memory access: chains of dependent loads of uvec4, 32768 invocations x 256 loads, median of {}",
+        a.repeats
+    );
+    println!("{:<30} {:>10} {:>12} {:>12}", "access", "index", "dispatch ms", "ns/load");
+    for r in ashlight::profile::load_microbenchmarks(&ctx, a.repeats as usize)? {
+        let index = if r.divergent { "per-lane" } else { "uniform" };
+        println!("{:<30} {:>10} {:>12.3} {:>12.3}", r.kind, index, r.ms, r.ns_per_load);
+    }
+    println!();
+    if ctx.limits.shader_clock {
+        let p = ashlight::profile::stage_profile(&ctx, &scene, &settings, a.repeats, a.spp_per_frame)?;
+        println!(
+            "megakernel stages ({}x{}, {} dispatches of {} spp; clock ticks summed over pixels; features {}):",
+            settings.width, settings.height, a.repeats, a.spp_per_frame, p.features
+        );
+        for (name, share) in p.shares() {
+            println!("  {:<82} {:>6.1} %", name, share * 100.0);
+        }
+        let (node_occ, tri_occ) = p.occupancy(ctx.limits.subgroup_size);
+        println!(
+            "  traversal per ray: {:.2} node visits, {:.2} triangle tests; SIMD occupancy ({} lanes): node loop {:.0} %, triangle loop {:.0} %",
+            p.ticks[6] as f64 / p.rays.max(1) as f64,
+            p.ticks[8] as f64 / p.rays.max(1) as f64,
+            ctx.limits.subgroup_size,
+            node_occ * 100.0,
+            tri_occ * 100.0
+        );
+        println!("  dispatch: {:.2} ms with the stage timers, {:.2} ms without (median)", p.profiled_ms, p.plain_ms);
+    } else {
+        println!("megakernel stages: skipped ({} has no VK_KHR_shader_clock)", ctx.info.name);
     }
     fail_on_validation(&ctx)
 }

@@ -20,6 +20,7 @@
 #ifndef BVH_CWBVH_GLSL
 #define BVH_CWBVH_GLSL
 #include "geometry/triangle.glsl"
+#include "integrator/profile.glsl"
 
 struct Hit {
     float t;
@@ -112,8 +113,11 @@ bool bvh_trace(Ray r, bool any_hit, out Hit hit, out bool capped) {
     Ray rr = r;
 
     for (uint step = 0u; step < MAX_TRAVERSAL_STEPS; ++step) {
+        PROFILE_COUNT_GROUP(PROFILE_NODE_ITERATIONS);
         // Triangles of the current leaf group (at most 24: the loop clears one bit per iteration).
         while (tri_group.y != 0u) {
+            PROFILE_COUNT(PROFILE_TRI_TESTS);
+            PROFILE_COUNT_GROUP(PROFILE_TRI_ITERATIONS);
             uint local = uint(findMSB(tri_group.y));
             tri_group.y &= ~(1u << local);
             uint tri = tri_group.x + local;
@@ -132,6 +136,7 @@ bool bvh_trace(Ray r, bool any_hit, out Hit hit, out bool capped) {
 
         if ((node_group.y & 0xff000000u) != 0u) {
             // Visit the next hit child of the current node group.
+            PROFILE_COUNT(PROFILE_NODE_VISITS);
             uint hits_imask = node_group.y;
             uint child_offset = uint(findMSB(hits_imask));
             node_group.y &= ~(1u << child_offset);

@@ -10,6 +10,7 @@
 #include "bsdf/common.glsl"
 #include "lights/emitters.glsl"
 #include "scene/surface.glsl"
+#include "integrator/profile.glsl"
 
 // Veach's power heuristic (beta = 2) for the strategy with density a against b; 0 where it is not finite.
 float power_heuristic(float a, float b) {
@@ -57,7 +58,9 @@ vec3 estimate_direct(SurfaceInteraction si, Frame frame, Material m, Lobes lobes
     Hit blocker;
     bool capped;
     shadow_rays += 1u;
+    PROFILE_START(t_shadow);
     bool occluded = bvh_trace(shadow, true, blocker, capped);
+    PROFILE_STOP(t_shadow, PROFILE_SHADOW);
     if (capped) {
         capped_rays += 1u;
     }

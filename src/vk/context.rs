@@ -115,6 +115,11 @@ pub struct Limits {
     pub max_push_constants_size: u32,
     /// Nanoseconds per timestamp tick; None when the compute queue has no timestamps.
     pub timestamp_period_ns: Option<f64>,
+    /// VK_KHR_shader_clock's subgroup clock is enabled: `ashlight profile` times the megakernel's
+    /// stages inside the kernel with it.
+    pub shader_clock: bool,
+    /// Lanes per subgroup (VkPhysicalDeviceSubgroupProperties::subgroupSize).
+    pub subgroup_size: u32,
 }
 
 pub struct Context {
@@ -328,12 +333,41 @@ impl Context {
             max_compute_work_group_count: l.max_compute_work_group_count,
             max_push_constants_size: l.max_push_constants_size,
             timestamp_period_ns: timestamp_valid.then_some(l.timestamp_period as f64),
+            shader_clock: false,
+            subgroup_size: {
+                let mut sub = vk::PhysicalDeviceSubgroupProperties::default();
+                let mut props2 = vk::PhysicalDeviceProperties2::default().push_next(&mut sub);
+                unsafe { instance.get_physical_device_properties2(physical_device, &mut props2) };
+                sub.subgroup_size
+            },
         };
+        let mut limits = limits;
+
+        // VK_KHR_shader_clock (subgroup scope) where the device has it: only the profiling kernels use it.
+        let device_extensions =
+            unsafe { instance.enumerate_device_extension_properties(physical_device) }.unwrap_or_default();
+        let has_clock_ext = device_extensions
+            .iter()
+            .any(|e| e.extension_name_as_c_str().map(|n| n == ash::khr::shader_clock::NAME).unwrap_or(false));
+        let mut clock_features = vk::PhysicalDeviceShaderClockFeaturesKHR::default();
+        if has_clock_ext {
+            let mut features2 = vk::PhysicalDeviceFeatures2::default().push_next(&mut clock_features);
+            unsafe { instance.get_physical_device_features2(physical_device, &mut features2) };
+        }
+        limits.shader_clock = has_clock_ext && clock_features.shader_subgroup_clock == vk::TRUE;
+        let mut enabled_clock = vk::PhysicalDeviceShaderClockFeaturesKHR::default().shader_subgroup_clock(true);
+        let device_extension_names =
+            if limits.shader_clock { vec![ash::khr::shader_clock::NAME.as_ptr()] } else { Vec::new() };
 
         let priorities = [1.0f32];
         let queue_info =
             [vk::DeviceQueueCreateInfo::default().queue_family_index(queue_family).queue_priorities(&priorities)];
-        let device_info = vk::DeviceCreateInfo::default().queue_create_infos(&queue_info);
+        let mut device_info = vk::DeviceCreateInfo::default()
+            .queue_create_infos(&queue_info)
+            .enabled_extension_names(&device_extension_names);
+        if limits.shader_clock {
+            device_info = device_info.push_next(&mut enabled_clock);
+        }
         let device = match unsafe { instance.create_device(physical_device, &device_info, None) } {
             Ok(d) => d,
             Err(e) => {

@@ -119,11 +119,8 @@ impl ComputePipeline {
         let mut view_of = Vec::with_capacity(bindings.len());
         for (_, buf) in bindings {
             if let BufferKind::Texels(format) = buf.kind {
-                let info = vk::BufferViewCreateInfo::default()
-                    .buffer(buf.raw)
-                    .format(format)
-                    .offset(0)
-                    .range(vk::WHOLE_SIZE);
+                let info =
+                    vk::BufferViewCreateInfo::default().buffer(buf.raw).format(format).offset(0).range(vk::WHOLE_SIZE);
                 let view = unsafe { device.create_buffer_view(&info, None) }
                     .with_context(|| format!("vkCreateBufferView '{}'", buf.name))?;
                 views.push(view);
