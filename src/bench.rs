@@ -61,9 +61,25 @@ pub struct SceneReport {
     pub bvh_nodes: usize,
     pub bvh_build_ms: f64,
     pub device_bytes: u64,
+    /// Each scene buffer on the device.
+    pub device_buffers: Vec<BufferReport>,
     pub features: Vec<String>,
     pub glsl_compile_ms: f64,
     pub pipeline_creation_ms: f64,
+}
+
+#[derive(Serialize, Debug, Clone)]
+pub struct BufferReport {
+    pub name: String,
+    pub bytes: u64,
+}
+
+/// Peak resident memory of this process so far (Linux VmHWM), in bytes; None where unknown.
+pub fn peak_host_bytes() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024)
 }
 
 #[derive(Serialize, Debug, Clone)]
@@ -117,6 +133,8 @@ pub struct BenchReport {
     pub rays: RaysReport,
     pub nonfinite_samples: u64,
     pub traversal_capped: u64,
+    /// Peak resident host memory of the process at the end of the run (bytes; null where unknown).
+    pub peak_host_bytes: Option<u64>,
 }
 
 pub struct BenchOptions {
@@ -174,6 +192,7 @@ pub fn run(ctx: &Arc<Context>, scene: &Scene, settings: &RenderSettings, opts: &
             bvh_nodes: gpu.stats.bvh_nodes,
             bvh_build_ms: gpu.stats.bvh_build_time.as_secs_f64() * 1e3,
             device_bytes: gpu.stats.device_bytes,
+            device_buffers: gpu.buffer_sizes().into_iter().map(|(name, bytes)| BufferReport { name, bytes }).collect(),
             features: pt.features.iter().map(|f| f.name().to_string()).collect(),
             glsl_compile_ms: pt.shader_compile_time.as_secs_f64() * 1e3,
             pipeline_creation_ms: pt.pipeline_creation_time().as_secs_f64() * 1e3,
@@ -201,6 +220,7 @@ pub fn run(ctx: &Arc<Context>, scene: &Scene, settings: &RenderSettings, opts: &
         },
         nonfinite_samples: counters.nonfinite_samples,
         traversal_capped: counters.traversal_capped,
+        peak_host_bytes: peak_host_bytes(),
         frames,
     })
 }

@@ -32,6 +32,8 @@ pub struct GpuScene {
     pub stats: SceneStats,
     pub bvh_nodes: Buffer,
     pub tri_verts: Buffer,
+    /// The root node (node 0) as it is uploaded, for the globals' copy.
+    pub bvh_root: [[u32; 4]; 5],
     pub tri_normals: Option<Buffer>,
     pub materials: Buffer,
     pub emitters: Option<Buffer>,
@@ -100,6 +102,19 @@ pub fn coat_albedo_buffer(ctx: &Arc<Context>) -> Result<Buffer> {
 }
 
 impl GpuScene {
+    /// Every scene buffer on the device with its size in bytes (what `device_bytes` sums).
+    pub fn buffer_sizes(&self) -> Vec<(String, u64)> {
+        let mut v: Vec<&Buffer> = vec![&self.bvh_nodes, &self.tri_verts, &self.materials];
+        v.extend(self.tri_normals.iter());
+        v.extend(self.emitters.iter());
+        v.extend(self.coat_albedo.iter());
+        if let Some((tangents, table, texels, uvs)) = &self.textures {
+            v.extend(tangents.iter());
+            v.extend([table, texels, uvs]);
+        }
+        v.into_iter().map(|b| (b.name.clone(), b.size)).collect()
+    }
+
     pub fn upload(ctx: &Arc<Context>, scene: &Scene, background: Vec3) -> Result<GpuScene> {
         let bvh = SceneBvh::build(&scene.triangles);
         let emitters = build_emitters(scene, &bvh.order);
@@ -203,6 +218,11 @@ impl GpuScene {
             None
         };
         let coat_albedo = if features.contains(&Feature::Coat) { Some(coat_albedo_buffer(ctx)?) } else { None };
+        let mut bvh_root = [[0u32; 4]; 5];
+        let root_bytes = &bvh.node_bytes()[..80.min(bvh.node_bytes().len())];
+        for (k, w) in root_bytes.chunks_exact(4).enumerate() {
+            bvh_root[k / 4][k % 4] = u32::from_le_bytes([w[0], w[1], w[2], w[3]]);
+        }
         let bvh_nodes = Buffer::texels_with_data(ctx, "CWBVH nodes", bvh.node_bytes(), Format::R32G32B32A32_UINT)?;
         let tri_verts = Buffer::texels_with_data(
             ctx,
@@ -245,6 +265,7 @@ impl GpuScene {
             },
             features,
             bvh_nodes,
+            bvh_root,
             tri_verts,
             tri_normals,
             materials: materials_buf,

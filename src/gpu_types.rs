@@ -72,6 +72,8 @@ pub struct Globals {
     pub params: [u32; 4],
     /// x: largest extent of the scene bounds (scales ray offsets), yzw unused
     pub scene: [f32; 4],
+    /// A copy of the CWBVH root node (node 0), which every ray visits, read at uniform offsets.
+    pub bvh_root: [[u32; 4]; 5],
 }
 
 #[repr(C)]
@@ -137,7 +139,7 @@ pub struct TestRay {
 }
 
 const _: () = {
-    assert!(std::mem::size_of::<Globals>() == 128);
+    assert!(std::mem::size_of::<Globals>() == 208);
     assert!(std::mem::size_of::<GpuMaterial>() == 224);
     assert!(std::mem::size_of::<GpuTexture>() == 16);
     assert!(std::mem::size_of::<GpuEmitter>() == 16);

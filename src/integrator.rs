@@ -290,6 +290,7 @@ impl PathTracer {
             dims: [settings.width, settings.height, settings.effective_max_depth(), settings.rr_depth],
             params: [settings.seed, gpu.emitter_count, gpu.triangle_count, 0],
             scene: [(scene.bounds_max - scene.bounds_min).max_element().max(f32::MIN_POSITIVE), 0.0, 0.0, 0.0],
+            bvh_root: gpu.bvh_root,
         };
         let globals_buf = Buffer::uniform_with_data(ctx, "globals", bytemuck::bytes_of(&globals))?;
         let pixels = settings.width as u64 * settings.height as u64;

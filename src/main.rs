@@ -471,6 +471,7 @@ fn render(a: RenderArgs) -> Result<()> {
     if ext != "exr" {
         bail!("--out {}: the output must be an .exr path (the PNG preview is written beside it)", a.out.display());
     }
+    let t_start = std::time::Instant::now();
     let (scene, ctx, settings) = prepare(&a.common, a.res, |s| {
         s.spp = a.spp;
         s.spp_offset = a.spp_offset;
@@ -478,8 +479,10 @@ fn render(a: RenderArgs) -> Result<()> {
         s.dispatch_seconds = a.dispatch_seconds;
     })?;
     let background = settings.background;
+    let t_loaded = t_start.elapsed();
 
     let gpu = GpuScene::upload(&ctx, &scene, background)?;
+    let t_uploaded = t_start.elapsed();
     if a.verbose {
         eprintln!("device: {}", ctx.info);
         eprintln!(
@@ -500,6 +503,14 @@ fn render(a: RenderArgs) -> Result<()> {
             if pt.shader_from_cache { "SPIR-V from cache" } else { "compiled" },
             pt.shader_compile_time.as_secs_f64() * 1e3,
             pt.pipeline_creation_time().as_secs_f64() * 1e3
+        );
+        let ms = |d: std::time::Duration| d.as_secs_f64() * 1e3;
+        eprintln!(
+            "start-up: {:.1} ms to the first dispatch: glTF load + Vulkan device {:.1} ms, BVH build + upload {:.1} ms, shader + pipeline {:.1} ms",
+            ms(t_start.elapsed()),
+            ms(t_loaded),
+            ms(t_uploaded - t_loaded),
+            ms(t_start.elapsed() - t_uploaded)
         );
     }
 

@@ -31,6 +31,8 @@ pub fn trace_rays(ctx: &Arc<Context>, gpu: &GpuScene, rays: &[TestRay], any_hit:
         bail!("too many rays for one dispatch");
     }
     let compiled = shaders::compile("tests/bvh_trace.comp", &[])?;
+    let globals = crate::gpu_types::Globals { bvh_root: gpu.bvh_root, ..Default::default() };
+    let globals = Buffer::uniform_with_data(ctx, "test globals", bytemuck::bytes_of(&globals))?;
     let input = Buffer::storage_with_data(ctx, "test rays", bytemuck::cast_slice(rays))?;
     let output = Buffer::storage_zeroed(ctx, "test hits", (rays.len() * 16) as u64)?;
     let pipeline = ComputePipeline::new(
@@ -38,6 +40,7 @@ pub fn trace_rays(ctx: &Arc<Context>, gpu: &GpuScene, rays: &[TestRay], any_hit:
         "bvh_trace",
         &compiled.spirv,
         &[
+            (binding::GLOBALS, &globals),
             (binding::BVH_NODES, &gpu.bvh_nodes),
             (binding::TRI_VERTS, &gpu.tri_verts),
             (binding::TEST_IN, &input),

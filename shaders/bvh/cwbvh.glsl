@@ -48,13 +48,8 @@ vec4 bvh_bytes4(uint w) {
 // Intersect the ray with the 8 quantised child boxes of `node`. Returns the hit mask in obvhs's encoding:
 // inner children at bit 24 + (slot ^ octant), leaf triangles at their offsets in bits 0..23.
 // Also returns the node's child/triangle base indices and imask.
-uint bvh_intersect_node(uint node, vec3 o, vec3 inv_d, float tmin, float tmax, uint oct_inv4,
-                        out uint child_base, out uint prim_base, out uint imask) {
-    uvec4 q0 = bvh_node_texel(5u * node + 0u);
-    uvec4 q1 = bvh_node_texel(5u * node + 1u);
-    uvec4 q2 = bvh_node_texel(5u * node + 2u);
-    uvec4 q3 = bvh_node_texel(5u * node + 3u);
-    uvec4 q4 = bvh_node_texel(5u * node + 4u);
+uint bvh_intersect_node_data(uvec4 q0, uvec4 q1, uvec4 q2, uvec4 q3, uvec4 q4, vec3 o, vec3 inv_d, float tmin,
+                             float tmax, uint oct_inv4, out uint child_base, out uint prim_base, out uint imask) {
     child_base = q1.x;
     prim_base = q1.y;
     imask = q0.w >> 24;
@@ -95,6 +90,25 @@ uint bvh_intersect_node(uint node, vec3 o, vec3 inv_d, float tmin, float tmax, u
     return hitmask;
 }
 
+uint bvh_intersect_node(uint node, vec3 o, vec3 inv_d, float tmin, float tmax, uint oct_inv4,
+                        out uint child_base, out uint prim_base, out uint imask) {
+    return bvh_intersect_node_data(bvh_node_texel(5u * node + 0u), bvh_node_texel(5u * node + 1u),
+                                   bvh_node_texel(5u * node + 2u), bvh_node_texel(5u * node + 3u),
+                                   bvh_node_texel(5u * node + 4u), o, inv_d, tmin, tmax, oct_inv4, child_base,
+                                   prim_base, imask);
+}
+
+// The root node's texel k. Every ray visits the root, so the megakernel keeps a copy in its uniform
+// globals (BVH_ROOT_IN_GLOBALS): a uniform load is one scalar load and a broadcast, where a texel fetch
+// at a per-lane index is a gather.
+uvec4 bvh_root_texel(uint k) {
+#ifdef BVH_ROOT_IN_GLOBALS
+    return globals.bvh_root[k];
+#else
+    return bvh_node_texel(k);
+#endif
+}
+
 // Closest hit along r within [r.tmin, r.tmax]. With any_hit, returns at the first triangle hit found
 // (the hit's t is then not the closest). `capped` is set when a loop bound cut the query short.
 bool bvh_trace(Ray r, bool any_hit, out Hit hit, out bool capped) {
@@ -108,9 +122,20 @@ bool bvh_trace(Ray r, bool any_hit, out Hit hit, out bool capped) {
 
     uvec2 stack[BVH_STACK_SIZE];
     uint sp = 0u;
-    uvec2 node_group = uvec2(0u, 0x80000000u);  // the root, as the only "hit child" of a virtual parent
-    uvec2 tri_group = uvec2(0u);
     Ray rr = r;
+
+    // The root is tested before the loop, in straight-line code: a SIMD driver runs every loop
+    // iteration for all lanes (branches are predicated), so the loop no longer spends its first
+    // iteration, with an empty triangle loop, on the node every ray visits.
+    uint root_child_base, root_prim_base, root_imask;
+    uint root_hits = bvh_intersect_node_data(bvh_root_texel(0u), bvh_root_texel(1u), bvh_root_texel(2u),
+                                             bvh_root_texel(3u), bvh_root_texel(4u), rr.o, inv_d, rr.tmin, rr.tmax,
+                                             oct_inv4, root_child_base, root_prim_base, root_imask);
+    uvec2 node_group = uvec2(root_child_base, (root_hits & 0xff000000u) | root_imask);
+    uvec2 tri_group = uvec2(root_prim_base, root_hits & 0x00ffffffu);
+    if (tri_group.y == 0u && (node_group.y & 0xff000000u) == 0u) {
+        return false;  // the ray misses the root's children
+    }
 
     for (uint step = 0u; step < MAX_TRAVERSAL_STEPS; ++step) {
         PROFILE_COUNT_GROUP(PROFILE_NODE_ITERATIONS);

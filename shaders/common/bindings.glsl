@@ -9,6 +9,7 @@
 #include "common/types.glsl"
 
 layout(std140, set = 0, binding = BINDING_GLOBALS) uniform GlobalsBuf { Globals globals; };
+#define BVH_ROOT_IN_GLOBALS 1
 #include "geometry/buffers.glsl"
 #ifdef FEATURE_VERTEX_NORMALS
 // Shading normal per triangle vertex (xyz), 3 per triangle (BVH order).

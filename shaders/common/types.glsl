@@ -67,6 +67,7 @@ struct Globals {
     uvec4 dims;        // width, height, max_depth (segments incl. camera ray), rr_depth
     uvec4 params;      // seed, emitter count, triangle count, unused
     vec4 scene;        // x: largest extent of the scene bounds (scales ray offsets), yzw unused
+    uvec4 bvh_root[5]; // a copy of the CWBVH root node (node 0), read at uniform offsets
 };
 
 struct Material {

@@ -9,7 +9,7 @@
 // waiting, masked off, for the rest of their group (divergence), plus camera rays and accumulation.
 #ifndef INTEGRATOR_PROFILE_GLSL
 #define INTEGRATOR_PROFILE_GLSL
-#include "common/bindings.glsl"
+#include "common/types.glsl"
 
 #define PROFILE_TRACE 0     // closest-hit traversal: camera and extension rays
 #define PROFILE_SHADOW 1    // any-hit traversal: shadow rays

@@ -5,6 +5,10 @@
 #extension GL_GOOGLE_include_directive : require
 layout(local_size_x = 64, local_size_y = 1, local_size_z = 1) in;
 
+// The same root copy in the globals as the megakernel reads (bvh/cwbvh.glsl, bvh_root_texel).
+#include "common/types.glsl"
+layout(std140, set = 0, binding = BINDING_GLOBALS) uniform GlobalsBuf { Globals globals; };
+#define BVH_ROOT_IN_GLOBALS 1
 #include "bvh/cwbvh.glsl"
 
 struct TestRay {
