@@ -190,7 +190,7 @@ pub fn write_csv(points: &[Point], path: &Path) -> Result<()> {
             p.rmse_clamped
         );
     }
-    std::fs::write(path, s).with_context(|| format!("cannot write {}", path.display()))
+    crate::output::write_file_atomic(path, s.as_bytes())
 }
 
 /// Series of (time, error) per variant, in variant order.
@@ -264,8 +264,8 @@ impl std::str::FromStr for ExtraPoint {
         }
         let error: f64 = parts[0].trim().parse().map_err(|_| format!("'{}' is not an error value", parts[0]))?;
         let time: f64 = parts[1].trim().parse().map_err(|_| format!("'{}' is not a time in seconds", parts[1]))?;
-        if !(time > 0.0 && error > 0.0) {
-            return Err("time and error must be positive (the chart is log-log)".into());
+        if !(time > 0.0 && error > 0.0 && time.is_finite() && error.is_finite()) {
+            return Err("time and error must be finite and positive (the chart is log-log)".into());
         }
         Ok(ExtraPoint { label: parts[2].trim().to_string(), time, error })
     }
@@ -382,10 +382,16 @@ pub fn chart(
         Ok(())
     }
     let range = (x0, x1, y0, y1);
-    draw(BitMapBackend::new(png, (960, 640)).into_drawing_area(), &s, extra, metric, title, range)
-        .with_context(|| format!("cannot draw {}", png.display()))?;
-    draw(SVGBackend::new(svg, (960, 640)).into_drawing_area(), &s, extra, metric, title, range)
-        .with_context(|| format!("cannot draw {}", svg.display()))?;
+    // Drawn into temporary files renamed into place (the backends pick the format by the extension,
+    // which the temporary name keeps).
+    crate::output::write_atomic(png, |tmp| {
+        draw(BitMapBackend::new(tmp, (960, 640)).into_drawing_area(), &s, extra, metric, title, range)
+            .with_context(|| format!("cannot draw {}", png.display()))
+    })?;
+    crate::output::write_atomic(svg, |tmp| {
+        draw(SVGBackend::new(tmp, (960, 640)).into_drawing_area(), &s, extra, metric, title, range)
+            .with_context(|| format!("cannot draw {}", svg.display()))
+    })?;
     Ok(())
 }
 

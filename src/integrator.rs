@@ -501,6 +501,9 @@ impl PathTracer {
             spp: Some(self.samples_done as u64),
             spp_offset: Some(s.spp_offset as u64),
             seed: Some(s.seed),
+            // The caller knows the scene file and records it (see main.rs).
+            scene: None,
+            estimator: None,
         })
     }
 

@@ -1,4 +1,4 @@
-//! The `ashlight` command line: render, merge shards, list devices.
+//! The `ashlight` command line: render, merge shards, list devices, measure.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -13,7 +13,7 @@ use ashlight::bench::{self, BenchOptions};
 use ashlight::converge::{self, ConvergeOptions, ExtraPoint, Metric, VARIANTS};
 use ashlight::gpu_scene::GpuScene;
 use ashlight::integrator::{check_limits, Integrator, PathTracer, RenderSettings, RussianRoulette, Strategy};
-use ashlight::output::{merge, Image};
+use ashlight::output::{self, merge, Image};
 use ashlight::scene::{self, LoadOptions, Scene};
 use ashlight::shaders::feature_list;
 use ashlight::vk::{list_devices, Context, ContextDesc};
@@ -38,7 +38,7 @@ enum Command {
         #[arg(short, long)]
         out: PathBuf,
         /// PNG preview exposure in stops.
-        #[arg(long, default_value_t = 0.0)]
+        #[arg(long, default_value_t = 0.0, allow_hyphen_values = true, value_parser = parse_exposure)]
         exposure: f32,
     },
     /// List the Vulkan devices with their drivers.
@@ -76,7 +76,7 @@ struct Common {
     #[arg(long, default_value = "path", value_parser = parse_integrator)]
     integrator: Integrator,
     /// Constant environment radiance R,G,B (or one value for grey), linear; default black.
-    #[arg(long, value_parser = parse_rgb)]
+    #[arg(long, value_parser = parse_rgb, allow_hyphen_values = true)]
     background: Option<Vec3>,
     /// Use the N-th perspective camera in depth-first node order.
     #[arg(long)]
@@ -163,7 +163,7 @@ struct RenderArgs {
     #[arg(short, long, default_value = "out/render.exr")]
     out: PathBuf,
     /// PNG preview exposure in stops (the EXR is never scaled).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true, value_parser = parse_exposure)]
     exposure: f32,
     /// Print the feature set, timings and counters.
     #[arg(short, long)]
@@ -177,12 +177,22 @@ struct RenderArgs {
     dispatch_seconds: f64,
 }
 
+fn parse_exposure(s: &str) -> Result<f32, String> {
+    let x: f32 = s.trim().parse().map_err(|_| format!("'{s}' is not a number of stops"))?;
+    // 2^±64 already saturates or blacks out any radiance a render holds; beyond ±127 2^x is not a
+    // finite non-zero f32.
+    if !x.is_finite() || x.abs() > 64.0 {
+        return Err(format!("{s} stops: the exposure must be a finite number of stops in [-64, 64]"));
+    }
+    Ok(x)
+}
+
 fn parse_res(s: &str) -> Result<(u32, u32), String> {
     let (w, h) = s.split_once(['x', 'X']).ok_or_else(|| format!("'{s}' is not WIDTHxHEIGHT"))?;
     let w: u32 = w.trim().parse().map_err(|_| format!("'{w}' is not a width"))?;
     let h: u32 = h.trim().parse().map_err(|_| format!("'{h}' is not a height"))?;
     if w == 0 || h == 0 {
-        return Err("width and height must be positive".into());
+        return Err(format!("'{s}': width and height must be positive"));
     }
     Ok((w, h))
 }
@@ -227,7 +237,7 @@ fn parse_rgb(s: &str) -> Result<Vec3, String> {
         _ => return Err("expected R,G,B or a single value".into()),
     };
     if !c.is_finite() || c.min_element() < 0.0 {
-        return Err("radiance must be finite and non-negative".into());
+        return Err(format!("'{s}': radiance must be finite and non-negative"));
     }
     Ok(c)
 }
@@ -265,7 +275,17 @@ fn png_path(exr: &Path) -> PathBuf {
     exr.with_extension("png")
 }
 
+/// The output must be an .exr path in a folder that exists or can be created; checked before any work.
+fn check_exr_output(out: &Path) -> Result<()> {
+    let ext = out.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    if ext != "exr" {
+        bail!("--out {}: the output must be an .exr path (the PNG preview is written beside it)", out.display());
+    }
+    output::create_parent_dir(out).with_context(|| format!("--out {}", out.display()))
+}
+
 fn merge_cmd(inputs: &[PathBuf], out: &Path, exposure: f32) -> Result<()> {
+    check_exr_output(out)?;
     let shards =
         inputs.iter().map(|p| Ok((p.display().to_string(), Image::read_exr(p)?))).collect::<Result<Vec<_>>>()?;
     let merged = merge(&shards)?;
@@ -319,6 +339,35 @@ fn prepare(
     Ok((scene, ctx, settings))
 }
 
+/// The render record's scene field: the file name (the built-in scene: "default") and the content hash.
+fn scene_record(c: &Common, scene: &Scene) -> String {
+    let name = match &c.scene {
+        Some(p) => p.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_else(|| p.display().to_string()),
+        None => "default".to_string(),
+    };
+    format!("{name}:{}", scene.content_hash())
+}
+
+/// The render record's estimator field: the settings that change the expected image.
+fn estimator_record(s: &RenderSettings) -> String {
+    let rr = match s.rr {
+        RussianRoulette::Off => "off".to_string(),
+        RussianRoulette::Throughput => "throughput".to_string(),
+        RussianRoulette::Constant(q) => q.to_string(),
+    };
+    let b = s.background;
+    format!(
+        "maxDepth={},rrDepth={},rr={rr},strategy={},integrator={},background={}/{}/{}",
+        s.effective_max_depth(),
+        s.rr_depth,
+        s.strategy.name(),
+        s.integrator.name(),
+        b.x,
+        b.y,
+        b.z
+    )
+}
+
 fn fail_on_validation(ctx: &Context) -> Result<()> {
     let messages = ctx.validation_messages();
     if !messages.is_empty() {
@@ -328,19 +377,22 @@ fn fail_on_validation(ctx: &Context) -> Result<()> {
 }
 
 fn bench_cmd(a: BenchArgs) -> Result<()> {
-    if a.frames == 0 || a.spp_per_frame == 0 {
-        bail!("--frames and --spp-per-frame must be at least 1");
+    if a.frames == 0 {
+        bail!("--frames 0: at least one measured frame is needed");
+    }
+    if a.spp_per_frame == 0 {
+        bail!("--spp-per-frame 0: each frame needs at least 1 sample per pixel");
+    }
+    if let Some(path) = &a.json {
+        output::create_parent_dir(path).with_context(|| format!("--json {}", path.display()))?;
     }
     let (scene, ctx, settings) = prepare(&a.common, a.res, |_| {})?;
     let opts = BenchOptions { frames: a.frames, warmup: a.warmup, spp_per_frame: a.spp_per_frame };
     let report = bench::run(&ctx, &scene, &settings, &opts)?;
     print!("{}", report.table());
     if let Some(path) = &a.json {
-        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-        }
         let json = serde_json::to_string_pretty(&report)?;
-        std::fs::write(path, json + "\n").with_context(|| format!("cannot write {}", path.display()))?;
+        output::write_file_atomic(path, (json + "\n").as_bytes())?;
         eprintln!("wrote {}", path.display());
     }
     fail_on_validation(&ctx)
@@ -364,8 +416,18 @@ fn converge_cmd(a: ConvergeArgs) -> Result<()> {
         a.variants.split(',').map(|n| converge::find_variant(n.trim())).collect::<Result<_>>()?
     };
     if a.max_spp == 0 {
-        bail!("--max-spp must be at least 1");
+        bail!("--max-spp 0: the series needs at least 1 sample per pixel");
     }
+    for (name, v) in
+        [("--time-budget", a.time_budget), ("--equal-time", a.equal_time), ("--equal-error", a.equal_error)]
+    {
+        if let Some(v) = v {
+            if !(v.is_finite() && v > 0.0) {
+                bail!("{name} {v}: must be a finite positive number");
+            }
+        }
+    }
+    std::fs::create_dir_all(&a.out).with_context(|| format!("--out {}: cannot create the folder", a.out.display()))?;
     let reference = Image::read_exr(&a.reference)?;
     let (scene, ctx, settings) = prepare(&a.common, (reference.width, reference.height), |_| {})?;
     let opts = ConvergeOptions { max_spp: a.max_spp, time_budget: a.time_budget };
@@ -408,10 +470,14 @@ fn converge_cmd(a: ConvergeArgs) -> Result<()> {
 }
 
 fn render(a: RenderArgs) -> Result<()> {
-    let ext = a.out.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
-    if ext != "exr" {
-        bail!("--out {}: the output must be an .exr path (the PNG preview is written beside it)", a.out.display());
+    if a.spp == 0 {
+        bail!("--spp 0: a render needs at least 1 sample per pixel");
     }
+    if !(a.dispatch_seconds.is_finite() && a.dispatch_seconds > 0.0) {
+        bail!("--dispatch-seconds {}: must be a finite positive number of seconds", a.dispatch_seconds);
+    }
+    // Before any work: a render that cannot be written is not started.
+    check_exr_output(&a.out)?;
     let (scene, ctx, settings) = prepare(&a.common, a.res, |s| {
         s.spp = a.spp;
         s.spp_offset = a.spp_offset;
@@ -462,7 +528,9 @@ fn render(a: RenderArgs) -> Result<()> {
     );
     let result = pt.render(&cancel, |done| bar.set_position(done as u64));
     bar.finish_and_clear();
-    let result = result?;
+    let mut result = result?;
+    result.image.scene = Some(scene_record(&a.common, &scene));
+    result.image.estimator = Some(estimator_record(&settings));
 
     match &result.aov {
         Some(aov) => result.image.write_exr_with_layers(&a.out, &aov.channels())?,

@@ -60,8 +60,16 @@ mod tests {
 
     #[test]
     fn metrics_of_identical_images_are_zero() {
-        let img =
-            Image { width: 2, height: 1, pixels: vec![[0.5; 3], [2.0; 3]], spp: None, spp_offset: None, seed: None };
+        let img = Image {
+            width: 2,
+            height: 1,
+            pixels: vec![[0.5; 3], [2.0; 3]],
+            spp: None,
+            spp_offset: None,
+            seed: None,
+            scene: None,
+            estimator: None,
+        };
         assert_eq!(rel_mse(&img, &img).unwrap(), 0.0);
         assert_eq!(rmse_clamped(&img, &img).unwrap(), 0.0);
         let mut other = img.clone();

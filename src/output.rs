@@ -17,9 +17,17 @@ pub struct Image {
     /// First sample index (`--spp-offset`).
     pub spp_offset: Option<u64>,
     pub seed: Option<u32>,
+    /// What was rendered: the scene file's name and a hash of the loaded scene's content, as
+    /// "NAME:HASH" (`Scene::content_hash`); shards merge only when the hashes agree.
+    pub scene: Option<String>,
+    /// The estimator settings that change the expected image, e.g.
+    /// "maxDepth=8,rrDepth=5,rr=throughput,strategy=light,integrator=path,background=0/0/0";
+    /// shards merge only when these agree.
+    pub estimator: Option<String>,
 }
 
-/// One header attribute holds ashlight's render record, e.g. "spp=64 sppOffset=0 seed=3". One, because
+/// One header attribute holds ashlight's render record, e.g. "spp=64 sppOffset=0 seed=3
+/// scene=cornell.gltf:0123456789abcdef estimator=maxDepth=8,...". One, because
 /// the exr crate keeps custom attributes in a HashMap and writes several of them in a random order,
 /// which would make two renders of the same samples differ in their bytes.
 const ATTR_RENDER: &str = "ashlight";
@@ -83,18 +91,21 @@ impl Image {
         if let Some(seed) = self.seed {
             record.push(format!("seed={seed}"));
         }
+        if let Some(scene) = &self.scene {
+            record.push(format!("scene={}", encode_field(scene)));
+        }
+        if let Some(estimator) = &self.estimator {
+            record.push(format!("estimator={}", encode_field(estimator)));
+        }
         if !record.is_empty() {
             image
                 .attributes
                 .other
                 .insert(Text::from(ATTR_RENDER), AttributeValue::Text(Text::from(record.join(" ").as_str())));
         }
-        if let Some(dir) = path.parent() {
-            if !dir.as_os_str().is_empty() {
-                std::fs::create_dir_all(dir).with_context(|| format!("cannot create the folder {}", dir.display()))?;
-            }
-        }
-        image.write().to_file(path).map_err(|e| anyhow!("cannot write {}: {e}", path.display()))
+        write_atomic(path, |tmp| {
+            image.write().to_file(tmp).map_err(|e| anyhow!("cannot write {}: {e}", path.display()))
+        })
     }
 
     /// Every channel of the first part of an EXR, by name, as f32 planes (for tests and tools).
@@ -146,6 +157,12 @@ impl Image {
             Some(_) => bail!("{name}: attribute {ATTR_RENDER} has an unexpected type"),
             None => String::new(),
         };
+        let text = |key: &str| -> Option<String> {
+            record
+                .split_whitespace()
+                .find_map(|field| field.strip_prefix(key).and_then(|r| r.strip_prefix('=')))
+                .map(decode_field)
+        };
         let parse = |key: &str| -> Result<Option<u64>> {
             for field in record.split_whitespace() {
                 if let Some(v) = field.strip_prefix(key).and_then(|r| r.strip_prefix('=')) {
@@ -167,6 +184,8 @@ impl Image {
             spp,
             spp_offset,
             seed,
+            scene: text("scene"),
+            estimator: text("estimator"),
         })
     }
 
@@ -179,15 +198,112 @@ impl Image {
                 bytes.push((linear_to_srgb(c * scale) * 255.0 + 0.5) as u8);
             }
         }
-        let file = std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
-        let mut enc = png::Encoder::new(std::io::BufWriter::new(file), self.width, self.height);
+        write_png_rgb8(path, self.width, self.height, &bytes)
+    }
+}
+
+/// Write 8-bit sRGB RGB pixels (row 0 at the top) as a PNG, atomically.
+pub fn write_png_rgb8(path: &Path, width: u32, height: u32, rgb: &[u8]) -> Result<()> {
+    write_atomic(path, |tmp| {
+        let file = std::fs::File::create(tmp).with_context(|| format!("cannot create {}", path.display()))?;
+        let mut enc = png::Encoder::new(std::io::BufWriter::new(file), width, height);
         enc.set_color(png::ColorType::Rgb);
         enc.set_depth(png::BitDepth::Eight);
         enc.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
         let mut writer = enc.write_header().with_context(|| format!("cannot write {}", path.display()))?;
-        writer.write_image_data(&bytes).with_context(|| format!("cannot write {}", path.display()))?;
+        writer.write_image_data(rgb).with_context(|| format!("cannot write {}", path.display()))?;
+        writer.finish().with_context(|| format!("cannot write {}", path.display()))?;
         Ok(())
+    })
+}
+
+/// The marker in the names of the temporary files [`write_atomic`] writes.
+pub const TEMP_MARKER: &str = ".ashlight-tmp-";
+
+/// The temporary file beside `path` that [`write_atomic`] writes first: `.NAME.ashlight-tmp-PID-N.EXT`
+/// in the same folder (hidden, and keeping the extension for writers that choose their format by it).
+fn temp_path(path: &Path) -> std::path::PathBuf {
+    use std::sync::atomic::{AtomicU64, Ordering};
+    static N: AtomicU64 = AtomicU64::new(0);
+    let n = N.fetch_add(1, Ordering::Relaxed);
+    let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let ext = path.extension().map(|e| format!(".{}", e.to_string_lossy())).unwrap_or_default();
+    path.with_file_name(format!(".{stem}{TEMP_MARKER}{}-{n}{ext}", std::process::id()))
+}
+
+/// Create the folder `path` will be written into (if it has one), with an error naming it.
+pub fn create_parent_dir(path: &Path) -> Result<()> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("{}: cannot create the folder {}", path.display(), dir.display()))?;
+        if !dir.is_dir() {
+            bail!("{}: {} is not a folder", path.display(), dir.display());
+        }
     }
+    Ok(())
+}
+
+/// Write `path` atomically: `write` fills a temporary file in the same folder (see [`temp_path`]),
+/// which is flushed to disk and renamed over `path`. A crash or kill during the write leaves at worst
+/// a stray temporary file, never a truncated `path`, and an earlier `path` stays as it was until the
+/// new one is complete. On error the temporary file is removed and `path` is untouched.
+pub fn write_atomic(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+    create_parent_dir(path)?;
+    let tmp = temp_path(path);
+    let result = write(&tmp).and_then(|()| {
+        // Data on disk before the rename makes it visible (a crash after the rename must not expose an
+        // empty file on filesystems that reorder the two).
+        std::fs::File::open(&tmp)
+            .and_then(|f| f.sync_all())
+            .with_context(|| format!("cannot flush {}", tmp.display()))?;
+        std::fs::rename(&tmp, path)
+            .with_context(|| format!("cannot move {} into place as {}", tmp.display(), path.display()))
+    });
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
+
+/// [`write_atomic`] for bytes already in memory.
+pub fn write_file_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    write_atomic(path, |tmp| std::fs::write(tmp, bytes).with_context(|| format!("cannot write {}", path.display())))
+}
+
+/// Record values are one whitespace-free token: '%', whitespace and control characters are
+/// percent-encoded.
+fn encode_field(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    for c in s.chars() {
+        if c == '%' || c.is_whitespace() || c.is_control() {
+            let mut buf = [0u8; 4];
+            for b in c.encode_utf8(&mut buf).bytes() {
+                out += &format!("%{b:02X}");
+            }
+        } else {
+            out.push(c);
+        }
+    }
+    out
+}
+
+fn decode_field(s: &str) -> String {
+    let bytes = s.as_bytes();
+    let mut out = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while i < bytes.len() {
+        let hex = |b: u8| (b as char).to_digit(16).map(|d| d as u8);
+        if bytes[i] == b'%' && i + 2 < bytes.len() {
+            if let (Some(hi), Some(lo)) = (hex(bytes[i + 1]), hex(bytes[i + 2])) {
+                out.push(hi * 16 + lo);
+                i += 3;
+                continue;
+            }
+        }
+        out.push(bytes[i]);
+        i += 1;
+    }
+    String::from_utf8_lossy(&out).into_owned()
 }
 
 /// Auxiliary layers of a render (`--aov`), each per pixel, row 0 at the top.
@@ -286,11 +402,29 @@ pub fn merge(shards: &[(String, Image)]) -> Result<Image> {
             bail!("{name} is {}x{} but {first_name} is {}x{}", img.width, img.height, first.width, first.height);
         }
         if img.seed != first.seed {
+            let show = |s: Option<u32>| s.map(|s| s.to_string()).unwrap_or_else(|| "none recorded".into());
             bail!(
-                "{name} has seed {:?} but {first_name} has {:?}: shards of one render share the seed",
-                img.seed,
-                first.seed
+                "{name} has seed {} but {first_name} has seed {}: shards of one render share the seed",
+                show(img.seed),
+                show(first.seed)
             );
+        }
+        for (what, mine, theirs) in
+            [("scene", &img.scene, &first.scene), ("estimator settings", &img.estimator, &first.estimator)]
+        {
+            let same = match (mine, theirs) {
+                // The scene record ends in the content hash; the file name may differ between machines.
+                (Some(a), Some(b)) if what == "scene" => a.rsplit(':').next() == b.rsplit(':').next(),
+                (a, b) => a == b,
+            };
+            if !same {
+                let show = |r: &Option<String>| r.clone().unwrap_or_else(|| "none recorded".into());
+                bail!(
+                    "{name} was rendered with {what} {} but {first_name} with {}: shards of one render share the scene and the settings",
+                    show(mine),
+                    show(theirs)
+                );
+            }
         }
         let spp = img
             .spp
@@ -318,6 +452,8 @@ pub fn merge(shards: &[(String, Image)]) -> Result<Image> {
         spp: Some(total),
         spp_offset: offset,
         seed: first.seed,
+        scene: first.scene.clone(),
+        estimator: first.estimator.clone(),
     })
 }
 
@@ -342,9 +478,51 @@ mod tests {
             spp: Some(4),
             spp_offset: Some(off),
             seed: Some(0),
+            scene: Some("a.gltf:0123".into()),
+            estimator: Some("maxDepth=8".into()),
         };
         assert!(merge(&[("a".into(), img(0)), ("b".into(), img(2))]).is_err());
         let m = merge(&[("a".into(), img(0)), ("b".into(), img(4))]).unwrap();
         assert_eq!(m.spp, Some(8));
+        // The same scene content under another file name merges; another scene or estimator does not.
+        let renamed = Image { scene: Some("b.glb:0123".into()), ..img(4) };
+        assert!(merge(&[("a".into(), img(0)), ("b".into(), renamed)]).is_ok());
+        let other = Image { scene: Some("a.gltf:4567".into()), ..img(4) };
+        let e = merge(&[("a".into(), img(0)), ("b".into(), other)]).unwrap_err().to_string();
+        assert!(e.contains("scene") && e.contains("a.gltf:4567"), "{e}");
+        let deeper = Image { estimator: Some("maxDepth=3".into()), ..img(4) };
+        let e = merge(&[("a".into(), img(0)), ("b".into(), deeper)]).unwrap_err().to_string();
+        assert!(e.contains("estimator settings") && e.contains("maxDepth=3"), "{e}");
+    }
+
+    #[test]
+    fn record_fields_round_trip_through_the_encoding() {
+        for s in ["plain", "with space", "100%", "tab\there", "ünï cödé %41"] {
+            let e = encode_field(s);
+            assert!(!e.contains(char::is_whitespace), "{e}");
+            assert_eq!(decode_field(&e), s);
+        }
+    }
+
+    #[test]
+    fn atomic_write_keeps_the_old_file_on_error_and_leaves_no_temporary() {
+        let dir = std::env::temp_dir().join(format!("ashlight-atomic-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("file.csv");
+        write_file_atomic(&path, b"good").unwrap();
+        // A writer that fails half way: the old file stays, the partial temporary is removed.
+        let r = write_atomic(&path, |tmp| {
+            std::fs::write(tmp, b"trunc").unwrap();
+            bail!("disk full")
+        });
+        assert!(r.is_err());
+        assert_eq!(std::fs::read(&path).unwrap(), b"good");
+        write_file_atomic(&path, b"better").unwrap();
+        assert_eq!(std::fs::read(&path).unwrap(), b"better");
+        let names: Vec<String> =
+            std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+        assert_eq!(names, vec!["file.csv".to_string()]);
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -698,3 +698,133 @@ fn camera_index_beyond_the_scene_cameras() {
     write_gltf_embedded(&path, doc, &bin);
     render(&dir, Some(&path), &["--camera", "0"]).assert_error(&[&shown(&path), "--camera 0", "0 perspective camera"]);
 }
+
+// ---------------------------------------------------------------------------------------------
+// 12. Bad options: each refused before any work, naming the option and the value, and an existing
+//     image at --out is left as it was
+// ---------------------------------------------------------------------------------------------
+
+/// Render a small good image to DIR/render.exr and return its bytes (and the PNG's).
+fn good_render(dir: &Path) -> (Vec<u8>, Vec<u8>) {
+    render(dir, None, &[]).assert_ok();
+    (std::fs::read(dir.join("render.exr")).unwrap(), std::fs::read(dir.join("render.png")).unwrap())
+}
+
+/// `ashlight render --validation --out DIR/render.exr ARGS...` (no default resolution or spp).
+fn render_opts(dir: &Path, args: &[&str]) -> Run {
+    let out = dir.join("render.exr");
+    let mut all = vec!["render", "--validation", "--out", out.to_str().unwrap()];
+    all.extend_from_slice(args);
+    ashlight(dir, &all)
+}
+
+fn assert_untouched(dir: &Path, good: &(Vec<u8>, Vec<u8>), run: &Run) {
+    assert!(std::fs::read(dir.join("render.exr")).unwrap() == good.0, "render.exr changed:\n{}", run.context());
+    assert!(std::fs::read(dir.join("render.png")).unwrap() == good.1, "render.png changed:\n{}", run.context());
+    assert!(!run.stdout.contains("rendered"), "it rendered before refusing:\n{}", run.context());
+}
+
+#[test]
+fn zero_samples_and_zero_resolutions_are_refused() {
+    let dir = temp_dir("zero-spp");
+    let good = good_render(&dir);
+    let run = render_opts(&dir, &["--res", "16x16", "--spp", "0"]);
+    run.assert_error(&["--spp 0", "at least 1 sample"]);
+    assert_untouched(&dir, &good, &run);
+    for res in ["0x0", "0x16", "16x0"] {
+        let run = render_opts(&dir, &["--spp", "1", "--res", res]);
+        run.assert_error(&["--res", res, "positive"]);
+        assert_untouched(&dir, &good, &run);
+    }
+    for bad in ["--dispatch-seconds=0", "--dispatch-seconds=nan", "--dispatch-seconds=-1"] {
+        let run = render(&dir, None, &[bad]);
+        run.assert_error(&["--dispatch-seconds"]);
+        assert_untouched(&dir, &good, &run);
+    }
+}
+
+#[test]
+fn non_finite_exposure_and_negative_or_non_finite_background_are_refused() {
+    let dir = temp_dir("exposure-background");
+    let good = good_render(&dir);
+    for exposure in ["nan", "inf", "NaN", "1e30", "-100", "two"] {
+        let run = render(&dir, None, &["--exposure", exposure]);
+        run.assert_error(&["--exposure", exposure]);
+        assert_untouched(&dir, &good, &run);
+    }
+    for exposure in ["-inf", "-nan"] {
+        render(&dir, None, &["--exposure", exposure]).assert_error(&["--exposure", exposure]);
+    }
+    for background in ["-1", "nan", "inf", "-inf", "1,-0.5,1", "1,NaN,1", "0.5,inf,0.5", "1,2"] {
+        let run = render(&dir, None, &["--background", background]);
+        run.assert_error(&["--background", background]);
+        assert_untouched(&dir, &good, &run);
+    }
+    // merge checks its exposure too, before reading anything.
+    let out = dir.join("merged.exr");
+    let shard = dir.join("render.exr");
+    let run = ashlight(&dir, &["merge", shard.to_str().unwrap(), "--exposure", "nan", "-o", out.to_str().unwrap()]);
+    run.assert_error(&["--exposure", "nan"]);
+    assert!(!out.exists());
+    // Positive control: a negative exposure is a darker preview, and accepted (it once was parsed as a flag).
+    let dark = dir.join("dark");
+    std::fs::create_dir_all(&dark).unwrap();
+    render(&dark, None, &["--exposure", "-2"]).assert_ok();
+    let (exr, png) = (std::fs::read(dark.join("render.exr")).unwrap(), std::fs::read(dark.join("render.png")).unwrap());
+    assert_eq!(exr, good.0, "the exposure must not change the EXR");
+    assert_ne!(png, good.1, "the exposure must change the preview");
+}
+
+#[test]
+fn output_folder_that_cannot_be_created() {
+    let dir = temp_dir("out-folder");
+    // A regular file where a folder of the output path should be.
+    let blocker = dir.join("not-a-folder");
+    std::fs::write(&blocker, b"a file").unwrap();
+    let out = blocker.join("sub").join("render.exr");
+    let run = ashlight(&dir, &["render", "--res", "16x16", "--spp", "1", "--out", out.to_str().unwrap()]);
+    run.assert_error(&[&shown(&out), "cannot create the folder", &shown(&blocker)]);
+    assert!(!run.stdout.contains("rendered"), "it rendered before refusing:\n{}", run.context());
+    assert_eq!(std::fs::read(&blocker).unwrap(), b"a file");
+    // The same for merge, bench --json and converge -o (checked before any rendering).
+    let json = blocker.join("bench.json");
+    ashlight(&dir, &["bench", "--res", "16x16", "--frames", "1", "--warmup", "0", "--json", json.to_str().unwrap()])
+        .assert_error(&["--json", &shown(&json), "cannot create the folder"]);
+    let conv = blocker.join("converge");
+    ashlight(&dir, &["converge", "--ref", "missing.exr", "--max-spp", "1", "-o", conv.to_str().unwrap()])
+        .assert_error(&["--out", &shown(&conv), "cannot create the folder"]);
+    let merged = blocker.join("merged.exr");
+    ashlight(&dir, &["merge", "missing.exr", "-o", merged.to_str().unwrap()]).assert_error(&[
+        "--out",
+        &shown(&merged),
+        "cannot create the folder",
+    ]);
+}
+
+#[test]
+fn bench_and_converge_zero_or_invalid_counts() {
+    let dir = temp_dir("counts");
+    let json = dir.join("bench.json");
+    let j = json.to_str().unwrap();
+    let conv = dir.join("out");
+    let o = conv.to_str().unwrap();
+    for (mut args, needles) in [
+        (vec!["bench", "--frames", "0", "--json", j], vec!["--frames 0"]),
+        (vec!["bench", "--spp-per-frame", "0", "--json", j], vec!["--spp-per-frame 0"]),
+        (vec!["bench", "--frames", "-3", "--json", j], vec!["-3"]),
+        (vec!["bench", "--frames", "many", "--json", j], vec!["--frames", "many"]),
+        (vec!["bench", "--warmup", "1.5", "--json", j], vec!["--warmup", "1.5"]),
+        (vec!["converge", "--ref", "r.exr", "--max-spp", "0"], vec!["--max-spp 0"]),
+        (vec!["converge", "--ref", "r.exr", "--time-budget", "nan"], vec!["--time-budget NaN"]),
+        (vec!["converge", "--ref", "r.exr", "--time-budget", "0"], vec!["--time-budget 0"]),
+        (vec!["converge", "--ref", "r.exr", "--equal-error", "inf"], vec!["--equal-error inf"]),
+        (vec!["converge", "--ref", "r.exr", "--point", "x,nan,1"], vec!["--point", "x,nan,1"]),
+    ] {
+        if args[0] == "converge" {
+            args.extend(["-o", o]);
+        }
+        ashlight(&dir, &args).assert_error(&needles);
+    }
+    assert!(!json.exists());
+    assert!(!conv.exists(), "converge must not create its folder before checking its options");
+}

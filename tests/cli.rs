@@ -113,3 +113,102 @@ fn ctrl_c_writes_the_samples_accumulated_so_far() {
     );
     assert!(img.mean()[0] > 0.0);
 }
+
+fn run_err(args: &[&str]) -> String {
+    let out = ashlight().args(args).output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(!out.status.success(), "ashlight {args:?} should have failed:\n{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    stderr
+}
+
+#[test]
+fn merge_refuses_shards_of_different_renders() {
+    let dir = common::temp_dir("cli-merge-mismatch");
+    let p = |n: &str| dir.join(n).to_str().unwrap().to_string();
+    // The default scene saved as a file under another name: the same content, so the same scene hash.
+    let copy = dir.join("copy-of-cornell.gltf");
+    std::fs::write(&copy, ashlight::scene::DEFAULT_SCENE_GLTF).unwrap();
+    // The same scene with one material changed.
+    let mut doc: serde_json::Value = serde_json::from_slice(ashlight::scene::DEFAULT_SCENE_GLTF).unwrap();
+    doc["materials"][0]["pbrMetallicRoughness"]["baseColorFactor"][0] = serde_json::json!(0.5);
+    let other = dir.join("other.gltf");
+    std::fs::write(&other, serde_json::to_vec(&doc).unwrap()).unwrap();
+
+    run_ok(&["render", "--res", "16x16", "--spp", "2", "-o", &p("a.exr")]);
+    let shard = |name: &str, extra: &[&str]| {
+        let mut args = vec!["render", "--spp", "2", "--spp-offset", "2"];
+        if !extra.contains(&"--res") {
+            args.extend(["--res", "16x16"]);
+        }
+        args.extend_from_slice(extra);
+        let out = p(name);
+        args.extend(["-o", &out]);
+        run_ok(&args);
+    };
+    shard("same.exr", &[copy.to_str().unwrap()]);
+    shard("seed.exr", &["--seed", "5"]);
+    shard("res.exr", &["--res", "16x8"]);
+    shard("scene.exr", &[other.to_str().unwrap()]);
+    shard("depth.exr", &["--max-depth", "3"]);
+    shard("background.exr", &["--background", "0.5"]);
+    let a = Image::read_exr(&dir.join("a.exr")).unwrap();
+    assert!(a.scene.as_deref().unwrap().starts_with("default:"), "{:?}", a.scene);
+    assert!(a.estimator.as_deref().unwrap().contains("maxDepth=8"), "{:?}", a.estimator);
+
+    // The same content under another file name merges.
+    run_ok(&["merge", &p("a.exr"), &p("same.exr"), "-o", &p("m.exr")]);
+    let good = std::fs::read(dir.join("m.exr")).unwrap();
+    for (shard, needles) in [
+        ("seed.exr", vec!["seed.exr has seed 5", "a.exr has seed 0"]),
+        ("res.exr", vec!["res.exr is 16x8", "16x16"]),
+        ("scene.exr", vec!["scene.exr was rendered with scene other.gltf:", "default:"]),
+        ("depth.exr", vec!["estimator settings", "maxDepth=3", "maxDepth=8"]),
+        ("background.exr", vec!["estimator settings", "background=0.5/0.5/0.5"]),
+    ] {
+        let stderr = run_err(&["merge", &p("a.exr"), &p(shard), "-o", &p("m.exr")]);
+        for n in needles {
+            assert!(stderr.contains(n), "merge with {shard}: no {n:?} in:\n{stderr}");
+        }
+        assert!(std::fs::read(dir.join("m.exr")).unwrap() == good, "a refused merge changed m.exr");
+    }
+}
+
+/// Names in `dir` that look like the temporary files of an atomic write.
+fn temporaries(dir: &std::path::Path) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains(ashlight::output::TEMP_MARKER))
+        .collect()
+}
+
+#[test]
+fn outputs_are_replaced_atomically_and_survive_failures() {
+    let dir = common::temp_dir("cli-atomic");
+    let p = |n: &str| dir.join(n).to_str().unwrap().to_string();
+    run_ok(&["render", "--res", "16x16", "--spp", "2", "-o", &p("img.exr")]);
+    let (exr, png) = (std::fs::read(dir.join("img.exr")).unwrap(), std::fs::read(dir.join("img.png")).unwrap());
+    assert!(temporaries(&dir).is_empty(), "{:?}", temporaries(&dir));
+    // Failures after option parsing (at scene loading, at device choice, in the render setup) leave
+    // the earlier image byte for byte.
+    let bad_scene = dir.join("broken.gltf");
+    std::fs::write(&bad_scene, b"{\"asset\": {\"version\": \"2.0\"}, \"meshes\": ").unwrap();
+    let img = p("img.exr");
+    for extra in [vec!["--camera", "7"], vec![bad_scene.to_str().unwrap()], vec!["--device", "no-such-device"]] {
+        let mut args = vec!["render", "--res", "16x16", "--spp", "4", "--seed", "3", "-o", &img];
+        args.extend(extra);
+        run_err(&args);
+        assert!(std::fs::read(dir.join("img.exr")).unwrap() == exr, "{args:?} changed img.exr");
+        assert!(std::fs::read(dir.join("img.png")).unwrap() == png, "{args:?} changed img.png");
+    }
+    // A render that succeeds replaces both, and no temporary stays behind (nor from merge or bench).
+    run_ok(&["render", "--res", "16x16", "--spp", "2", "--seed", "4", "-o", &p("img.exr")]);
+    assert!(std::fs::read(dir.join("img.exr")).unwrap() != exr);
+    assert_eq!(Image::read_exr(&dir.join("img.exr")).unwrap().seed, Some(4));
+    run_ok(&["merge", &p("img.exr"), "-o", &p("merged.exr")]);
+    run_ok(&["bench", "--res", "16x16", "--frames", "2", "--warmup", "0", "--json", &p("bench.json")]);
+    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(dir.join("bench.json")).unwrap()).unwrap();
+    assert_eq!(json["schema"], "ashlight-bench/1");
+    assert!(temporaries(&dir).is_empty(), "{:?}", temporaries(&dir));
+}

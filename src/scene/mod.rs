@@ -189,6 +189,45 @@ impl Scene {
         self.triangles.iter().filter(|t| self.materials[t.material as usize].is_emissive() && t.area() > 0.0).count()
     }
 
+    /// A hash of what the renderer sees of the scene (triangles, normals, materials, textures, UVs,
+    /// tangents, the camera), as 16 hex digits: equal for the same content in another file or format,
+    /// different when any of it changes. Shard records carry it so `merge` refuses other scenes.
+    pub fn content_hash(&self) -> String {
+        let mut h = blake3::Hasher::new();
+        let mut buf: Vec<u8> = Vec::with_capacity(1 << 16);
+        for t in &self.triangles {
+            buf.extend_from_slice(bytemuck::cast_slice(&t.p));
+            match &t.n {
+                Some(n) => buf.extend_from_slice(bytemuck::cast_slice(n)),
+                None => buf.push(0),
+            }
+            buf.extend_from_slice(&t.material.to_le_bytes());
+            if buf.len() >= 1 << 16 {
+                h.update(&buf);
+                buf.clear();
+            }
+        }
+        h.update(&buf);
+        h.update(bytemuck::cast_slice(&self.uvs));
+        h.update(bytemuck::cast_slice(&self.tangents));
+        for t in &self.textures {
+            h.update(format!("{} {} {} {:?} {}", t.width, t.height, t.srgb, t.wrap, t.nearest).as_bytes());
+            h.update(bytemuck::cast_slice(&t.texels));
+        }
+        // Debug formatting of f32 round-trips, so this covers every material field exactly.
+        h.update(
+            format!(
+                "{:?}",
+                self.materials.iter().map(|m| Material { name: String::new(), ..m.clone() }).collect::<Vec<_>>()
+            )
+            .as_bytes(),
+        );
+        if let Some(c) = &self.camera {
+            h.update(format!("{:?} {:?} {:?} {:?}", c.eye, c.forward, c.up, c.yfov).as_bytes());
+        }
+        h.finalize().to_hex()[..16].to_string()
+    }
+
     /// The camera for a film of `width` x `height`, and a line saying where it came from.
     pub fn camera_frame(&self, width: u32, height: u32) -> (CameraFrame, String) {
         match &self.camera {

@@ -52,7 +52,7 @@ pub fn downsample(img: &Image, k: u32) -> Image {
             }
         }
     }
-    Image { width: w, height: h, pixels, spp: img.spp, spp_offset: img.spp_offset, seed: img.seed }
+    Image { width: w, height: h, pixels, ..img.clone() }
 }
 
 /// Per-channel mean and its standard error from the spread of pixel values (pixels are independent
