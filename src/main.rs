@@ -1,4 +1,4 @@
-//! The `ashlight` command line: render, merge shards, list devices, measure.
+//! The `ashlight` command line: render, merge shards, compare renders, list devices, measure.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -10,6 +10,7 @@ use clap::{Args, Parser, Subcommand};
 use glam::Vec3;
 
 use ashlight::bench::{self, BenchOptions};
+use ashlight::compare::{self, Criteria, RenderWithVariance};
 use ashlight::converge::{self, ConvergeOptions, ExtraPoint, Metric, VARIANTS};
 use ashlight::gpu_scene::GpuScene;
 use ashlight::integrator::{check_limits, Integrator, PathTracer, RenderSettings, RussianRoulette, Strategy};
@@ -41,6 +42,12 @@ enum Command {
         #[arg(long, default_value_t = 0.0, allow_hyphen_values = true, value_parser = parse_exposure)]
         exposure: f32,
     },
+    /// Portability verdict: are two renders (with --aov variance layers) estimates of one image?
+    /// Exit 0: pass, 1: fail, 2: error.
+    Compare(CompareArgs),
+    /// Render one scene on two Vulkan devices (seeds S and S+1) and give the `compare` verdict.
+    /// Exit 0: pass, 1: fail, 2: error.
+    Crosscheck(CrosscheckArgs),
     /// List the Vulkan devices with their drivers.
     Devices,
     /// Frame-time benchmark: GPU-timestamped frames, throughput, optional JSON report.
@@ -177,6 +184,67 @@ struct RenderArgs {
     dispatch_seconds: f64,
 }
 
+/// The comparison thresholds shared by compare and crosscheck (see src/compare.rs).
+#[derive(Args, Clone)]
+struct CriteriaArgs {
+    /// A pixel-channel agrees when |z| <= this.
+    #[arg(long = "z-max", default_value_t = 3.0, value_parser = parse_positive)]
+    z_max: f64,
+    /// Pass when at least this fraction of the pixel-channels with variance > 0 agrees.
+    #[arg(long = "min-fraction", default_value_t = Criteria::default().min_fraction, value_parser = parse_fraction)]
+    min_fraction: f64,
+    /// Pass when every channel's image means differ by at most this many standard errors.
+    #[arg(long = "mean-sigmas", default_value_t = 5.0, value_parser = parse_positive)]
+    mean_sigmas: f64,
+}
+
+impl CriteriaArgs {
+    fn criteria(&self) -> Criteria {
+        Criteria { z_max: self.z_max, min_fraction: self.min_fraction, mean_sigmas: self.mean_sigmas, tile: 8 }
+    }
+}
+
+#[derive(Args)]
+struct CompareArgs {
+    /// First render (EXR with a variance layer: `ashlight render --aov`).
+    a: PathBuf,
+    /// Second render, of the same size, from independent samples (another seed or device).
+    b: PathBuf,
+    /// Where to write the z-score heat map (blue z <= -4, white 0, red z >= 4); default A.zscore.png.
+    #[arg(long)]
+    heatmap: Option<PathBuf>,
+    #[command(flatten)]
+    criteria: CriteriaArgs,
+}
+
+#[derive(Args)]
+struct CrosscheckArgs {
+    #[command(flatten)]
+    common: Common,
+    /// The two devices, "A,B": indices or name substrings as for --device (see `ashlight devices`).
+    #[arg(long)]
+    devices: String,
+    /// Film resolution, WIDTHxHEIGHT.
+    #[arg(long, default_value = "64x64", value_parser = parse_res)]
+    res: (u32, u32),
+    /// Samples per pixel of each render.
+    #[arg(long, default_value_t = 64, value_parser = parse_spp)]
+    spp: u32,
+    /// Also keep both renders and the heat map in this folder (a.exr, b.exr, zscore.png).
+    #[arg(short, long)]
+    out: Option<PathBuf>,
+    #[command(flatten)]
+    criteria: CriteriaArgs,
+}
+
+fn parse_spp(s: &str) -> Result<u32, String> {
+    match s.trim().parse::<u32>() {
+        Ok(0) => Err("must be at least 1 sample per pixel".into()),
+        Ok(n) => Ok(n),
+        Err(_) => Err(format!("'{s}' is not a whole number of samples per pixel")),
+    }
+}
+
 fn parse_exposure(s: &str) -> Result<f32, String> {
     let x: f32 = s.trim().parse().map_err(|_| format!("'{s}' is not a number of stops"))?;
     // 2^±64 already saturates or blacks out any radiance a render holds; beyond ±127 2^x is not a
@@ -185,6 +253,20 @@ fn parse_exposure(s: &str) -> Result<f32, String> {
         return Err(format!("{s} stops: the exposure must be a finite number of stops in [-64, 64]"));
     }
     Ok(x)
+}
+
+fn parse_positive(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(x) if x.is_finite() && x > 0.0 => Ok(x),
+        _ => Err(format!("'{s}' is not a finite positive number")),
+    }
+}
+
+fn parse_fraction(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(x) if (0.0..=1.0).contains(&x) => Ok(x),
+        _ => Err(format!("'{s}' is not a fraction in [0, 1]")),
+    }
 }
 
 fn parse_res(s: &str) -> Result<(u32, u32), String> {
@@ -247,6 +329,9 @@ fn main() -> ExitCode {
     let r = match cli.command {
         Command::Render(a) => render(a),
         Command::Merge { inputs, out, exposure } => merge_cmd(&inputs, &out, exposure),
+        // A verdict: 0 pass, 1 fail, 2 error (so a script can tell a failed check from a broken one).
+        Command::Compare(a) => return verdict_exit(compare_cmd(a)),
+        Command::Crosscheck(a) => return verdict_exit(crosscheck_cmd(a)),
         Command::Devices => devices(),
         Command::Bench(a) => bench_cmd(a),
         Command::Converge(a) => converge_cmd(a),
@@ -256,6 +341,17 @@ fn main() -> ExitCode {
         Err(e) => {
             eprintln!("error: {e:#}");
             ExitCode::FAILURE
+        }
+    }
+}
+
+fn verdict_exit(r: Result<bool>) -> ExitCode {
+    match r {
+        Ok(true) => ExitCode::SUCCESS,
+        Ok(false) => ExitCode::from(1),
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(2)
         }
     }
 }
@@ -579,4 +675,106 @@ fn render(a: RenderArgs) -> Result<()> {
         eprintln!("warning: {} rays hit the BVH traversal cap and were cut short", c.traversal_capped);
     }
     fail_on_validation(&ctx)
+}
+
+fn compare_cmd(a: CompareArgs) -> Result<bool> {
+    let ra = RenderWithVariance::read_exr(&a.a)?;
+    let rb = RenderWithVariance::read_exr(&a.b)?;
+    let (na, nb) = (a.a.display().to_string(), a.b.display().to_string());
+    if let (Some(x), Some(y)) = (&ra.image.scene, &rb.image.scene) {
+        if x.rsplit(':').next() != y.rsplit(':').next() {
+            eprintln!("note: {na} records scene {x} and {nb} scene {y}: different scene content");
+        }
+    }
+    if ra.image.seed.is_some() && ra.image.seed == rb.image.seed && ra.image.spp_offset == rb.image.spp_offset {
+        eprintln!(
+            "warning: {na} and {nb} record the same seed and sample range: on one driver their samples are the same, not independent, so the verdict is too lenient"
+        );
+    }
+    let verdict = compare::compare(&ra, &rb, (&na, &nb), &a.criteria.criteria())?;
+    print!("{}", verdict.report(&na, &nb));
+    let heatmap = a.heatmap.unwrap_or_else(|| compare::default_heatmap_path(&a.a));
+    compare::write_heatmap(&heatmap, &verdict)?;
+    eprintln!("wrote {}", heatmap.display());
+    Ok(verdict.pass())
+}
+
+/// Render with the variance layer on a prepared device: the image and its variance.
+fn render_with_variance(
+    c: &Common,
+    (scene, ctx, settings): &(Scene, Arc<Context>, RenderSettings),
+) -> Result<RenderWithVariance> {
+    let gpu = GpuScene::upload(ctx, scene, settings.background)?;
+    let mut pt = PathTracer::new(ctx, &gpu, scene, settings)?;
+    let mut result = pt.render(&AtomicBool::new(false), |_| {})?;
+    fail_on_validation(ctx)?;
+    let aov = result.aov.take().ok_or_else(|| anyhow!("the render returned no variance layer"))?;
+    result.image.scene = Some(scene_record(c, scene));
+    result.image.estimator = Some(estimator_record(settings));
+    Ok(RenderWithVariance { image: result.image, variance: aov.variance })
+}
+
+fn crosscheck_cmd(a: CrosscheckArgs) -> Result<bool> {
+    let wanted: Vec<&str> = a.devices.split(',').map(str::trim).filter(|d| !d.is_empty()).collect();
+    if wanted.len() != 2 {
+        bail!(
+            "--devices {:?}: crosscheck needs exactly two devices, \"A,B\" ({} listed); see `ashlight devices`",
+            a.devices,
+            wanted.len()
+        );
+    }
+    if a.common.device.is_some() {
+        bail!("crosscheck takes its devices from --devices, not --device");
+    }
+    if let Some(dir) = &a.out {
+        std::fs::create_dir_all(dir).with_context(|| format!("--out {}: cannot create the folder", dir.display()))?;
+    }
+    // Both devices are opened before anything renders, so a wrong pair fails at once.
+    let mut prepared = Vec::new();
+    let mut commons = Vec::new();
+    for (k, want) in wanted.iter().enumerate() {
+        let c = Common {
+            device: Some(want.to_string()),
+            // Independent samples on the two devices: the z-scores assume them.
+            seed: a.common.seed.wrapping_add(k as u32),
+            ..a.common.clone()
+        };
+        prepared.push(prepare(&c, a.res, |s| {
+            s.spp = a.spp;
+            s.aov = true;
+        })?);
+        commons.push(c);
+    }
+    let describe = |ctx: &Context| {
+        format!("[{}] {} ({} {})", ctx.info.index, ctx.info.name, ctx.info.driver_name, ctx.info.driver_info)
+    };
+    let names: Vec<String> = prepared.iter().map(|p| describe(&p.1)).collect();
+    if prepared[0].1.info.index == prepared[1].1.info.index {
+        bail!(
+            "--devices {}: both name the same device, {}; crosscheck needs two different ones (see `ashlight devices`)",
+            a.devices,
+            names[0]
+        );
+    }
+    let mut renders = Vec::new();
+    for (k, (c, p)) in commons.iter().zip(&prepared).enumerate() {
+        eprintln!("device {}: {}, seed {}", ["A", "B"][k], names[k], c.seed);
+        renders.push(render_with_variance(c, p)?);
+    }
+    let (na, nb) = (format!("device A {}", names[0]), format!("device B {}", names[1]));
+    let verdict = compare::compare(&renders[0], &renders[1], (&na, &nb), &a.criteria.criteria())?;
+    print!("{}", verdict.report(&na, &nb));
+    if let Some(dir) = &a.out {
+        for (r, name) in renders.iter().zip(["a.exr", "b.exr"]) {
+            let variance: Vec<(String, Vec<f32>)> = compare::VARIANCE_CHANNELS
+                .iter()
+                .enumerate()
+                .map(|(c, n)| (n.to_string(), r.variance.iter().map(|v| v[c]).collect()))
+                .collect();
+            r.image.write_exr_with_layers(&dir.join(name), &variance)?;
+        }
+        compare::write_heatmap(&dir.join("zscore.png"), &verdict)?;
+        eprintln!("wrote a.exr, b.exr and zscore.png in {}", dir.display());
+    }
+    Ok(verdict.pass())
 }
