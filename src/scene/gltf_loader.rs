@@ -62,14 +62,121 @@ pub fn load_gltf(path: &Path, opts: &LoadOptions) -> Result<Scene> {
 /// Load from memory. `base_dir` resolves external buffers (None: only embedded/GLB buffers).
 pub fn load_gltf_bytes(bytes: &[u8], name: &str, base_dir: Option<&Path>, opts: &LoadOptions) -> Result<Scene> {
     // The gltf crate indexes slices in a few places a hostile file can reach; the explicit checks below
-    // should make that impossible, and this turns any case they miss into an error, not a crash.
-    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| load_inner(bytes, name, base_dir, opts)));
+    // should make that impossible, and this turns any case they miss into an error, not a crash. The
+    // panic's own message would still print through the panic hook: it is silenced for this call.
+    let result = quiet_panics(|| load_inner(bytes, name, base_dir, opts));
     match result {
         Ok(r) => r,
-        Err(_) => {
-            bail!("{name}: the glTF file is malformed (the loader hit an internal inconsistency)")
+        Err(msg) => {
+            bail!("{name}: the glTF file is malformed (the loader hit an internal inconsistency: {msg})")
         }
     }
+}
+
+thread_local! {
+    /// Set while this thread runs [`quiet_panics`]: the panic hook then prints nothing.
+    static QUIET_PANICS: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+    /// Where the last quiet panic happened ("gltf-json-1.4.1/src/mesh.rs:151:43").
+    static QUIET_PANIC_AT: std::cell::RefCell<String> = const { std::cell::RefCell::new(String::new()) };
+}
+
+/// Run `f`, catching a panic as `Err(its message)` without printing it. `std::panic::set_hook` is
+/// process-wide, so the hook is installed once and wraps whichever hook was there before: it stays
+/// silent only on a thread inside this function (a thread-local flag) and hands every other panic, on
+/// any thread, to the previous hook unchanged. `ASHLIGHT_DEBUG_LOADER_PANICS=1` prints them anyway (with
+/// `RUST_BACKTRACE=1`, where in the gltf crate they happen).
+pub fn quiet_panics<T>(f: impl FnOnce() -> T) -> std::result::Result<T, String> {
+    static INSTALL: std::sync::Once = std::sync::Once::new();
+    INSTALL.call_once(|| {
+        let previous = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            let quiet = QUIET_PANICS.with(|q| q.get());
+            if quiet {
+                // The source path from the crate's folder on ("gltf-json-1.4.1/src/..." or "src/...").
+                let at = info
+                    .location()
+                    .map(|l| {
+                        let file = l.file();
+                        let short =
+                            file.rsplit_once("/registry/src/").map(|(_, r)| r.split_once('/').map_or(r, |(_, c)| c));
+                        format!("{}:{}:{}", short.unwrap_or(file), l.line(), l.column())
+                    })
+                    .unwrap_or_default();
+                QUIET_PANIC_AT.with(|a| *a.borrow_mut() = at);
+            }
+            if !quiet || std::env::var_os("ASHLIGHT_DEBUG_LOADER_PANICS").is_some() {
+                previous(info);
+            }
+        }));
+    });
+    struct Restore(bool);
+    impl Drop for Restore {
+        fn drop(&mut self) {
+            QUIET_PANICS.with(|q| q.set(self.0));
+        }
+    }
+    let _restore = Restore(QUIET_PANICS.with(|q| q.replace(true)));
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).map_err(|payload| {
+        let msg = payload
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| payload.downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "a panic without a message".to_string());
+        let at = QUIET_PANIC_AT.with(|a| std::mem::take(&mut *a.borrow_mut()));
+        if at.is_empty() {
+            msg
+        } else {
+            format!("{msg}, at {at}")
+        }
+    })
+}
+
+/// The most triangles a scene may flatten to (node instancing can repeat a small mesh without bound):
+/// 2^26 = 67 M, 3.2 GB of host triangles and beyond the 2 GiB storage buffers of common drivers. Checked
+/// from the accessor counts before a primitive is read.
+pub const MAX_TRIANGLES: usize = 1 << 26;
+
+/// The file an external uri names, as the gltf crate resolves it ("file:" or a relative,
+/// percent-encoded path joined to the scene's folder); other schemes are refused.
+fn external_path(base: &Path, uri: &str) -> Result<std::path::PathBuf> {
+    if let Some(rest) = uri.strip_prefix("file://").or_else(|| uri.strip_prefix("file:")) {
+        return Ok(std::path::PathBuf::from(rest));
+    }
+    if uri.contains(':') {
+        bail!("the uri '{uri}' has a scheme ashlight cannot read (only data:, file: and relative paths)");
+    }
+    let bytes = uri.as_bytes();
+    let mut decoded = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while i < bytes.len() {
+        let hex = |b: u8| (b as char).to_digit(16).map(|d| d as u8);
+        if bytes[i] == b'%' && i + 2 < bytes.len() {
+            if let (Some(hi), Some(lo)) = (hex(bytes[i + 1]), hex(bytes[i + 2])) {
+                decoded.push(hi * 16 + lo);
+                i += 3;
+                continue;
+            }
+        }
+        decoded.push(bytes[i]);
+        i += 1;
+    }
+    let decoded = String::from_utf8(decoded).map_err(|_| anyhow!("the uri '{uri}' is not UTF-8 after decoding"))?;
+    Ok(base.join(decoded))
+}
+
+/// Read a regular file (refusing devices, FIFOs and folders, which could be endless or block), at
+/// most `limit` bytes of it.
+fn read_regular_file(path: &Path, limit: Option<u64>) -> Result<Vec<u8>> {
+    use std::io::Read as _;
+    let meta = std::fs::metadata(path).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+    if !meta.is_file() {
+        bail!("{} is not a regular file", path.display());
+    }
+    let file = std::fs::File::open(path).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+    let limit = limit.unwrap_or(u64::MAX).min(meta.len());
+    let mut bytes = Vec::with_capacity(limit.min(1 << 30) as usize);
+    file.take(limit).read_to_end(&mut bytes).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+    Ok(bytes)
 }
 
 /// Collects one warning line per unsupported feature, with the places it was seen.
@@ -111,6 +218,14 @@ fn load_inner(bytes: &[u8], name: &str, base_dir: Option<&Path>, opts: &LoadOpti
         }
     })?;
     let doc = &gltf.document;
+    // gltf::Image::source unwraps these (the spec requires them); say so instead.
+    for (i, image) in doc.as_json().images.iter().enumerate() {
+        match (&image.buffer_view, &image.uri, &image.mime_type) {
+            (Some(_), _, None) => bail!("{name}: image {i} is in a buffer view but has no mimeType"),
+            (None, None, _) => bail!("{name}: image {i} has neither a uri nor a buffer view"),
+            _ => {}
+        }
+    }
     for ext in doc.extensions_required() {
         if !KNOWN_EXTENSIONS.contains(&ext) {
             bail!("{name}: requires the glTF extension {ext}, which ashlight does not support");
@@ -127,8 +242,21 @@ fn load_inner(bytes: &[u8], name: &str, base_dir: Option<&Path>, opts: &LoadOpti
             }
             gltf::buffer::Source::Uri(u) => format!("buffer {} '{u}'", b.index()),
         };
-        let data = gltf::buffer::Data::from_source_and_blob(b.source(), base_dir, &mut blob)
-            .map_err(|e| anyhow!("{name}: cannot load {what}: {e}"))?;
+        let data = match (b.source(), base_dir) {
+            // An external file is read by us: only a regular file, and only its first byteLength
+            // bytes (a uri naming /dev/zero, a FIFO or a huge file must not exhaust memory or hang).
+            (gltf::buffer::Source::Uri(u), Some(base)) if !u.starts_with("data:") => {
+                let path = external_path(base, u).map_err(|e| anyhow!("{name}: cannot load {what}: {e}"))?;
+                let mut bytes = read_regular_file(&path, Some(b.length() as u64))
+                    .map_err(|e| anyhow!("{name}: cannot load {what}: {e}"))?;
+                while !bytes.len().is_multiple_of(4) {
+                    bytes.push(0);
+                }
+                gltf::buffer::Data(bytes)
+            }
+            _ => gltf::buffer::Data::from_source_and_blob(b.source(), base_dir, &mut blob)
+                .map_err(|e| anyhow!("{name}: cannot load {what}: {e}"))?,
+        };
         if data.len() < b.length() {
             bail!(
                 "{name}: {what} has {} bytes but its byteLength is {} (truncated or corrupt buffer)",
@@ -292,6 +420,42 @@ fn load_inner(bytes: &[u8], name: &str, base_dir: Option<&Path>, opts: &LoadOpti
             doc.nodes().filter(|n| !is_child[n.index()]).collect()
         }
     };
+    // The glTF node hierarchy is a forest: no node has two parents and roots have none. Checked here, a
+    // traversal visits every node at most once, so a file cannot instance a subtree exponentially
+    // often (a DAG) or loop (a cycle).
+    let mut parents = vec![0usize; doc.nodes().len()];
+    for n in doc.nodes() {
+        for c in n.children() {
+            parents[c.index()] += 1;
+        }
+    }
+    if let Some((i, &p)) = parents.iter().enumerate().find(|&(_, &p)| p > 1) {
+        bail!("{name}: node {i} is listed as a child {p} times; glTF nodes have at most one parent (the hierarchy must be a tree)");
+    }
+    let mut is_root = vec![false; doc.nodes().len()];
+    for r in &roots {
+        if parents[r.index()] > 0 || std::mem::replace(&mut is_root[r.index()], true) {
+            bail!("{name}: node {} is a root of the scene twice or also another node's child; the hierarchy must be a tree", r.index());
+        }
+    }
+    // Triangles the scene declares (before any is read), against MAX_TRIANGLES: meshes can be
+    // instanced by many nodes.
+    let mut declared = 0usize;
+    let mut pending: Vec<gltf::Node> = roots.clone();
+    while let Some(node) = pending.pop() {
+        if let Some(mesh) = node.mesh() {
+            for prim in mesh.primitives() {
+                let count = prim.indices().or_else(|| prim.get(&gltf::Semantic::Positions)).map(|a| a.count() / 3);
+                declared = declared.saturating_add(count.unwrap_or(0));
+            }
+        }
+        if declared > MAX_TRIANGLES {
+            bail!(
+                "{name}: the scene declares more than {MAX_TRIANGLES} triangles (meshes instanced by its nodes); refused before reading them"
+            );
+        }
+        pending.extend(node.children());
+    }
     let mut stack: Vec<(gltf::Node, DMat4, usize)> = roots.into_iter().rev().map(|n| (n, DMat4::IDENTITY, 0)).collect();
     let mut triangles: Vec<Triangle> = Vec::new();
     let mut uvs: Vec<[Vec2; 3]> = Vec::new();
@@ -708,6 +872,18 @@ fn load_texture(
         .name()
         .map(|n| format!("image {} '{n}'", image.index()))
         .unwrap_or_else(|| format!("image {}", image.index()));
+    // External images: only regular files (a uri naming /dev/zero or a FIFO must not exhaust memory
+    // or hang); the gltf crate then reads and decodes the file.
+    if let (gltf::image::Source::Uri { uri, .. }, Some(base)) = (image.source(), base_dir) {
+        if !uri.starts_with("data:") {
+            let path = external_path(base, uri).map_err(|e| anyhow!("{name}: cannot load {label}: {e}"))?;
+            let meta = std::fs::metadata(&path)
+                .map_err(|e| anyhow!("{name}: cannot load {label}: {}: {e}", path.display()))?;
+            if !meta.is_file() {
+                bail!("{name}: cannot load {label}: {} is not a regular file", path.display());
+            }
+        }
+    }
     let data = gltf::image::Data::from_source(image.source(), base_dir, buffers)
         .map_err(|e| anyhow!("{name}: cannot decode {label}: {e}"))?;
     let (w, h) = (data.width, data.height);
@@ -781,35 +957,54 @@ fn primitive_tangents(tris: &[Triangle], uvs: &[[Vec2; 3]], needed: bool) -> Vec
     if !needed {
         return vec![[Vec4::ZERO; 3]; tris.len()];
     }
+    // MikkTSpace sees only the faces that have area in space and in UV: the mikktspace crate (a
+    // translation of the C reference with raw indexing) reads out of bounds, even crashes, on faces
+    // with a repeated vertex (seen with mutated files). The others keep a zero tangent, and the shader
+    // keeps the interpolated normal there.
+    let faces: Vec<usize> = (0..tris.len())
+        .filter(|&f| {
+            let t = &tris[f];
+            let [a, b, c] = uvs[f];
+            let uv_area = ((b - a).perp_dot(c - a) as f64).abs();
+            let area = t.normal_scaled().as_dvec3().length();
+            area.is_finite() && area > 1e-30 && uv_area.is_finite() && uv_area > 1e-30
+        })
+        .collect();
     struct Geo<'a> {
         tris: &'a [Triangle],
         uvs: &'a [[Vec2; 3]],
+        faces: &'a [usize],
         out: Vec<[Vec4; 3]>,
     }
     impl mikktspace::Geometry for Geo<'_> {
         fn num_faces(&self) -> usize {
-            self.tris.len()
+            self.faces.len()
         }
         fn num_vertices_of_face(&self, _face: usize) -> usize {
             3
         }
+        // Requests beyond num_faces read zeros and write nothing (defence in depth; see above).
         fn position(&self, face: usize, vert: usize) -> [f32; 3] {
-            self.tris[face].p[vert].to_array()
+            let t = self.faces.get(face).and_then(|&f| self.tris.get(f));
+            t.and_then(|t| t.p.get(vert)).map_or([0.0; 3], |p| p.to_array())
         }
         fn normal(&self, face: usize, vert: usize) -> [f32; 3] {
-            let t = &self.tris[face];
-            t.n.map(|n| n[vert]).unwrap_or_else(|| t.normal_scaled().normalize_or_zero()).to_array()
+            let Some(t) = self.faces.get(face).and_then(|&f| self.tris.get(f)) else { return [0.0; 3] };
+            t.n.and_then(|n| n.get(vert).copied()).unwrap_or_else(|| t.normal_scaled().normalize_or_zero()).to_array()
         }
         fn tex_coord(&self, face: usize, vert: usize) -> [f32; 2] {
-            self.uvs[face][vert].to_array()
+            let u = self.faces.get(face).and_then(|&f| self.uvs.get(f));
+            u.and_then(|u| u.get(vert)).map_or([0.0; 2], |u| u.to_array())
         }
         fn set_tangent_encoded(&mut self, tangent: [f32; 4], face: usize, vert: usize) {
-            self.out[face][vert] = Vec4::from_array(tangent);
+            if let Some(&f) = self.faces.get(face) {
+                if let Some(slot) = self.out.get_mut(f).and_then(|t| t.get_mut(vert)) {
+                    *slot = Vec4::from_array(tangent);
+                }
+            }
         }
     }
-    let mut geo = Geo { tris, uvs, out: vec![[Vec4::ZERO; 3]; tris.len()] };
-    // Where MikkTSpace cannot build a frame (degenerate UVs) the tangent stays zero and the shader keeps
-    // the interpolated normal.
+    let mut geo = Geo { tris, uvs, faces: &faces, out: vec![[Vec4::ZERO; 3]; tris.len()] };
     let _ = mikktspace::generate_tangents(&mut geo);
     geo.out
 }
