@@ -252,6 +252,9 @@ pub fn check_limits(ctx: &Context, s: &RenderSettings) -> Result<()> {
     Ok(())
 }
 
+/// The accumulation buffer's sums per pixel, and the layers' sums (AOV_STRIDE per pixel) with `aov`.
+pub type RawSums = (Vec<[f32; 4]>, Option<Vec<[f32; 4]>>);
+
 pub struct PathTracer {
     ctx: Arc<Context>,
     pipeline: ComputePipeline,
@@ -505,6 +508,41 @@ impl PathTracer {
             scene: None,
             estimator: None,
         })
+    }
+
+    /// The accumulation buffer's raw running sums per pixel (RGB, w unused) and, with `aov`, the
+    /// layers' sums (AOV_STRIDE vec4 per pixel): what a checkpoint stores so that a resumed render
+    /// continues bit for bit (the mean times the spp would round differently).
+    pub fn raw_sums(&self) -> Result<RawSums> {
+        let pixels = self.settings.width as u64 * self.settings.height as u64;
+        let sums = bytemuck::cast_slice(&self.accum.read_back(pixels * 16)?).to_vec();
+        let aov = match &self.aov {
+            Some(buf) => Some(bytemuck::cast_slice(&buf.read_back(pixels * 16 * AOV_STRIDE as u64)?).to_vec()),
+            None => None,
+        };
+        Ok((sums, aov))
+    }
+
+    /// Continue from a checkpoint: upload its raw sums (see [`Self::raw_sums`]) and count its
+    /// `samples_done` samples as rendered; the next dispatch renders sample `spp_offset + samples_done`.
+    pub fn resume(&mut self, sums: &[[f32; 4]], aov: Option<&[[f32; 4]]>, samples_done: u32) -> Result<()> {
+        let pixels = self.settings.width as usize * self.settings.height as usize;
+        if self.samples_done != 0 {
+            bail!("resume must come before the first dispatch");
+        }
+        if sums.len() != pixels {
+            bail!("the checkpoint has {} pixel sums for {pixels} pixels", sums.len());
+        }
+        self.accum.upload(bytemuck::cast_slice(sums))?;
+        match (&self.aov, aov) {
+            (Some(buf), Some(a)) if a.len() == pixels * AOV_STRIDE => buf.upload(bytemuck::cast_slice(a))?,
+            (None, None) => {}
+            (Some(_), Some(a)) => bail!("the checkpoint has {} layer sums for {pixels} pixels", a.len()),
+            (Some(_), None) => bail!("the render has layers (--aov) but the checkpoint has no layer sums"),
+            (None, Some(_)) => bail!("the checkpoint has layer sums but the render has no layers (add --aov)"),
+        }
+        self.samples_done = samples_done;
+        Ok(())
     }
 
     /// The auxiliary layers of the samples so far (None without `aov`).

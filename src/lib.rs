@@ -7,6 +7,7 @@
 pub mod bench;
 pub mod bsdf_tables;
 pub mod bvh;
+pub mod checkpoint;
 pub mod compare;
 pub mod converge;
 pub mod gpu_scene;

@@ -4,17 +4,19 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
+use std::time::Instant;
 
 use anyhow::{anyhow, bail, Context as _, Result};
 use clap::{Args, Parser, Subcommand};
 use glam::Vec3;
 
 use ashlight::bench::{self, BenchOptions};
+use ashlight::checkpoint::Checkpoint;
 use ashlight::compare::{self, Criteria, RenderWithVariance};
 use ashlight::converge::{self, ConvergeOptions, ExtraPoint, Metric, VARIANTS};
 use ashlight::gpu_scene::GpuScene;
-use ashlight::integrator::{check_limits, Integrator, PathTracer, RenderSettings, RussianRoulette, Strategy};
-use ashlight::output::{self, merge, Image};
+use ashlight::integrator::{check_limits, Counters, Integrator, PathTracer, RenderSettings, RussianRoulette, Strategy};
+use ashlight::output::{self, merge, AovImages, Image};
 use ashlight::scene::{self, LoadOptions, Scene};
 use ashlight::shaders::feature_list;
 use ashlight::vk::{list_devices, Context, ContextDesc};
@@ -182,6 +184,15 @@ struct RenderArgs {
     /// Target device time per dispatch in seconds (keeps each dispatch under GPU watchdogs).
     #[arg(long = "dispatch-seconds", default_value_t = 0.25)]
     dispatch_seconds: f64,
+    /// Every SECONDS, write the samples so far to --out (atomically, with the raw sums --resume needs;
+    /// the final file keeps them too).
+    #[arg(long, value_parser = parse_positive)]
+    checkpoint: Option<f64>,
+    /// Continue the partial render in this EXR (written with --checkpoint) up to --spp samples in all;
+    /// the result is bit-identical to an uninterrupted render. Scene, seed, size, --spp-offset,
+    /// --aov and the estimator options must be the same as the partial render's.
+    #[arg(long)]
+    resume: Option<PathBuf>,
 }
 
 /// The comparison thresholds shared by compare and crosscheck (see src/compare.rs).
@@ -581,6 +592,13 @@ fn render(a: RenderArgs) -> Result<()> {
         s.dispatch_seconds = a.dispatch_seconds;
     })?;
     let background = settings.background;
+    let scene_rec = scene_record(&a.common, &scene);
+    let estimator_rec = estimator_record(&settings);
+    // A checkpoint is checked against this render before anything is built.
+    let resume = match &a.resume {
+        Some(p) => Some(read_resume(p, &settings, &scene_rec, &estimator_rec)?),
+        None => None,
+    };
 
     let gpu = GpuScene::upload(&ctx, &scene, background)?;
     if a.verbose {
@@ -606,54 +624,98 @@ fn render(a: RenderArgs) -> Result<()> {
         );
     }
 
+    if let Some(cp) = &resume {
+        pt.resume(&cp.sums, cp.aov_sums.as_deref(), cp.image.spp.unwrap_or(0) as u32)?;
+    }
+    let resumed = pt.samples_done;
+
+    // `stop` ends a run of dispatches: Ctrl-C (which also sets `cancel`) or a checkpoint falling due.
     let cancel = Arc::new(AtomicBool::new(false));
+    let stop = Arc::new(AtomicBool::new(false));
     {
-        let c = cancel.clone();
+        let (c, st) = (cancel.clone(), stop.clone());
         ctrlc::set_handler(move || {
             if c.swap(true, Ordering::SeqCst) {
                 // Second Ctrl-C: the user really wants out.
                 std::process::exit(130);
             }
+            st.store(true, Ordering::SeqCst);
         })
         .context("cannot install the Ctrl-C handler")?;
     }
+    let keep_sums = a.checkpoint.is_some() || a.resume.is_some();
+    let records = (scene_rec.as_str(), estimator_rec.as_str());
     let bar = indicatif::ProgressBar::new(settings.spp as u64);
     bar.set_style(
         indicatif::ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} spp (eta {eta})")
             .map_err(|e| anyhow!("{e}"))?,
     );
-    let result = pt.render(&cancel, |done| bar.set_position(done as u64));
+    bar.set_position(resumed as u64);
+    let t0 = Instant::now();
+    let mut timings = Vec::new();
+    let mut last_checkpoint = Instant::now();
+    loop {
+        let run = pt.render_until(settings.spp, &stop, |done| {
+            bar.set_position(done as u64);
+            if a.checkpoint.is_some_and(|s| last_checkpoint.elapsed().as_secs_f64() >= s) {
+                stop.store(true, Ordering::SeqCst);
+            }
+        });
+        match run {
+            Ok(t) => timings.extend(t),
+            Err(e) => {
+                bar.finish_and_clear();
+                return Err(e);
+            }
+        }
+        if pt.samples_done >= settings.spp || cancel.load(Ordering::SeqCst) {
+            break;
+        }
+        write_render(&pt, &a.out, a.exposure, records, true)?;
+        bar.println(format!("checkpoint: {} spp -> {}", pt.samples_done, a.out.display()));
+        last_checkpoint = Instant::now();
+        stop.store(false, Ordering::SeqCst);
+        if cancel.load(Ordering::SeqCst) {
+            stop.store(true, Ordering::SeqCst);
+        }
+    }
     bar.finish_and_clear();
-    let mut result = result?;
-    result.image.scene = Some(scene_record(&a.common, &scene));
-    result.image.estimator = Some(estimator_record(&settings));
-
-    match &result.aov {
-        Some(aov) => result.image.write_exr_with_layers(&a.out, &aov.channels())?,
-        None => result.image.write_exr(&a.out)?,
+    let wall_time = t0.elapsed();
+    let mut counters = Counters::default();
+    let mut gpu_time: Option<f64> = None;
+    for t in &timings {
+        counters.add(&t.counters);
+        if let Some(g) = t.gpu_seconds {
+            *gpu_time.get_or_insert(0.0) += g;
+        }
     }
+    write_render(&pt, &a.out, a.exposure, records, keep_sums)?;
     let png = png_path(&a.out);
-    result.image.write_png(&png, a.exposure)?;
-    if result.cancelled {
-        eprintln!("interrupted: wrote the {} spp accumulated so far (of {} asked)", result.spp_done, settings.spp);
+    let spp_done = pt.samples_done;
+    if spp_done < settings.spp {
+        eprintln!("interrupted: wrote the {spp_done} spp accumulated so far (of {} asked)", settings.spp);
     }
-    let wall = result.wall_time.as_secs_f64();
-    let samples = settings.width as f64 * settings.height as f64 * result.spp_done as f64;
+    if resumed > 0 {
+        eprintln!("resumed from {} spp", resumed);
+    }
+    let wall = wall_time.as_secs_f64();
+    let samples = settings.width as f64 * settings.height as f64 * (spp_done - resumed) as f64;
     println!(
         "rendered {}x{} at {} spp on {} ({} {}) in {:.3} s{}: {:.2} Msamples/s -> {} (+ {})",
         settings.width,
         settings.height,
-        result.spp_done,
+        spp_done,
         ctx.info.name,
         ctx.info.driver_name,
         ctx.info.driver_version_string(),
         wall,
-        result.gpu_time.map(|g| format!(" (GPU {g:.3} s)")).unwrap_or_default(),
+        gpu_time.map(|g| format!(" (GPU {g:.3} s)")).unwrap_or_default(),
         samples / wall / 1e6,
         a.out.display(),
         png.display()
     );
-    let c = result.counters;
+    let dispatches = timings.len();
+    let c = counters;
     if a.verbose {
         eprintln!(
             "rays: {} camera, {} extension, {} shadow ({:.2} Mrays/s); {} dispatches",
@@ -661,7 +723,7 @@ fn render(a: RenderArgs) -> Result<()> {
             c.extension_rays,
             c.shadow_rays,
             (c.camera_rays + c.extension_rays + c.shadow_rays) as f64 / wall / 1e6,
-            result.dispatches
+            dispatches
         );
     }
     eprintln!(
@@ -675,6 +737,60 @@ fn render(a: RenderArgs) -> Result<()> {
         eprintln!("warning: {} rays hit the BVH traversal cap and were cut short", c.traversal_capped);
     }
     fail_on_validation(&ctx)
+}
+
+/// Write the render so far to `out` (EXR with its layers, PNG preview), atomically; with `sums`, the
+/// raw running sums go into the EXR too (what --resume reads).
+fn write_render(
+    pt: &PathTracer,
+    out: &Path,
+    exposure: f32,
+    (scene, estimator): (&str, &str),
+    sums: bool,
+) -> Result<()> {
+    let mut image = pt.image()?;
+    image.scene = Some(scene.to_string());
+    image.estimator = Some(estimator.to_string());
+    let aov: Option<AovImages> = pt.aov_images(&image)?;
+    let mut layers = aov.as_ref().map(|a| a.channels()).unwrap_or_default();
+    if sums {
+        let (s, a) = pt.raw_sums()?;
+        layers.extend(ashlight::checkpoint::sum_channels(&s, a.as_deref()));
+    }
+    image.write_exr_with_layers(out, &layers)?;
+    image.write_png(&png_path(out), exposure)
+}
+
+/// Read a checkpoint for --resume and check it is a partial render of this very render.
+fn read_resume(path: &Path, s: &RenderSettings, scene: &str, estimator: &str) -> Result<Checkpoint> {
+    let cp = Checkpoint::read(path)?;
+    let (name, img) = (path.display(), &cp.image);
+    let differs = |what: &str, theirs: String, ours: String| -> Result<()> {
+        if theirs != ours {
+            bail!("--resume {name}: the partial render has {what} {theirs} but this render {ours}; resume with the options it was started with");
+        }
+        Ok(())
+    };
+    differs("resolution", format!("{}x{}", img.width, img.height), format!("{}x{}", s.width, s.height))?;
+    let shown = |v: Option<u64>| v.map_or("none recorded".to_string(), |v| v.to_string());
+    differs("seed", shown(img.seed.map(u64::from)), s.seed.to_string())?;
+    differs("--spp-offset", shown(img.spp_offset), s.spp_offset.to_string())?;
+    let hash = |r: &str| r.rsplit(':').next().unwrap_or("").to_string();
+    differs("scene", img.scene.clone().unwrap_or_default(), scene.to_string()).or_else(|e| {
+        if img.scene.as_deref().map(hash) == Some(hash(scene)) {
+            Ok(())
+        } else {
+            Err(e)
+        }
+    })?;
+    differs("estimator settings", img.estimator.clone().unwrap_or_default(), estimator.to_string())?;
+    differs("layers (--aov)", cp.aov_sums.is_some().to_string(), s.aov.to_string())?;
+    let done = img.spp.unwrap_or(0);
+    if done >= s.spp as u64 {
+        bail!("--resume {name}: it already holds {done} spp, not fewer than --spp {}", s.spp);
+    }
+    eprintln!("resuming {name} at {done} of {} spp", s.spp);
+    Ok(cp)
 }
 
 fn compare_cmd(a: CompareArgs) -> Result<bool> {

@@ -1,0 +1,176 @@
+//! `render --checkpoint` / `--resume`: a render stopped part way (by its spp, or by SIGKILL after a
+//! checkpoint) and resumed ends bit-identical to the uninterrupted render, with and without layers; a
+//! checkpoint of another render, or without raw sums, is refused naming the option.
+//!
+//! Every render here uses one sample per dispatch (`--dispatch-seconds 1e-9`). Found while writing
+//! these tests: on lavapipe the image depends on the dispatch chunking once enough samples are
+//! rendered (16x16: identical up to 800 spp, then 96 of 256 pixels differ by up to 0.4 % at 1024 spp
+//! between one-sample dispatches and the default doubling, and two default 2000-spp renders differ,
+//! since the chunking follows the measured dispatch time). Each chunking is repeatable, so it is not
+//! a race; presumably a sample is computed differently depending on its place in a dispatch's loop
+//! (shaders/pathtrace.comp) and a last-bit difference changes a path decision; until that is fixed, bit-identity holds for renders with the same chunking, which
+//! one-sample dispatches give.
+
+mod common;
+
+use std::path::Path;
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use ashlight::checkpoint::{sum_channels, Checkpoint};
+use ashlight::output::Image;
+
+fn ashlight(args: &[&str]) -> Output {
+    let out = Command::new(env!("CARGO_BIN_EXE_ashlight"))
+        .args(args)
+        .env("ASHLIGHT_VALIDATION", "1")
+        .env_remove("RUST_BACKTRACE")
+        .output()
+        .unwrap();
+    assert!(!String::from_utf8_lossy(&out.stderr).contains("panicked"), "{out:?}");
+    out
+}
+
+fn ok(args: &[&str]) -> String {
+    let o = ashlight(args);
+    let t = String::from_utf8_lossy(&o.stdout).into_owned() + &String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "ashlight {args:?}:\n{t}");
+    t
+}
+
+fn err(args: &[&str]) -> String {
+    let o = ashlight(args);
+    let t = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert!(!o.status.success(), "ashlight {args:?} should fail:\n{t}");
+    t
+}
+
+/// One sample per dispatch (module comment).
+const ONE_SAMPLE: &str = "--dispatch-seconds=1e-9";
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+#[test]
+fn resumed_renders_are_bit_identical_to_uninterrupted_ones() {
+    let dir = common::temp_dir("checkpoint-resume");
+    for aov in [false, true] {
+        let extra: &[&str] = if aov { &["--aov"] } else { &[] };
+        let (full, part, resumed) = (dir.join("full.exr"), dir.join("part.exr"), dir.join("resumed.exr"));
+        let run = |spp: &str, out: &Path, more: &[&str]| {
+            let mut args = vec!["render", "--res", "24x16", "--seed", "5", "--spp", spp, "-o", s(out), ONE_SAMPLE];
+            args.extend_from_slice(extra);
+            args.extend_from_slice(more);
+            ok(&args)
+        };
+        run("9", &full, &["--checkpoint", "1000"]);
+        run("3", &part, &["--checkpoint", "1000"]);
+        let t = run("9", &resumed, &["--resume", s(&part)]);
+        assert!(t.contains("resuming") && t.contains("at 3 of 9 spp"), "{t}");
+        let (a, b) = (std::fs::read(&full).unwrap(), std::fs::read(&resumed).unwrap());
+        assert!(a == b, "aov {aov}: the resumed EXR differs from the uninterrupted one");
+        assert_eq!(
+            std::fs::read(full.with_extension("png")).unwrap(),
+            std::fs::read(resumed.with_extension("png")).unwrap()
+        );
+
+        // Why the raw sums: at 3 spp the mean times the spp gives other bits for some pixel-channels
+        // (at a power of two it is exact).
+        let cp = Checkpoint::read(&part).unwrap();
+        let n = cp.image.pixels.len() * 3;
+        let differ = (0..n)
+            .filter(|&k| (cp.image.pixels[k / 3][k % 3] * 3.0).to_bits() != cp.sums[k / 3][k % 3].to_bits())
+            .count();
+        eprintln!("aov {aov}: mean x spp differs from the raw sum in {differ} of {n} pixel-channels at 3 spp");
+        if !aov {
+            assert!(differ > 0, "expected some pixel-channels where mean x 3 is not the sum");
+        }
+    }
+}
+
+#[test]
+fn a_killed_render_leaves_a_checkpoint_that_resumes_bit_identically() {
+    let dir = common::temp_dir("checkpoint-kill");
+    let out = dir.join("long.exr");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_ashlight"))
+        .args(["render", "--res", "16x16", "--spp", "1000000", "--checkpoint", "0.3", ONE_SAMPLE])
+        .args(["-o", s(&out)])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    // Wait for a checkpoint, then a little more so the kill may land mid-write of the next one.
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while !out.exists() {
+        assert!(Instant::now() < deadline, "no checkpoint within 60 s");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    std::thread::sleep(Duration::from_millis(700));
+    child.kill().unwrap(); // SIGKILL: no handler runs
+    child.wait().unwrap();
+    let cp = Checkpoint::read(&out).expect("the checkpoint left by a killed render is a complete file");
+    let k = cp.image.spp.unwrap();
+    assert!(k > 0 && k < 1_000_000, "{k}");
+    let target = (k + 3).to_string();
+    let resumed = dir.join("resumed.exr");
+    ok(&["render", "--res", "16x16", "--spp", &target, "--resume", s(&out), "-o", s(&resumed), ONE_SAMPLE]);
+    let full = dir.join("full.exr");
+    ok(&["render", "--res", "16x16", "--spp", &target, "--checkpoint", "1000", "-o", s(&full), ONE_SAMPLE]);
+    assert!(
+        std::fs::read(&full).unwrap() == std::fs::read(&resumed).unwrap(),
+        "killed at {k} spp, resumed to {target}"
+    );
+    eprintln!("killed after a checkpoint at {k} spp; resumed to {target} spp bit-identically");
+}
+
+#[test]
+fn checkpoints_of_other_renders_are_refused() {
+    let dir = common::temp_dir("checkpoint-refuse");
+    let part = dir.join("part.exr");
+    let o = dir.join("out.exr");
+    ok(&["render", "--res", "16x16", "--spp", "2", "--checkpoint", "1000", "-o", s(&part)]);
+    // `render --resume part.exr -o out.exr` with --res 16x16 --spp 4 unless the case sets them.
+    let resume = |more: &[&str]| {
+        let mut args = vec!["render", "--resume", s(&part), "-o", s(&o)];
+        for (flag, default) in [("--res", "16x16"), ("--spp", "4")] {
+            if !more.contains(&flag) {
+                args.extend([flag, default]);
+            }
+        }
+        args.extend_from_slice(more);
+        err(&args)
+    };
+    let mut doc: serde_json::Value = serde_json::from_slice(ashlight::scene::DEFAULT_SCENE_GLTF).unwrap();
+    doc["materials"][1]["pbrMetallicRoughness"]["baseColorFactor"][1] = serde_json::json!(0.9);
+    let other = dir.join("other.gltf");
+    std::fs::write(&other, serde_json::to_vec(&doc).unwrap()).unwrap();
+    for (more, needles) in [
+        (vec!["--seed", "1"], vec!["--resume", "seed 0 but this render 1"]),
+        (vec!["--res", "16x8"], vec!["resolution 16x16 but this render 16x8"]),
+        (vec!["--spp-offset", "8"], vec!["--spp-offset 0 but this render 8"]),
+        (vec![s(&other)], vec!["scene default:", "other.gltf:"]),
+        (vec!["--max-depth", "3"], vec!["estimator settings", "maxDepth=3"]),
+        (vec!["--aov"], vec!["layers (--aov) false but this render true"]),
+        (vec!["--spp", "2"], vec!["already holds 2 spp"]),
+    ] {
+        let t = resume(&more);
+        for n in &needles {
+            assert!(t.contains(n), "{more:?}: no {n:?} in:\n{t}");
+        }
+    }
+    assert!(!o.exists(), "a refused resume wrote {}", o.display());
+    // A file without raw sums, and one whose sums belong to another render.
+    let plain = dir.join("plain.exr");
+    ok(&["render", "--res", "16x16", "--spp", "2", "-o", s(&plain)]);
+    let t = err(&["render", "--res", "16x16", "--spp", "4", "--resume", s(&plain), "-o", s(&o)]);
+    assert!(t.contains("no raw sums") && t.contains("plain.exr"), "{t}");
+    let cp = Checkpoint::read(&part).unwrap();
+    let mut wrong = cp.sums.clone();
+    wrong[17][1] *= 1.5;
+    let forged = dir.join("forged.exr");
+    cp.image.write_exr_with_layers(&forged, &sum_channels(&wrong, None)).unwrap();
+    let t = err(&["render", "--res", "16x16", "--spp", "4", "--resume", s(&forged), "-o", s(&o)]);
+    assert!(t.contains("do not match the image at pixel (1, 1)"), "{t}");
+    let _ = Image::read_exr(&part).unwrap();
+}
