@@ -534,7 +534,7 @@ fn converge_cmd(a: ConvergeArgs) -> Result<()> {
             }
         }
     }
-    std::fs::create_dir_all(&a.out).with_context(|| format!("--out {}: cannot create the folder", a.out.display()))?;
+    output::create_parent_dir(&a.out.join("converge.csv")).with_context(|| format!("--out {}", a.out.display()))?;
     let reference = Image::read_exr(&a.reference)?;
     let (scene, ctx, settings) = prepare(&a.common, (reference.width, reference.height), |_| {})?;
     let opts = ConvergeOptions { max_spp: a.max_spp, time_budget: a.time_budget };
@@ -843,7 +843,7 @@ fn crosscheck_cmd(a: CrosscheckArgs) -> Result<bool> {
         bail!("crosscheck takes its devices from --devices, not --device");
     }
     if let Some(dir) = &a.out {
-        std::fs::create_dir_all(dir).with_context(|| format!("--out {}: cannot create the folder", dir.display()))?;
+        output::create_parent_dir(&dir.join("a.exr")).with_context(|| format!("--out {}", dir.display()))?;
     }
     // Both devices are opened before anything renders, so a wrong pair fails at once.
     let mut prepared = Vec::new();
@@ -855,10 +855,13 @@ fn crosscheck_cmd(a: CrosscheckArgs) -> Result<bool> {
             seed: a.common.seed.wrapping_add(k as u32),
             ..a.common.clone()
         };
-        prepared.push(prepare(&c, a.res, |s| {
-            s.spp = a.spp;
-            s.aov = true;
-        })?);
+        prepared.push(
+            prepare(&c, a.res, |s| {
+                s.spp = a.spp;
+                s.aov = true;
+            })
+            .with_context(|| format!("--devices {}: device {} ({want})", a.devices, ["A", "B"][k]))?,
+        );
         commons.push(c);
     }
     let describe = |ctx: &Context| {

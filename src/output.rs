@@ -231,14 +231,14 @@ fn temp_path(path: &Path) -> std::path::PathBuf {
     path.with_file_name(format!(".{stem}{TEMP_MARKER}{}-{n}{ext}", std::process::id()))
 }
 
-/// Create the folder `path` will be written into (if it has one), with an error naming it.
+/// Create the folder `path` will be written into (if it has one), with an error naming the folder.
 pub fn create_parent_dir(path: &Path) -> Result<()> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir)
-            .with_context(|| format!("{}: cannot create the folder {}", path.display(), dir.display()))?;
-        if !dir.is_dir() {
-            bail!("{}: {} is not a folder", path.display(), dir.display());
+        // The first ancestor that exists must be a folder ("File exists" would not say which).
+        if let Some(blocker) = dir.ancestors().find(|a| a.exists()).filter(|a| !a.is_dir()) {
+            bail!("cannot create the folder {}: {} is a file, not a folder", dir.display(), blocker.display());
         }
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create the folder {}", dir.display()))?;
     }
     Ok(())
 }
@@ -248,7 +248,7 @@ pub fn create_parent_dir(path: &Path) -> Result<()> {
 /// a stray temporary file, never a truncated `path`, and an earlier `path` stays as it was until the
 /// new one is complete. On error the temporary file is removed and `path` is untouched.
 pub fn write_atomic(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
-    create_parent_dir(path)?;
+    create_parent_dir(path).with_context(|| format!("cannot write {}", path.display()))?;
     let tmp = temp_path(path);
     let result = write(&tmp).and_then(|()| {
         // Data on disk before the rename makes it visible (a crash after the rename must not expose an
