@@ -3,13 +3,13 @@
 //! checkpoint of another render, or without raw sums, is refused naming the option.
 //!
 //! Every render here uses one sample per dispatch (`--dispatch-seconds 1e-9`). Found while writing
-//! these tests: on lavapipe the image depends on the dispatch chunking once enough samples are
-//! rendered (16x16: identical up to 800 spp, then 96 of 256 pixels differ by up to 0.4 % at 1024 spp
-//! between one-sample dispatches and the default doubling, and two default 2000-spp renders differ,
-//! since the chunking follows the measured dispatch time). Each chunking is repeatable, so it is not
-//! a race; presumably a sample is computed differently depending on its place in a dispatch's loop
-//! (shaders/pathtrace.comp) and a last-bit difference changes a path decision; until that is fixed, bit-identity holds for renders with the same chunking, which
-//! one-sample dispatches give.
+//! these tests: on lavapipe the image depends on the dispatch chunking once a dispatch renders 512 or
+//! more samples per pixel (16x16: one dispatch of 512 samples differs from 512 one-sample dispatches in
+//! 93 of 256 pixels, by up to 0.4 %; chunks of 2, 8 or 256 agree; each chunking is repeatable, so it is
+//! not a race). The default chunking follows the measured dispatch time and reaches such dispatches on
+//! small films, so two long renders with the same seed can differ (README, "Not yet"). Until that is
+//! found in the shader, bit-identity holds for renders with the same chunking, which one-sample
+//! dispatches give.
 
 mod common;
 
