@@ -1,19 +1,22 @@
-//! The `ashlight` command line: render, merge shards, list devices.
+//! The `ashlight` command line: render, merge shards, compare renders, list devices, measure.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
+use std::time::Instant;
 
 use anyhow::{anyhow, bail, Context as _, Result};
 use clap::{Args, Parser, Subcommand};
 use glam::Vec3;
 
 use ashlight::bench::{self, BenchOptions};
+use ashlight::checkpoint::Checkpoint;
+use ashlight::compare::{self, Criteria, RenderWithVariance};
 use ashlight::converge::{self, ConvergeOptions, ExtraPoint, Metric, VARIANTS};
 use ashlight::gpu_scene::GpuScene;
-use ashlight::integrator::{check_limits, Integrator, PathTracer, RenderSettings, RussianRoulette, Strategy};
-use ashlight::output::{merge, Image};
+use ashlight::integrator::{check_limits, Counters, Integrator, PathTracer, RenderSettings, RussianRoulette, Strategy};
+use ashlight::output::{self, merge, AovImages, Image};
 use ashlight::scene::{self, LoadOptions, Scene};
 use ashlight::shaders::feature_list;
 use ashlight::vk::{list_devices, Context, ContextDesc};
@@ -38,9 +41,15 @@ enum Command {
         #[arg(short, long)]
         out: PathBuf,
         /// PNG preview exposure in stops.
-        #[arg(long, default_value_t = 0.0)]
+        #[arg(long, default_value_t = 0.0, allow_hyphen_values = true, value_parser = parse_exposure)]
         exposure: f32,
     },
+    /// Portability verdict: are two renders (with --aov variance layers) estimates of one image?
+    /// Exit 0: pass, 1: fail, 2: error.
+    Compare(CompareArgs),
+    /// Render one scene on two Vulkan devices (seeds S and S+1) and give the `compare` verdict.
+    /// Exit 0: pass, 1: fail, 2: error.
+    Crosscheck(CrosscheckArgs),
     /// List the Vulkan devices with their drivers.
     Devices,
     /// Frame-time benchmark: GPU-timestamped frames, throughput, optional JSON report.
@@ -93,7 +102,7 @@ struct Common {
     #[arg(long, default_value = "path", value_parser = parse_integrator)]
     integrator: Integrator,
     /// Constant environment radiance R,G,B (or one value for grey), linear; default black.
-    #[arg(long, value_parser = parse_rgb)]
+    #[arg(long, value_parser = parse_rgb, allow_hyphen_values = true)]
     background: Option<Vec3>,
     /// Use the N-th perspective camera in depth-first node order.
     #[arg(long)]
@@ -180,7 +189,7 @@ struct RenderArgs {
     #[arg(short, long, default_value = "out/render.exr")]
     out: PathBuf,
     /// PNG preview exposure in stops (the EXR is never scaled).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true, value_parser = parse_exposure)]
     exposure: f32,
     /// Print the feature set, timings and counters.
     #[arg(short, long)]
@@ -192,6 +201,100 @@ struct RenderArgs {
     /// Target device time per dispatch in seconds (keeps each dispatch under GPU watchdogs).
     #[arg(long = "dispatch-seconds", default_value_t = 0.25)]
     dispatch_seconds: f64,
+    /// Every SECONDS, write the samples so far to --out (atomically, with the raw sums --resume needs;
+    /// the final file keeps them too).
+    #[arg(long, value_parser = parse_positive)]
+    checkpoint: Option<f64>,
+    /// Continue the partial render in this EXR (written with --checkpoint) up to --spp samples in all;
+    /// the result is bit-identical to an uninterrupted render. Scene, seed, size, --spp-offset,
+    /// --aov and the estimator options must be the same as the partial render's.
+    #[arg(long)]
+    resume: Option<PathBuf>,
+}
+
+/// The comparison thresholds shared by compare and crosscheck (see src/compare.rs).
+#[derive(Args, Clone)]
+struct CriteriaArgs {
+    /// A pixel-channel agrees when |z| <= this.
+    #[arg(long = "z-max", default_value_t = 3.0, value_parser = parse_positive)]
+    z_max: f64,
+    /// Pass when at least this fraction of the pixel-channels with variance > 0 agrees.
+    #[arg(long = "min-fraction", default_value_t = Criteria::default().min_fraction, value_parser = parse_fraction)]
+    min_fraction: f64,
+    /// Pass when every channel's image means differ by at most this many standard errors.
+    #[arg(long = "mean-sigmas", default_value_t = 5.0, value_parser = parse_positive)]
+    mean_sigmas: f64,
+}
+
+impl CriteriaArgs {
+    fn criteria(&self) -> Criteria {
+        Criteria { z_max: self.z_max, min_fraction: self.min_fraction, mean_sigmas: self.mean_sigmas, tile: 8 }
+    }
+}
+
+#[derive(Args)]
+struct CompareArgs {
+    /// First render (EXR with a variance layer: `ashlight render --aov`).
+    a: PathBuf,
+    /// Second render, of the same size, from independent samples (another seed or device).
+    b: PathBuf,
+    /// Where to write the z-score heat map (blue z <= -4, white 0, red z >= 4); default A.zscore.png.
+    #[arg(long)]
+    heatmap: Option<PathBuf>,
+    #[command(flatten)]
+    criteria: CriteriaArgs,
+}
+
+#[derive(Args)]
+struct CrosscheckArgs {
+    #[command(flatten)]
+    common: Common,
+    /// The two devices, "A,B": indices or name substrings as for --device (see `ashlight devices`).
+    #[arg(long)]
+    devices: String,
+    /// Film resolution, WIDTHxHEIGHT.
+    #[arg(long, default_value = "64x64", value_parser = parse_res)]
+    res: (u32, u32),
+    /// Samples per pixel of each render.
+    #[arg(long, default_value_t = 64, value_parser = parse_spp)]
+    spp: u32,
+    /// Also keep both renders and the heat map in this folder (a.exr, b.exr, zscore.png).
+    #[arg(short, long)]
+    out: Option<PathBuf>,
+    #[command(flatten)]
+    criteria: CriteriaArgs,
+}
+
+fn parse_spp(s: &str) -> Result<u32, String> {
+    match s.trim().parse::<u32>() {
+        Ok(0) => Err("must be at least 1 sample per pixel".into()),
+        Ok(n) => Ok(n),
+        Err(_) => Err(format!("'{s}' is not a whole number of samples per pixel")),
+    }
+}
+
+fn parse_exposure(s: &str) -> Result<f32, String> {
+    let x: f32 = s.trim().parse().map_err(|_| format!("'{s}' is not a number of stops"))?;
+    // 2^±64 already saturates or blacks out any radiance a render holds; beyond ±127 2^x is not a
+    // finite non-zero f32.
+    if !x.is_finite() || x.abs() > 64.0 {
+        return Err(format!("{s} stops: the exposure must be a finite number of stops in [-64, 64]"));
+    }
+    Ok(x)
+}
+
+fn parse_positive(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(x) if x.is_finite() && x > 0.0 => Ok(x),
+        _ => Err(format!("'{s}' is not a finite positive number")),
+    }
+}
+
+fn parse_fraction(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(x) if (0.0..=1.0).contains(&x) => Ok(x),
+        _ => Err(format!("'{s}' is not a fraction in [0, 1]")),
+    }
 }
 
 fn parse_res(s: &str) -> Result<(u32, u32), String> {
@@ -199,7 +302,7 @@ fn parse_res(s: &str) -> Result<(u32, u32), String> {
     let w: u32 = w.trim().parse().map_err(|_| format!("'{w}' is not a width"))?;
     let h: u32 = h.trim().parse().map_err(|_| format!("'{h}' is not a height"))?;
     if w == 0 || h == 0 {
-        return Err("width and height must be positive".into());
+        return Err(format!("'{s}': width and height must be positive"));
     }
     Ok((w, h))
 }
@@ -244,7 +347,7 @@ fn parse_rgb(s: &str) -> Result<Vec3, String> {
         _ => return Err("expected R,G,B or a single value".into()),
     };
     if !c.is_finite() || c.min_element() < 0.0 {
-        return Err("radiance must be finite and non-negative".into());
+        return Err(format!("'{s}': radiance must be finite and non-negative"));
     }
     Ok(c)
 }
@@ -254,6 +357,9 @@ fn main() -> ExitCode {
     let r = match cli.command {
         Command::Render(a) => render(a),
         Command::Merge { inputs, out, exposure } => merge_cmd(&inputs, &out, exposure),
+        // A verdict: 0 pass, 1 fail, 2 error (so a script can tell a failed check from a broken one).
+        Command::Compare(a) => return verdict_exit(compare_cmd(a)),
+        Command::Crosscheck(a) => return verdict_exit(crosscheck_cmd(a)),
         Command::Devices => devices(),
         Command::Bench(a) => bench_cmd(a),
         Command::Converge(a) => converge_cmd(a),
@@ -264,6 +370,17 @@ fn main() -> ExitCode {
         Err(e) => {
             eprintln!("error: {e:#}");
             ExitCode::FAILURE
+        }
+    }
+}
+
+fn verdict_exit(r: Result<bool>) -> ExitCode {
+    match r {
+        Ok(true) => ExitCode::SUCCESS,
+        Ok(false) => ExitCode::from(1),
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(2)
         }
     }
 }
@@ -283,7 +400,17 @@ fn png_path(exr: &Path) -> PathBuf {
     exr.with_extension("png")
 }
 
+/// The output must be an .exr path in a folder that exists or can be created; checked before any work.
+fn check_exr_output(out: &Path) -> Result<()> {
+    let ext = out.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    if ext != "exr" {
+        bail!("--out {}: the output must be an .exr path (the PNG preview is written beside it)", out.display());
+    }
+    output::create_parent_dir(out).with_context(|| format!("--out {}", out.display()))
+}
+
 fn merge_cmd(inputs: &[PathBuf], out: &Path, exposure: f32) -> Result<()> {
+    check_exr_output(out)?;
     let shards =
         inputs.iter().map(|p| Ok((p.display().to_string(), Image::read_exr(p)?))).collect::<Result<Vec<_>>>()?;
     let merged = merge(&shards)?;
@@ -337,6 +464,35 @@ fn prepare(
     Ok((scene, ctx, settings))
 }
 
+/// The render record's scene field: the file name (the built-in scene: "default") and the content hash.
+fn scene_record(c: &Common, scene: &Scene) -> String {
+    let name = match &c.scene {
+        Some(p) => p.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_else(|| p.display().to_string()),
+        None => "default".to_string(),
+    };
+    format!("{name}:{}", scene.content_hash())
+}
+
+/// The render record's estimator field: the settings that change the expected image.
+fn estimator_record(s: &RenderSettings) -> String {
+    let rr = match s.rr {
+        RussianRoulette::Off => "off".to_string(),
+        RussianRoulette::Throughput => "throughput".to_string(),
+        RussianRoulette::Constant(q) => q.to_string(),
+    };
+    let b = s.background;
+    format!(
+        "maxDepth={},rrDepth={},rr={rr},strategy={},integrator={},background={}/{}/{}",
+        s.effective_max_depth(),
+        s.rr_depth,
+        s.strategy.name(),
+        s.integrator.name(),
+        b.x,
+        b.y,
+        b.z
+    )
+}
+
 fn fail_on_validation(ctx: &Context) -> Result<()> {
     let messages = ctx.validation_messages();
     if !messages.is_empty() {
@@ -346,19 +502,22 @@ fn fail_on_validation(ctx: &Context) -> Result<()> {
 }
 
 fn bench_cmd(a: BenchArgs) -> Result<()> {
-    if a.frames == 0 || a.spp_per_frame == 0 {
-        bail!("--frames and --spp-per-frame must be at least 1");
+    if a.frames == 0 {
+        bail!("--frames 0: at least one measured frame is needed");
+    }
+    if a.spp_per_frame == 0 {
+        bail!("--spp-per-frame 0: each frame needs at least 1 sample per pixel");
+    }
+    if let Some(path) = &a.json {
+        output::create_parent_dir(path).with_context(|| format!("--json {}", path.display()))?;
     }
     let (scene, ctx, settings) = prepare(&a.common, a.res, |_| {})?;
     let opts = BenchOptions { frames: a.frames, warmup: a.warmup, spp_per_frame: a.spp_per_frame };
     let report = bench::run(&ctx, &scene, &settings, &opts)?;
     print!("{}", report.table());
     if let Some(path) = &a.json {
-        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-        }
         let json = serde_json::to_string_pretty(&report)?;
-        std::fs::write(path, json + "\n").with_context(|| format!("cannot write {}", path.display()))?;
+        output::write_file_atomic(path, (json + "\n").as_bytes())?;
         eprintln!("wrote {}", path.display());
     }
     fail_on_validation(&ctx)
@@ -423,8 +582,18 @@ fn converge_cmd(a: ConvergeArgs) -> Result<()> {
         a.variants.split(',').map(|n| converge::find_variant(n.trim())).collect::<Result<_>>()?
     };
     if a.max_spp == 0 {
-        bail!("--max-spp must be at least 1");
+        bail!("--max-spp 0: the series needs at least 1 sample per pixel");
     }
+    for (name, v) in
+        [("--time-budget", a.time_budget), ("--equal-time", a.equal_time), ("--equal-error", a.equal_error)]
+    {
+        if let Some(v) = v {
+            if !(v.is_finite() && v > 0.0) {
+                bail!("{name} {v}: must be a finite positive number");
+            }
+        }
+    }
+    output::create_parent_dir(&a.out.join("converge.csv")).with_context(|| format!("--out {}", a.out.display()))?;
     let reference = Image::read_exr(&a.reference)?;
     let (scene, ctx, settings) = prepare(&a.common, (reference.width, reference.height), |_| {})?;
     let opts = ConvergeOptions { max_spp: a.max_spp, time_budget: a.time_budget };
@@ -467,10 +636,14 @@ fn converge_cmd(a: ConvergeArgs) -> Result<()> {
 }
 
 fn render(a: RenderArgs) -> Result<()> {
-    let ext = a.out.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
-    if ext != "exr" {
-        bail!("--out {}: the output must be an .exr path (the PNG preview is written beside it)", a.out.display());
+    if a.spp == 0 {
+        bail!("--spp 0: a render needs at least 1 sample per pixel");
     }
+    if !(a.dispatch_seconds.is_finite() && a.dispatch_seconds > 0.0) {
+        bail!("--dispatch-seconds {}: must be a finite positive number of seconds", a.dispatch_seconds);
+    }
+    // Before any work: a render that cannot be written is not started.
+    check_exr_output(&a.out)?;
     let t_start = std::time::Instant::now();
     let (scene, ctx, settings) = prepare(&a.common, a.res, |s| {
         s.spp = a.spp;
@@ -479,6 +652,13 @@ fn render(a: RenderArgs) -> Result<()> {
         s.dispatch_seconds = a.dispatch_seconds;
     })?;
     let background = settings.background;
+    let scene_rec = scene_record(&a.common, &scene);
+    let estimator_rec = estimator_record(&settings);
+    // A checkpoint is checked against this render before anything is built.
+    let resume = match &a.resume {
+        Some(p) => Some(read_resume(p, &settings, &scene_rec, &estimator_rec)?),
+        None => None,
+    };
     let t_loaded = t_start.elapsed();
 
     let gpu = GpuScene::upload(&ctx, &scene, background)?;
@@ -514,52 +694,98 @@ fn render(a: RenderArgs) -> Result<()> {
         );
     }
 
+    if let Some(cp) = &resume {
+        pt.resume(&cp.sums, cp.aov_sums.as_deref(), cp.image.spp.unwrap_or(0) as u32)?;
+    }
+    let resumed = pt.samples_done;
+
+    // `stop` ends a run of dispatches: Ctrl-C (which also sets `cancel`) or a checkpoint falling due.
     let cancel = Arc::new(AtomicBool::new(false));
+    let stop = Arc::new(AtomicBool::new(false));
     {
-        let c = cancel.clone();
+        let (c, st) = (cancel.clone(), stop.clone());
         ctrlc::set_handler(move || {
             if c.swap(true, Ordering::SeqCst) {
                 // Second Ctrl-C: the user really wants out.
                 std::process::exit(130);
             }
+            st.store(true, Ordering::SeqCst);
         })
         .context("cannot install the Ctrl-C handler")?;
     }
+    let keep_sums = a.checkpoint.is_some() || a.resume.is_some();
+    let records = (scene_rec.as_str(), estimator_rec.as_str());
     let bar = indicatif::ProgressBar::new(settings.spp as u64);
     bar.set_style(
         indicatif::ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} spp (eta {eta})")
             .map_err(|e| anyhow!("{e}"))?,
     );
-    let result = pt.render(&cancel, |done| bar.set_position(done as u64));
+    bar.set_position(resumed as u64);
+    let t0 = Instant::now();
+    let mut timings = Vec::new();
+    let mut last_checkpoint = Instant::now();
+    loop {
+        let run = pt.render_until(settings.spp, &stop, |done| {
+            bar.set_position(done as u64);
+            if a.checkpoint.is_some_and(|s| last_checkpoint.elapsed().as_secs_f64() >= s) {
+                stop.store(true, Ordering::SeqCst);
+            }
+        });
+        match run {
+            Ok(t) => timings.extend(t),
+            Err(e) => {
+                bar.finish_and_clear();
+                return Err(e);
+            }
+        }
+        if pt.samples_done >= settings.spp || cancel.load(Ordering::SeqCst) {
+            break;
+        }
+        write_render(&pt, &a.out, a.exposure, records, true)?;
+        bar.println(format!("checkpoint: {} spp -> {}", pt.samples_done, a.out.display()));
+        last_checkpoint = Instant::now();
+        stop.store(false, Ordering::SeqCst);
+        if cancel.load(Ordering::SeqCst) {
+            stop.store(true, Ordering::SeqCst);
+        }
+    }
     bar.finish_and_clear();
-    let result = result?;
-
-    match &result.aov {
-        Some(aov) => result.image.write_exr_with_layers(&a.out, &aov.channels())?,
-        None => result.image.write_exr(&a.out)?,
+    let wall_time = t0.elapsed();
+    let mut counters = Counters::default();
+    let mut gpu_time: Option<f64> = None;
+    for t in &timings {
+        counters.add(&t.counters);
+        if let Some(g) = t.gpu_seconds {
+            *gpu_time.get_or_insert(0.0) += g;
+        }
     }
+    write_render(&pt, &a.out, a.exposure, records, keep_sums)?;
     let png = png_path(&a.out);
-    result.image.write_png(&png, a.exposure)?;
-    if result.cancelled {
-        eprintln!("interrupted: wrote the {} spp accumulated so far (of {} asked)", result.spp_done, settings.spp);
+    let spp_done = pt.samples_done;
+    if spp_done < settings.spp {
+        eprintln!("interrupted: wrote the {spp_done} spp accumulated so far (of {} asked)", settings.spp);
     }
-    let wall = result.wall_time.as_secs_f64();
-    let samples = settings.width as f64 * settings.height as f64 * result.spp_done as f64;
+    if resumed > 0 {
+        eprintln!("resumed from {} spp", resumed);
+    }
+    let wall = wall_time.as_secs_f64();
+    let samples = settings.width as f64 * settings.height as f64 * (spp_done - resumed) as f64;
     println!(
         "rendered {}x{} at {} spp on {} ({} {}) in {:.3} s{}: {:.2} Msamples/s -> {} (+ {})",
         settings.width,
         settings.height,
-        result.spp_done,
+        spp_done,
         ctx.info.name,
         ctx.info.driver_name,
         ctx.info.driver_version_string(),
         wall,
-        result.gpu_time.map(|g| format!(" (GPU {g:.3} s)")).unwrap_or_default(),
+        gpu_time.map(|g| format!(" (GPU {g:.3} s)")).unwrap_or_default(),
         samples / wall / 1e6,
         a.out.display(),
         png.display()
     );
-    let c = result.counters;
+    let dispatches = timings.len();
+    let c = counters;
     if a.verbose {
         eprintln!(
             "rays: {} camera, {} extension, {} shadow ({:.2} Mrays/s); {} dispatches",
@@ -567,7 +793,7 @@ fn render(a: RenderArgs) -> Result<()> {
             c.extension_rays,
             c.shadow_rays,
             (c.camera_rays + c.extension_rays + c.shadow_rays) as f64 / wall / 1e6,
-            result.dispatches
+            dispatches
         );
     }
     eprintln!(
@@ -581,4 +807,163 @@ fn render(a: RenderArgs) -> Result<()> {
         eprintln!("warning: {} rays hit the BVH traversal cap and were cut short", c.traversal_capped);
     }
     fail_on_validation(&ctx)
+}
+
+/// Write the render so far to `out` (EXR with its layers, PNG preview), atomically; with `sums`, the
+/// raw running sums go into the EXR too (what --resume reads).
+fn write_render(
+    pt: &PathTracer,
+    out: &Path,
+    exposure: f32,
+    (scene, estimator): (&str, &str),
+    sums: bool,
+) -> Result<()> {
+    let mut image = pt.image()?;
+    image.scene = Some(scene.to_string());
+    image.estimator = Some(estimator.to_string());
+    let aov: Option<AovImages> = pt.aov_images(&image)?;
+    let mut layers = aov.as_ref().map(|a| a.channels()).unwrap_or_default();
+    if sums {
+        let (s, a) = pt.raw_sums()?;
+        layers.extend(ashlight::checkpoint::sum_channels(&s, a.as_deref()));
+    }
+    image.write_exr_with_layers(out, &layers)?;
+    image.write_png(&png_path(out), exposure)
+}
+
+/// Read a checkpoint for --resume and check it is a partial render of this very render.
+fn read_resume(path: &Path, s: &RenderSettings, scene: &str, estimator: &str) -> Result<Checkpoint> {
+    let cp = Checkpoint::read(path)?;
+    let (name, img) = (path.display(), &cp.image);
+    let differs = |what: &str, theirs: String, ours: String| -> Result<()> {
+        if theirs != ours {
+            bail!("--resume {name}: the partial render has {what} {theirs} but this render {ours}; resume with the options it was started with");
+        }
+        Ok(())
+    };
+    differs("resolution", format!("{}x{}", img.width, img.height), format!("{}x{}", s.width, s.height))?;
+    let shown = |v: Option<u64>| v.map_or("none recorded".to_string(), |v| v.to_string());
+    differs("seed", shown(img.seed.map(u64::from)), s.seed.to_string())?;
+    differs("--spp-offset", shown(img.spp_offset), s.spp_offset.to_string())?;
+    let hash = |r: &str| r.rsplit(':').next().unwrap_or("").to_string();
+    differs("scene", img.scene.clone().unwrap_or_default(), scene.to_string()).or_else(|e| {
+        if img.scene.as_deref().map(hash) == Some(hash(scene)) {
+            Ok(())
+        } else {
+            Err(e)
+        }
+    })?;
+    differs("estimator settings", img.estimator.clone().unwrap_or_default(), estimator.to_string())?;
+    differs("layers (--aov)", cp.aov_sums.is_some().to_string(), s.aov.to_string())?;
+    let done = img.spp.unwrap_or(0);
+    if done >= s.spp as u64 {
+        bail!("--resume {name}: it already holds {done} spp, not fewer than --spp {}", s.spp);
+    }
+    eprintln!("resuming {name} at {done} of {} spp", s.spp);
+    Ok(cp)
+}
+
+fn compare_cmd(a: CompareArgs) -> Result<bool> {
+    let ra = RenderWithVariance::read_exr(&a.a)?;
+    let rb = RenderWithVariance::read_exr(&a.b)?;
+    let (na, nb) = (a.a.display().to_string(), a.b.display().to_string());
+    if let (Some(x), Some(y)) = (&ra.image.scene, &rb.image.scene) {
+        if x.rsplit(':').next() != y.rsplit(':').next() {
+            eprintln!("note: {na} records scene {x} and {nb} scene {y}: different scene content");
+        }
+    }
+    if ra.image.seed.is_some() && ra.image.seed == rb.image.seed && ra.image.spp_offset == rb.image.spp_offset {
+        eprintln!(
+            "warning: {na} and {nb} record the same seed and sample range: on one driver their samples are the same, not independent, so the verdict is too lenient"
+        );
+    }
+    let verdict = compare::compare(&ra, &rb, (&na, &nb), &a.criteria.criteria())?;
+    print!("{}", verdict.report(&na, &nb));
+    let heatmap = a.heatmap.unwrap_or_else(|| compare::default_heatmap_path(&a.a));
+    compare::write_heatmap(&heatmap, &verdict)?;
+    eprintln!("wrote {}", heatmap.display());
+    Ok(verdict.pass())
+}
+
+/// Render with the variance layer on a prepared device: the image and its variance.
+fn render_with_variance(
+    c: &Common,
+    (scene, ctx, settings): &(Scene, Arc<Context>, RenderSettings),
+) -> Result<RenderWithVariance> {
+    let gpu = GpuScene::upload(ctx, scene, settings.background)?;
+    let mut pt = PathTracer::new(ctx, &gpu, scene, settings)?;
+    let mut result = pt.render(&AtomicBool::new(false), |_| {})?;
+    fail_on_validation(ctx)?;
+    let aov = result.aov.take().ok_or_else(|| anyhow!("the render returned no variance layer"))?;
+    result.image.scene = Some(scene_record(c, scene));
+    result.image.estimator = Some(estimator_record(settings));
+    Ok(RenderWithVariance { image: result.image, variance: aov.variance })
+}
+
+fn crosscheck_cmd(a: CrosscheckArgs) -> Result<bool> {
+    let wanted: Vec<&str> = a.devices.split(',').map(str::trim).filter(|d| !d.is_empty()).collect();
+    if wanted.len() != 2 {
+        bail!(
+            "--devices {:?}: crosscheck needs exactly two devices, \"A,B\" ({} listed); see `ashlight devices`",
+            a.devices,
+            wanted.len()
+        );
+    }
+    if a.common.device.is_some() {
+        bail!("crosscheck takes its devices from --devices, not --device");
+    }
+    if let Some(dir) = &a.out {
+        output::create_parent_dir(&dir.join("a.exr")).with_context(|| format!("--out {}", dir.display()))?;
+    }
+    // Both devices are opened before anything renders, so a wrong pair fails at once.
+    let mut prepared = Vec::new();
+    let mut commons = Vec::new();
+    for (k, want) in wanted.iter().enumerate() {
+        let c = Common {
+            device: Some(want.to_string()),
+            // Independent samples on the two devices: the z-scores assume them.
+            seed: a.common.seed.wrapping_add(k as u32),
+            ..a.common.clone()
+        };
+        prepared.push(
+            prepare(&c, a.res, |s| {
+                s.spp = a.spp;
+                s.aov = true;
+            })
+            .with_context(|| format!("--devices {}: device {} ({want})", a.devices, ["A", "B"][k]))?,
+        );
+        commons.push(c);
+    }
+    let describe = |ctx: &Context| {
+        format!("[{}] {} ({} {})", ctx.info.index, ctx.info.name, ctx.info.driver_name, ctx.info.driver_info)
+    };
+    let names: Vec<String> = prepared.iter().map(|p| describe(&p.1)).collect();
+    if prepared[0].1.info.index == prepared[1].1.info.index {
+        bail!(
+            "--devices {}: both name the same device, {}; crosscheck needs two different ones (see `ashlight devices`)",
+            a.devices,
+            names[0]
+        );
+    }
+    let mut renders = Vec::new();
+    for (k, (c, p)) in commons.iter().zip(&prepared).enumerate() {
+        eprintln!("device {}: {}, seed {}", ["A", "B"][k], names[k], c.seed);
+        renders.push(render_with_variance(c, p)?);
+    }
+    let (na, nb) = (format!("device A {}", names[0]), format!("device B {}", names[1]));
+    let verdict = compare::compare(&renders[0], &renders[1], (&na, &nb), &a.criteria.criteria())?;
+    print!("{}", verdict.report(&na, &nb));
+    if let Some(dir) = &a.out {
+        for (r, name) in renders.iter().zip(["a.exr", "b.exr"]) {
+            let variance: Vec<(String, Vec<f32>)> = compare::VARIANCE_CHANNELS
+                .iter()
+                .enumerate()
+                .map(|(c, n)| (n.to_string(), r.variance.iter().map(|v| v[c]).collect()))
+                .collect();
+            r.image.write_exr_with_layers(&dir.join(name), &variance)?;
+        }
+        compare::write_heatmap(&dir.join("zscore.png"), &verdict)?;
+        eprintln!("wrote a.exr, b.exr and zscore.png in {}", dir.display());
+    }
+    Ok(verdict.pass())
 }
