@@ -1,11 +1,14 @@
 #!/usr/bin/env python3
 """Write a large glTF scene by instancing a model many times: the scale benchmark of the README.
 
-    python3 assets/scale/make_instanced.py MODEL.glb OUT_DIR --count N [--light]
+    python3 assets/scale/make_instanced.py MODEL.glb OUT_DIR --count N
+    python3 assets/scale/make_instanced.py MODEL.glb OUT_DIR --interior
 
 OUT_DIR/instanced.gltf places N copies of the model's meshes on a square grid over a floor (every copy
 its own node, so the renderer flattens N x the model's triangles), lit by a quad area light above the
-grid, with a camera looking down at it. The model's binary chunk is written beside it as model.bin and
+grid, with a camera looking down at it. With --interior the model is taken as a room (one copy, no
+floor): the light hangs just below the ceiling at the centre of the bounds and the camera stands
+inside (the README's ConferenceRoom scene). The model's binary chunk is written beside it as model.bin and
 referenced, not copied into the glTF: nothing of the model is committed to the repository (the README
 uses the shared Stanford bunny, 144,046 triangles: --count 36 gives 5.19 M triangles).
 Standard library only.
@@ -34,7 +37,10 @@ def main():
     ap.add_argument("model")
     ap.add_argument("out_dir")
     ap.add_argument("--count", type=int, default=36)
+    ap.add_argument("--interior", action="store_true")
     a = ap.parse_args()
+    if a.interior:
+        a.count = 1
     doc, blob = read_glb(a.model)
     os.makedirs(a.out_dir, exist_ok=True)
     # Bounds of the model from its POSITION accessors' min/max.
@@ -53,6 +59,10 @@ def main():
     half = 0.6 * extent
     ly = (hi[1] - lo[1]) * 3.0 + lo[1]
     lh = 0.15 * extent
+    if a.interior:
+        ly = hi[1] - 0.02 * (hi[1] - lo[1])
+        lh = 0.05 * size
+        half = 0.5 * size  # (the floor is not placed in a room)
     floor = [(-half, lo[1], -half), (half, lo[1], -half), (half, lo[1], half), (-half, lo[1], half)]
     light = [(-lh, ly, -lh), (-lh, ly, lh), (lh, ly, lh), (lh, ly, -lh)]  # faces -y
     extra = b"".join(struct.pack("<3f", *v) for v in floor + light)
@@ -92,11 +102,16 @@ def main():
         t = [(gx - (side - 1) / 2) * spacing - cx, 0.0, (gz - (side - 1) / 2) * spacing - cz]
         for m in model_meshes:
             nodes.append({"name": f"copy{i}", "mesh": m, "translation": t})
-    nodes.append({"name": "floor", "mesh": len(meshes) - 2})
+    if not a.interior:
+        nodes.append({"name": "floor", "mesh": len(meshes) - 2})
     nodes.append({"name": "light", "mesh": len(meshes) - 1})
     # Camera above the grid's near edge, looking at its centre.
     eye = [0.0, ly * 0.9 + 0.3 * extent, 0.95 * extent]
     target = [0.0, lo[1], 0.0]
+    if a.interior:
+        # Inside the room: at 40 % of its height, 30 % of the way from the +z wall, looking at the centre.
+        eye = [0.0, lo[1] + 0.4 * (hi[1] - lo[1]), 0.35 * (hi[2] - lo[2])]
+        target = [0.0, lo[1] + 0.3 * (hi[1] - lo[1]), 0.0]
     f = [t - e for t, e in zip(target, eye)]
     n = math.sqrt(sum(x * x for x in f))
     f = [x / n for x in f]
