@@ -187,7 +187,15 @@ pub struct DispatchTiming {
     pub gpu_seconds: Option<f64>,
     pub wall_seconds: f64,
     pub counters: Counters,
+    /// On drivers with a loop limiter (lavapipe): the most loop iterations one lane took part in.
+    pub max_loop_iterations: Option<u32>,
 }
+
+/// Loop iterations the busiest lane of a SIMD group may take part in per dispatch on lavapipe: an
+/// eighth of the driver's budget of 65535 for the whole group (see `DeviceInfo::has_loop_limiter`),
+/// since the group runs more iterations than its busiest lane (measured SIMD occupancy 20–35 %), and
+/// for the spread between dispatches and pixels.
+pub const LOOP_BUDGET: u64 = 8192;
 
 pub struct RenderResult {
     pub image: Image,
@@ -317,6 +325,9 @@ impl PathTracer {
         }
         let mut defines = shaders::megakernel_defines(&features);
         defines.extend(settings.integrator_defines());
+        if ctx.info.has_loop_limiter() {
+            defines.push(("COUNT_LOOP_ITERATIONS".into(), "1".into()));
+        }
         let profile = if settings.profile_stages {
             if !ctx.limits.shader_clock {
                 bail!("stage profiling needs VK_KHR_shader_clock (shaderSubgroupClock), which {} lacks", ctx.info.name);
@@ -499,8 +510,18 @@ impl PathTracer {
                 traversal_capped: raw[stat::TRAVERSAL_CAPPED] as u64,
                 nonfinite_samples: raw[stat::NONFINITE_SAMPLES] as u64,
             };
+            if raw[stat::LOOPS_CUT] != 0 {
+                bail!(
+                    "{} cut the loops of {} SIMD groups short in a dispatch of {count} samples per pixel: its compiler \
+                     ends every loop of an invocation after 65535 iterations in all, so the image would be biased \
+                     (render with fewer samples per dispatch; `render` sizes its dispatches to stay far below that)",
+                    self.ctx.info.name,
+                    raw[stat::LOOPS_CUT]
+                );
+            }
+            let max_loop_iterations = self.ctx.info.has_loop_limiter().then_some(raw[stat::MAX_LOOP_ITERATIONS]);
             self.samples_done += count;
-            Ok(DispatchTiming { samples_per_pixel: count, gpu_seconds, wall_seconds, counters })
+            Ok(DispatchTiming { samples_per_pixel: count, gpu_seconds, wall_seconds, counters, max_loop_iterations })
         }
     }
 
@@ -525,6 +546,11 @@ impl PathTracer {
             let dt = t.gpu_seconds.unwrap_or(t.wall_seconds).max(1e-6);
             let ideal = (self.settings.dispatch_seconds * n as f64 / dt).floor().max(1.0);
             chunk = (ideal.min(2.0 * n as f64).min(65536.0) as u32).max(1);
+            // Lavapipe: keep the SIMD groups' loop iterations far below the driver's limit.
+            if let Some(iterations) = t.max_loop_iterations {
+                let per_sample = (iterations as u64).div_ceil(n as u64).max(1);
+                chunk = chunk.min((LOOP_BUDGET / per_sample).max(1) as u32);
+            }
             timings.push(t);
             on_progress(self.samples_done);
         }

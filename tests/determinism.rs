@@ -54,3 +54,32 @@ fn same_seed_is_bit_identical_and_shards_merge_to_the_full_render() {
     assert_ne!(other.image.pixels, a.image.pixels, "a different seed must change the image");
     common::assert_no_validation_messages(&ctx);
 }
+
+/// Lavapipe's compiler ends every loop of an invocation after 65535 iterations in all, silently: one
+/// dispatch of 2048 samples of a 16x16 image came out 18 % too dark before dispatches were sized to
+/// the measured loop iterations. A long render with a huge dispatch-time target must equal the same
+/// render in dispatches of 8 samples bit for bit, and a dispatch too large for the driver must be an
+/// error, not a biased image.
+#[test]
+fn long_dispatches_are_split_below_the_drivers_loop_limit() {
+    let ctx = common::validated_context();
+    let scene = default_scene(&LoadOptions::default()).unwrap();
+    let base = RenderSettings { width: 16, height: 16, spp: 1024, seed: 5, ..Default::default() };
+    let long = render_scene(&ctx, &scene, &RenderSettings { dispatch_seconds: 1e3, ..base.clone() }).unwrap();
+    let gpu = ashlight::gpu_scene::GpuScene::upload(&ctx, &scene, base.background).unwrap();
+    let mut pt = ashlight::integrator::PathTracer::new(&ctx, &gpu, &scene, &base).unwrap();
+    for _ in 0..base.spp / 8 {
+        pt.dispatch(8).unwrap();
+    }
+    let short = pt.image().unwrap();
+    let differing = long.image.pixels.iter().zip(&short.pixels).filter(|(x, y)| x != y).count();
+    eprintln!("{} dispatches for 1024 spp; {differing} pixels differ from 8-spp dispatches", long.dispatches);
+    assert_eq!(differing, 0, "{differing} of 256 pixels differ: a dispatch was cut short by the driver");
+    if ctx.info.has_loop_limiter() {
+        assert!(long.dispatches > 2, "the dispatches were not split: {}", long.dispatches);
+        let mut pt = ashlight::integrator::PathTracer::new(&ctx, &gpu, &scene, &base).unwrap();
+        let err = pt.dispatch(1024).err().expect("one dispatch of 1024 samples must be refused on lavapipe");
+        assert!(format!("{err:#}").contains("65535 iterations"), "unexpected error: {err:#}");
+    }
+    common::assert_no_validation_messages(&ctx);
+}

@@ -3,9 +3,9 @@
 
     . ~/.cache/mitsuba-peer/venv/bin/activate        # the peer: ../shared/peers/mitsuba/setup.sh
     python assets/bench/side_by_side.py SCENE.gltf --spp 64 --res 256x256 --rounds 3 \
-        [--ref REF.exr] [--ashlight target/release/ashlight] [--icd ICD.json]... [-- EXTRA ashlight ARGS]
+        [--ref REF.exr] [--ashlight BINARY]... [--icd ICD.json]... [-- EXTRA ashlight ARGS]
 
-Per round: one `ashlight render` on each Vulkan driver given (--icd: a VK_ICD_FILENAMES value; default
+Per round: one `ashlight render` of each binary (default target/release/ashlight) on each Vulkan driver given (--icd: a VK_ICD_FILENAMES value; default
 the system's), then one Mitsuba `llvm_ad_rgb` render through the peer's render_ref.py (same scene, spp,
 depth, seed 0, 1). Prints the median render time of each (ashlight: the GPU time of its dispatches;
 Mitsuba: its render time without scene loading), Msamples/s, the image means (they must agree within
@@ -35,8 +35,7 @@ def ashlight_run(binary, scene, res, spp, seed, out, icd, extra):
     cmd = [binary, "render", scene, "--res", res, "--spp", str(spp), "--seed", str(seed), "-o", out] + extra
     p = subprocess.run(cmd, capture_output=True, text=True, env=env, check=True)
     m = re.search(r"in ([\d.]+) s \(GPU ([\d.]+) s\)", p.stdout)
-    dev = re.search(r"\((Mesa [^)]*\))", p.stdout)
-    return float(m.group(2)), float(m.group(1)), dev.group(1) if dev else "?"
+    return float(m.group(2)), float(m.group(1))
 
 
 def mitsuba_run(scene, res, spp, seed, out):
@@ -54,27 +53,31 @@ def main():
     ap.add_argument("--res", default="256x256")
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--ref")
-    ap.add_argument("--ashlight", default="target/release/ashlight")
+    ap.add_argument("--ashlight", action="append", default=[], help="binaries to compare (repeatable)")
     ap.add_argument("--icd", action="append", default=[])
     ap.add_argument("extra", nargs="*")
     a = ap.parse_args()
     icds = a.icd or [""]
+    binaries = a.ashlight or ["target/release/ashlight"]
     w, h = map(int, a.res.split("x"))
     samples = w * h * a.spp
     tmp = tempfile.mkdtemp(prefix="side_by_side_")
     rows = {}
     ref = metrics.read_exr(a.ref) if a.ref else None
     for r in range(a.rounds):
-        for icd in icds:
-            out = os.path.join(tmp, f"ash_{len(rows)}_{r}.exr")
-            gpu, wall, dev = ashlight_run(a.ashlight, a.scene, a.res, a.spp, r + 1, out, icd, a.extra)
-            rows.setdefault(f"ashlight ({dev})", []).append((gpu, out))
+        for binary in binaries:
+            for icd in icds:
+                out = os.path.join(tmp, f"ash_{len(rows)}_{r}.exr")
+                gpu, _wall = ashlight_run(binary, a.scene, a.res, a.spp, r + 1, out, icd, a.extra)
+                driver = os.path.basename(icd) if icd else "system driver"
+                rows.setdefault(f"{os.path.basename(binary)} ({driver})", []).append((gpu, out))
         out = os.path.join(tmp, f"mi_{r}.exr")
         render_s, _ = mitsuba_run(a.scene, a.res, a.spp, r + 1, out)
         rows.setdefault("Mitsuba 3 llvm_ad_rgb", []).append((render_s, out))
     print(f"{a.scene} {a.res} {a.spp} spp, {a.rounds} alternating rounds")
     base = None
     for name, runs in rows.items():
+        # (relMSE is reported per round, in round order)
         t = statistics.median(x for x, _ in runs)
         imgs = [metrics.read_exr(p) for _, p in runs]
         mean = np.mean([im.reshape(-1, 3).mean(0) for im in imgs], axis=0)

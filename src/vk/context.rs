@@ -44,12 +44,21 @@ pub struct DeviceInfo {
     pub device_type: vk::PhysicalDeviceType,
     pub driver_name: String,
     pub driver_info: String,
+    /// VkPhysicalDeviceDriverProperties::driverID.
+    pub driver_id: vk::DriverId,
     pub driver_version: u32,
     pub api_version: u32,
     pub vendor_id: u32,
 }
 
 impl DeviceInfo {
+    /// Mesa's llvmpipe (lavapipe) ends every loop of a kernel invocation once the invocation has run
+    /// 65535 loop iterations in all (gallivm's LP_MAX_TGSI_LOOP_ITERATIONS, shared by every loop),
+    /// silently: a dispatch must stay under that budget, which the megakernel measures on this driver.
+    pub fn has_loop_limiter(&self) -> bool {
+        self.driver_id == vk::DriverId::MESA_LLVMPIPE
+    }
+
     pub fn type_name(&self) -> &'static str {
         match self.device_type {
             vk::PhysicalDeviceType::DISCRETE_GPU => "discrete GPU",
@@ -211,6 +220,7 @@ fn describe(instance: &ash::Instance, index: usize, pd: vk::PhysicalDevice) -> D
         device_type: p.device_type,
         driver_name: driver.driver_name_as_c_str().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default(),
         driver_info: driver.driver_info_as_c_str().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default(),
+        driver_id: driver.driver_id,
         driver_version: p.driver_version,
         api_version: p.api_version,
         vendor_id: p.vendor_id,
