@@ -78,7 +78,7 @@ fn long_dispatches_are_split_below_the_drivers_loop_limit() {
     if ctx.info.has_loop_limiter() {
         assert!(long.dispatches > 2, "the dispatches were not split: {}", long.dispatches);
         let mut pt = ashlight::integrator::PathTracer::new(&ctx, &gpu, &scene, &base).unwrap();
-        let err = pt.dispatch(1024).err().expect("one dispatch of 1024 samples must be refused on lavapipe");
+        let err = pt.dispatch(1024).expect_err("one dispatch of 1024 samples must be refused on lavapipe");
         assert!(format!("{err:#}").contains("65535 iterations"), "unexpected error: {err:#}");
     }
     common::assert_no_validation_messages(&ctx);
