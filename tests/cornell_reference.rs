@@ -1,5 +1,5 @@
-//! The default scene against the 32768-spp Mitsuba 3 reference (`../shared/refs/cornell`), rendered
-//! with the reference's conventions (256x256, box filter, max_depth 8, rr_depth 5).
+//! The default scene against the 32768-spp Mitsuba 3 reference (`assets/cornell/ref_cornell_256.exr`,
+//! half floats), rendered with the reference's conventions (256x256, box filter, max_depth 8, rr_depth 5).
 //!
 //! Tolerances:
 //! - image-mean bias per channel within 1% of the reference mean (the issue's bound). At 64 spp the
@@ -10,18 +10,38 @@
 //!   variants), far inside the 25% margin, which leaves room for our estimator (NEE without MIS) to be
 //!   slightly noisier, not for a wrong one: a 1% bias alone adds (0.01 * 0.24)^2 / (0.24^2 + 0.01)
 //!   ~ 8.6e-5 per channel on average, while a camera or filter mismatch adds far more than 1e-3.
+//! - the committed reference is the Mitsuba float32 image rounded to half floats. A stored value v
+//!   stands for an original within half an ulp of v: relative error <= 2^-11 = 4.9e-4 (computed from
+//!   the file below). That moves the image mean by at most 4.9e-4 relative (1/20 of the 1% bound), and
+//!   sqrt(relMSE) by at most the same 4.9e-4 (a weighted L2 distance, and the rounding is one more
+//!   vector of that norm; the denominator's change is of second order), so relMSE by at most
+//!   2 * 4.9e-4 * sqrt(relMSE) + (4.9e-4)^2 ~ 7e-5 near the bound 0.0053: 1.3% of it, next to the
+//!   25% margin.
 
 mod common;
 
 use ashlight::integrator::{render_scene, RenderSettings};
-use ashlight::output::Image;
 use ashlight::scene::{default_scene, LoadOptions};
 
 const MITSUBA_RELMSE_64SPP: f64 = 0.00426;
 
 #[test]
 fn default_scene_matches_mitsuba_reference() {
-    let reference = Image::read_exr(&common::shared().join("refs/cornell/ref_cornell_256.exr")).unwrap();
+    let reference = common::cornell_reference();
+    assert_eq!((reference.width, reference.height), (256, 256));
+    // Half-float storage: the worst relative rounding the file can hide, against the tolerances.
+    let (rounding, abs_rounding) = common::half_float_rounding_bound(&reference);
+    // relMSE's denominator is ref^2 + 0.01 >= 0.01: an absolute error d counts at most as d / 0.1.
+    let e = rounding.max(abs_rounding / 0.1);
+    let relmse_shift = 2.0 * e * (1.25 * MITSUBA_RELMSE_64SPP).sqrt() + e * e;
+    eprintln!(
+        "reference stored as half floats: relative rounding <= {rounding:.2e} (abs {abs_rounding:.1e} below 2^-14): \
+         image mean moves <= {:.3}% (bound 1%), relMSE <= {relmse_shift:.1e} ({:.1}% of its bound)",
+        100.0 * rounding,
+        100.0 * relmse_shift / (1.25 * MITSUBA_RELMSE_64SPP)
+    );
+    assert!(rounding <= 2f64.powi(-11) && rounding < 0.01 / 10.0, "reference precision {rounding}");
+    assert!(relmse_shift < 0.05 * 1.25 * MITSUBA_RELMSE_64SPP, "reference precision moves relMSE by {relmse_shift}");
     let ctx = common::validated_context();
     let scene = default_scene(&LoadOptions::default()).unwrap();
     let settings = RenderSettings { width: 256, height: 256, spp: 64, seed: 7, ..Default::default() };

@@ -4,18 +4,20 @@
 //!
 //! Tolerance per channel: |image mean - reference mean| < 5 standard errors, the standard error of the
 //! image mean being sqrt(sum of the per-pixel variance of the mean) / pixels, from the variance layer
-//! of the same render (the reference's own error, ~4e-6, is negligible next to it).
+//! of the same render (the reference's own error, ~4e-6, is negligible next to it, and so is its
+//! half-float rounding, <= 4.9e-4 relative: checked against the standard error below).
 
 mod common;
 
 use ashlight::converge::VARIANTS;
 use ashlight::integrator::{render_scene, RenderSettings, Strategy};
-use ashlight::output::Image;
 use ashlight::scene::{default_scene, LoadOptions};
 
 #[test]
 fn unbiased_variants_agree_with_the_reference_mean() {
-    let reference = Image::read_exr(&common::shared().join("refs/cornell/ref_cornell_256.exr")).unwrap();
+    let reference = common::cornell_reference();
+    // Half floats: the downsampled mean is off by at most this relative amount (printed against se).
+    let (rounding, _) = common::half_float_rounding_bound(&reference);
     let reference = common::downsample(&reference, 8);
     let ref_mean = reference.mean();
     let ctx = common::validated_context();
@@ -37,6 +39,8 @@ fn unbiased_variants_agree_with_the_reference_mean() {
                 "{:<13} channel {c}: mean {:.5} reference {:.5} z {z:+.2} (se {se:.1e})",
                 v.name, mean[c], ref_mean[c]
             );
+            // The reference's half-float rounding, at worst, moves z by this much.
+            assert!(rounding * ref_mean[c] < 0.2 * se, "reference precision {rounding} is not << se {se}");
             assert!(z.abs() < 5.0, "{}: channel {c} is {z:.2} standard errors from the reference", v.name);
         }
     }

@@ -6,8 +6,6 @@ mod common;
 
 use std::process::Command;
 
-use ashlight::output::Image;
-
 fn ashlight(args: &[&str]) -> (String, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_ashlight")).args(args).env("ASHLIGHT_VALIDATION", "1").output().unwrap();
     let (stdout, stderr) =
@@ -86,7 +84,7 @@ fn bench_json_has_every_documented_field() {
 fn converge_errors_fall_with_spp_and_chart_is_written() {
     let dir = common::temp_dir("converge");
     // A 32x32 reference: the Mitsuba reference box-downsampled (exact for a box filter).
-    let reference = Image::read_exr(&common::shared().join("refs/cornell/ref_cornell_256.exr")).unwrap();
+    let reference = common::cornell_reference();
     let ref_path = dir.join("ref32.exr");
     common::downsample(&reference, 8).write_exr(&ref_path).unwrap();
     let out = dir.join("out");

@@ -31,6 +31,32 @@ pub fn shared() -> PathBuf {
     repo_root().join("..").join("shared")
 }
 
+/// The committed Cornell reference (`assets/cornell/ref_cornell_256.exr`): Mitsuba 3 at 32768 spp,
+/// 256x256, stored as half floats (see `assets/cornell/README.md` and `half_float_rounding_bound`).
+pub fn cornell_reference() -> Image {
+    Image::read_exr(&repo_root().join("assets/cornell/ref_cornell_256.exr")).unwrap()
+}
+
+/// The largest relative rounding error a half float can hide in `img`: a stored value v stands for
+/// an original within half a unit in the last place of v, so |original - v| / |v| <= ulp(v) / (2 |v|),
+/// 2^-11 for normal half floats (larger for subnormals, whose absolute error is at most 2^-25).
+/// Returns (worst relative bound over values >= 2^-14, worst absolute bound over the rest).
+pub fn half_float_rounding_bound(img: &Image) -> (f64, f64) {
+    let (mut rel, mut abs) = (0f64, 0f64);
+    for p in &img.pixels {
+        for &v in p {
+            let v = v.abs() as f64;
+            if v >= 2f64.powi(-14) {
+                let ulp = 2f64.powi(v.log2().floor() as i32 - 10);
+                rel = rel.max(ulp / 2.0 / v);
+            } else {
+                abs = abs.max(2f64.powi(-25));
+            }
+        }
+    }
+    (rel, abs)
+}
+
 /// relMSE as the reference's README defines it (the library's metric).
 pub fn rel_mse(test: &Image, reference: &Image) -> f64 {
     ashlight::metrics::rel_mse(test, reference).unwrap()
