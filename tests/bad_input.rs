@@ -304,8 +304,24 @@ fn render_model(dir: &Path, model: &Model) -> (Run, PathBuf) {
     (render(dir, Some(&path), &[]), path)
 }
 
-fn box_glb() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/scenes/Box/glTF-Binary/Box.glb")
+/// A closed unit cube without emitters or camera as a .glb (what Khronos's Box.glb is: the
+/// test once used that file from the external corpus), written into `dir`.
+fn box_glb(dir: &Path) -> PathBuf {
+    let c = |i: usize| {
+        [if i & 1 == 0 { -0.5 } else { 0.5 }, if i & 2 == 0 { -0.5 } else { 0.5 }, if i & 4 == 0 { -0.5 } else { 0.5 }]
+    };
+    let positions: Vec<[f32; 3]> = (0..8).map(c).collect();
+    // Six faces, counter-clockwise seen from outside.
+    let quads = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
+    let indices = quads.iter().flat_map(|q| [q[0], q[1], q[2], q[0], q[2], q[3]]).collect();
+    let (mut doc, bin) = Model { positions, indices: Indices::U16(indices), mode: None }.build();
+    doc["materials"][0] = json!({
+        "name": "grey",
+        "pbrMetallicRoughness": { "baseColorFactor": [0.8, 0.0, 0.0, 1.0], "metallicFactor": 0.0 }
+    });
+    let path = dir.join("box.glb");
+    write_glb(&path, &doc, &bin);
+    path
 }
 
 fn max_pixel(image: &ashlight::output::Image) -> f32 {
@@ -646,7 +662,7 @@ fn unknown_device_lists_the_available_ones() {
 #[test]
 fn no_emitters_and_black_background_renders_black_with_a_warning() {
     let dir = temp_dir("no-emitters");
-    let scene = box_glb();
+    let scene = box_glb(&dir);
     assert!(scene.exists(), "{} is missing", scene.display());
     let run = render(&dir, Some(&scene), &[]);
     run.assert_ok();

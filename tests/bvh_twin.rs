@@ -1,5 +1,8 @@
 //! The GLSL CWBVH traversal (shaders/bvh/cwbvh.glsl, run on the device through the test entry point
-//! shaders/tests/bvh_trace.comp) against obvhs's CPU traversal of the same BVH, on a real mesh.
+//! shaders/tests/bvh_trace.comp) against obvhs's CPU traversal of the same BVH, on a mesh of the
+//! bunny's size generated here: a displaced, non-convex latitude-longitude sphere
+//! (127k triangles: slivers at the poles, concave folds, random jitter; fixed seed). The 144k-triangle
+//! Stanford bunny itself runs too when `ASHLIGHT_SCENES` names the external model corpus.
 //!
 //! 120k rays in three families: from a sphere around the model towards random points in its bounds
 //! (mostly hits, many near silhouettes), from inside the bounds in random directions, and from the
@@ -15,10 +18,73 @@ mod common;
 use ashlight::bvh::SceneBvh;
 use ashlight::gpu_scene::GpuScene;
 use ashlight::gpu_types::TestRay;
-use ashlight::scene::{load_gltf, LoadOptions};
+use ashlight::scene::{load_gltf, LoadOptions, Material, Scene, Triangle};
 use ashlight::test_kernels::trace_rays;
 use glam::{Vec3, Vec3A};
 use rand::{Rng, SeedableRng};
+
+/// A sphere of `rings` x `segments` quads (two triangles each; the pole rings are thin slivers),
+/// its radius displaced by a sum of sines deep enough to fold the surface into concave ridges, plus
+/// per-vertex random jitter, deterministic from the seed.
+fn displaced_sphere(rings: usize, segments: usize, seed: u64) -> Scene {
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
+    let mut grid = vec![Vec3::ZERO; (rings + 1) * (segments + 1)];
+    for i in 0..=rings {
+        let theta = std::f32::consts::PI * i as f32 / rings as f32;
+        for j in 0..=segments {
+            // The seam column repeats the first one exactly, so the surface stays closed.
+            let jj = j % segments;
+            let phi = std::f32::consts::TAU * jj as f32 / segments as f32;
+            let dir = match i {
+                0 => Vec3::Y,
+                _ if i == rings => Vec3::NEG_Y,
+                _ => Vec3::new(theta.sin() * phi.cos(), theta.cos(), theta.sin() * phi.sin()),
+            };
+            let r = if i == 0 || i == rings {
+                1.0
+            } else {
+                1.0 + 0.18 * (7.0 * phi).sin() * (5.0 * theta).sin()
+                    + 0.06 * (23.0 * phi + 3.0 * theta).sin()
+                    + 0.02 * (61.0 * theta).cos()
+                    + 0.004 * rng.random_range(-1.0f32..1.0)
+            };
+            grid[i * (segments + 1) + j] = if j == segments { grid[i * (segments + 1)] } else { r * dir };
+        }
+    }
+    let at = |i: usize, j: usize| grid[i * (segments + 1) + j];
+    let mut triangles = Vec::with_capacity(2 * rings * segments);
+    for i in 0..rings {
+        for j in 0..segments {
+            let (a, b, c, d) = (at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
+            // At the poles one of the two triangles has zero area: leave it out.
+            if i + 1 < rings {
+                triangles.push(Triangle { p: [a, b, c], n: None, material: 0 });
+            }
+            if i > 0 {
+                triangles.push(Triangle { p: [a, c, d], n: None, material: 0 });
+            }
+        }
+    }
+    let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+    for t in &triangles {
+        for p in t.p {
+            lo = lo.min(p);
+            hi = hi.max(p);
+        }
+    }
+    Scene {
+        name: "displaced sphere".into(),
+        triangles,
+        materials: vec![Material::lambertian("grey", Vec3::splat(0.5))],
+        camera: None,
+        warnings: vec![],
+        uvs: vec![],
+        textures: vec![],
+        tangents: vec![],
+        bounds_min: lo,
+        bounds_max: hi,
+    }
+}
 
 fn random_unit(rng: &mut impl Rng) -> Vec3 {
     loop {
@@ -31,13 +97,35 @@ fn random_unit(rng: &mut impl Rng) -> Vec3 {
 }
 
 #[test]
+fn gpu_traversal_matches_obvhs_on_a_displaced_sphere() {
+    let scene = displaced_sphere(200, 320, 0xb0b);
+    assert_eq!(scene.triangles.len(), 2 * 200 * 320 - 2 * 320);
+    // Thin triangles: the pole rings are slivers (measured worst edge ratio 291).
+    let thinnest = scene
+        .triangles
+        .iter()
+        .map(|t| {
+            let e = [t.p[1] - t.p[0], t.p[2] - t.p[1], t.p[0] - t.p[2]].map(|e| e.length());
+            e.iter().cloned().fold(0.0, f32::max) / e.iter().cloned().fold(f32::INFINITY, f32::min).max(1e-30)
+        })
+        .fold(0.0f32, f32::max);
+    eprintln!("displaced sphere: {} triangles, worst edge ratio {thinnest:.0}", scene.triangles.len());
+    assert!(thinnest > 30.0, "expected sliver triangles at the poles");
+    check_traversal(&scene);
+}
+
+#[test]
 fn gpu_traversal_matches_obvhs_on_stanford_bunny() {
-    let path = common::shared().join("scenes/StanfordBunny/bunny.glb");
-    let scene = load_gltf(&path, &LoadOptions::default()).unwrap();
+    let Some(corpus) = common::scene_corpus("bvh_twin on the Stanford bunny") else { return };
+    let scene = load_gltf(&corpus.join("StanfordBunny/bunny.glb"), &LoadOptions::default()).unwrap();
     assert!(scene.triangles.len() > 100_000, "expected the 144k-triangle bunny");
+    check_traversal(&scene);
+}
+
+fn check_traversal(scene: &Scene) {
     let bvh = SceneBvh::build(&scene.triangles);
     let ctx = common::validated_context();
-    let gpu = GpuScene::upload(&ctx, &scene, Vec3::ZERO).unwrap();
+    let gpu = GpuScene::upload(&ctx, scene, Vec3::ZERO).unwrap();
     assert_eq!(gpu.stats.bvh_nodes, bvh.cwbvh.nodes.len(), "the uploaded BVH is the one we compare with");
 
     let (lo, hi) = (scene.bounds_min, scene.bounds_max);
@@ -86,7 +174,8 @@ fn gpu_traversal_matches_obvhs_on_stanford_bunny() {
     }
     let n = rays.len() as f64;
     eprintln!(
-        "{} rays, {hits} hits: hit/miss mismatches {hit_miss}, t mismatches {t_bad}, other triangle at equal t {tri_same_t}, any-hit disagreements {any_bad}, capped {capped}",
+        "{}: {} rays, {hits} hits: hit/miss mismatches {hit_miss}, t mismatches {t_bad}, other triangle at equal t {tri_same_t}, any-hit disagreements {any_bad}, capped {capped}",
+        scene.name,
         rays.len()
     );
     assert!(hits as f64 > 0.3 * n, "the ray families should hit often ({hits} hits)");

@@ -36,10 +36,19 @@ fn check(scene: &Scene) -> usize {
 #[test]
 fn emitter_pmf_is_power_proportional_and_sums_to_one() {
     assert_eq!(check(&default_scene(&LoadOptions::default()).unwrap()), 2, "the Cornell light is one quad");
-    let strength = load_gltf(
-        &common::shared().join("scenes/EmissiveStrengthTest/glTF-Binary/EmissiveStrengthTest.glb"),
-        &LoadOptions::default(),
-    )
-    .unwrap();
+    // Four spherical lights of equal power and different sizes (many triangles, unequal radiance).
+    let veach = load_gltf(&common::repo_root().join("assets/veach/veach.gltf"), &LoadOptions::default()).unwrap();
+    assert!(check(&veach) > 4);
+    // A small bright light (KHR_materials_emissive_strength) beside the glass sphere.
+    let kajiya = load_gltf(&common::repo_root().join("assets/specular/kajiya.gltf"), &LoadOptions::default()).unwrap();
+    assert!(check(&kajiya) >= 2);
+}
+
+#[test]
+fn emissive_strength_test_model_from_the_corpus() {
+    let Some(corpus) = common::scene_corpus("emitters on EmissiveStrengthTest.glb") else { return };
+    let strength =
+        load_gltf(&corpus.join("EmissiveStrengthTest/glTF-Binary/EmissiveStrengthTest.glb"), &LoadOptions::default())
+            .unwrap();
     assert!(check(&strength) > 2);
 }

@@ -1,4 +1,5 @@
-//! Every model in ../shared/scenes (externally authored glTF: Khronos samples and others) loads and
+//! Every model in the external corpus (`ASHLIGHT_SCENES`, in CI `../shared/scenes`: Khronos samples and
+//! others; skipped with a note when the variable is unset, failed when it names no folder) loads and
 //! renders at 64x64 with a few spp, lit by a constant background where it has no emitter: no error,
 //! no non-finite sample, no ray cut by a loop cap, and a warning for each feature it uses that
 //! ashlight does not render yet (textures, rough metals, punctual lights...), never silence.
@@ -9,7 +10,7 @@ use ashlight::integrator::{render_scene, RenderSettings};
 use ashlight::scene::{load_gltf, LoadOptions};
 use glam::Vec3;
 
-fn models() -> Vec<std::path::PathBuf> {
+fn models(corpus: &std::path::Path) -> Vec<std::path::PathBuf> {
     fn walk(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
         for e in std::fs::read_dir(dir).unwrap() {
             let p = e.unwrap().path();
@@ -21,7 +22,7 @@ fn models() -> Vec<std::path::PathBuf> {
         }
     }
     let mut v = Vec::new();
-    walk(&common::shared().join("scenes"), &mut v);
+    walk(corpus, &mut v);
     v.sort();
     v
 }
@@ -40,8 +41,11 @@ fn expected_warnings(name: &str) -> &'static [&'static str] {
 
 #[test]
 fn every_shared_model_loads_and_renders() {
+    let Some(corpus) = common::scene_corpus("the external model corpus suite (tests/shared_scenes.rs)") else {
+        return;
+    };
     let ctx = common::validated_context();
-    let list = models();
+    let list = models(&corpus);
     assert!(list.len() >= 15, "expected the shared model set, found {}", list.len());
     for path in list {
         let name = path.file_name().unwrap().to_string_lossy().to_string();

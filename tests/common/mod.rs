@@ -26,9 +26,31 @@ pub fn repo_root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
-/// The read-only shared material beside the repository.
-pub fn shared() -> PathBuf {
-    repo_root().join("..").join("shared")
+/// The external model corpus (Khronos samples, the Stanford bunny...), which is not in the
+/// repository: `Some(folder)` when `ASHLIGHT_SCENES` names it (a relative path is taken from the
+/// repository root, as `.ci/run` sets it: `../shared/scenes`). When the variable is unset this prints
+/// one line saying that `what` was skipped and returns `None`; when it is set but names no folder the
+/// test fails: a CI run that asked for the corpus must not pass without it.
+pub fn scene_corpus(what: &str) -> Option<PathBuf> {
+    let Some(value) = std::env::var_os("ASHLIGHT_SCENES").filter(|v| !v.is_empty()) else {
+        // Written to stderr directly, not through eprintln!, so that cargo test shows it on a pass too.
+        use std::io::Write;
+        let _ = writeln!(
+            std::io::stderr(),
+            "skipped: {what} (needs the external model corpus: set ASHLIGHT_SCENES to its folder)"
+        );
+        return None;
+    };
+    let path = PathBuf::from(&value);
+    let path = if path.is_relative() { repo_root().join(path) } else { path };
+    assert!(
+        path.is_dir(),
+        "ASHLIGHT_SCENES={} names no folder ({} does not exist or is not a directory): the external model \
+         corpus was asked for but is missing; unset ASHLIGHT_SCENES to skip the corpus tests",
+        value.to_string_lossy(),
+        path.display()
+    );
+    Some(path)
 }
 
 /// The committed Cornell reference (`assets/cornell/ref_cornell_256.exr`): Mitsuba 3 at 32768 spp,
