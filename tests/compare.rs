@@ -155,7 +155,8 @@ fn crosscheck_needs_two_different_devices() {
 /// ASHLIGHT_SECOND_ICD (e.g. a newer Mesa's lavapipe). Skipped, with a note, without that variable.
 #[test]
 fn crosscheck_on_two_drivers_passes() {
-    let Ok(second) = std::env::var("ASHLIGHT_SECOND_ICD") else {
+    // Empty counts as unset: .ci/second-driver prints nothing when it could not fetch the driver.
+    let Some(second) = std::env::var("ASHLIGHT_SECOND_ICD").ok().filter(|v| !v.is_empty()) else {
         eprintln!(
             "note: crosscheck_on_two_drivers_passes skipped: set ASHLIGHT_SECOND_ICD to a second Vulkan ICD json"
         );
