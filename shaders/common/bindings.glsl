@@ -13,11 +13,11 @@ layout(std140, set = 0, binding = BINDING_GLOBALS) uniform GlobalsBuf { Globals 
 #include "geometry/buffers.glsl"
 #ifdef FEATURE_VERTEX_NORMALS
 // Shading normal per triangle vertex (xyz), 3 per triangle (BVH order).
-layout(set = 0, binding = BINDING_TRI_NORMALS) uniform usamplerBuffer tri_normals;
+layout(set = 0, binding = BINDING_TRI_NORMALS) uniform utextureBuffer tri_normals;
 vec3 tri_normal(uint tri, uint k) { return uintBitsToFloat(texelFetch(tri_normals, int(3u * tri + k)).xyz); }
 #endif
 // MATERIAL_TEXELS RGBA32UI texels per material, in the order of struct Material.
-layout(set = 0, binding = BINDING_MATERIALS) uniform usamplerBuffer material_texels;
+layout(set = 0, binding = BINDING_MATERIALS) uniform utextureBuffer material_texels;
 vec4 material_texel(uint m, uint k) { return uintBitsToFloat(texelFetch(material_texels, int(MATERIAL_TEXELS * m + k))); }
 Material material_load(uint m) {
     Material r;
@@ -38,7 +38,7 @@ float material_transmission(uint m) { return material_texel(m, 1u).w; }
 vec3 material_absorption(uint m) { return material_texel(m, 12u).rgb; }
 #ifdef FEATURE_EMISSIVE_TRIANGLES
 // The alias table over emissive triangles (struct Emitter), one RGBA32UI texel each.
-layout(set = 0, binding = BINDING_EMITTERS) uniform usamplerBuffer emitter_texels;
+layout(set = 0, binding = BINDING_EMITTERS) uniform utextureBuffer emitter_texels;
 Emitter emitter_load(uint slot) {
     uvec4 t = texelFetch(emitter_texels, int(slot));
     return Emitter(uintBitsToFloat(t.x), t.y, t.z, uintBitsToFloat(t.w));
@@ -47,7 +47,7 @@ Emitter emitter_load(uint slot) {
 // MIS needs the light-sampling pdf of any emitter a BSDF-sampled ray hits: the selection probability
 // per triangle (BVH order; 0 for triangles that do not emit).
 #define USE_MIS 1
-layout(set = 0, binding = BINDING_TRI_LIGHT_PMF) uniform usamplerBuffer tri_light_pmf_texels;
+layout(set = 0, binding = BINDING_TRI_LIGHT_PMF) uniform utextureBuffer tri_light_pmf_texels;
 float tri_light_pmf(uint tri) { return uintBitsToFloat(texelFetch(tri_light_pmf_texels, int(tri)).x); }
 #endif
 #endif
@@ -56,22 +56,22 @@ layout(std430, set = 0, binding = BINDING_STATS) buffer Stats { uint stats[]; };
 #ifdef FEATURE_TEXTURES
 // (width, height, first texel, flags) per texture; texels are RGBA8 packed in one R32UI texel each
 // (lavapipe has no descriptor indexing, so all textures share one texel buffer).
-layout(set = 0, binding = BINDING_TEXTURES) uniform usamplerBuffer texture_table;
-layout(set = 0, binding = BINDING_TEXELS) uniform usamplerBuffer texture_texels;
+layout(set = 0, binding = BINDING_TEXTURES) uniform utextureBuffer texture_table;
+layout(set = 0, binding = BINDING_TEXELS) uniform utextureBuffer texture_texels;
 uvec4 texture_info(uint t) { return texelFetch(texture_table, int(t)); }
 uint texture_texel(uint i) { return texelFetch(texture_texels, int(i)).x; }
 // TEXCOORD_0 per triangle vertex, 3 per triangle (BVH order).
-layout(set = 0, binding = BINDING_TRI_UVS) uniform usamplerBuffer tri_uv_texels;
+layout(set = 0, binding = BINDING_TRI_UVS) uniform utextureBuffer tri_uv_texels;
 vec2 tri_uv(uint tri, uint k) { return uintBitsToFloat(texelFetch(tri_uv_texels, int(3u * tri + k)).xy); }
 #ifdef FEATURE_NORMAL_MAP
 // Tangent per triangle vertex (xyz, w: bitangent sign), 3 per triangle (BVH order).
-layout(set = 0, binding = BINDING_TRI_TANGENTS) uniform usamplerBuffer tri_tangent_texels;
+layout(set = 0, binding = BINDING_TRI_TANGENTS) uniform utextureBuffer tri_tangent_texels;
 vec4 tri_tangent(uint tri, uint k) { return uintBitsToFloat(texelFetch(tri_tangent_texels, int(3u * tri + k))); }
 #endif
 #endif
 #ifdef FEATURE_COAT
 // The GGX coat's directional albedo tables (src/bsdf_tables/, shaders/bsdf/coat_albedo.glsl).
-layout(set = 0, binding = BINDING_COAT_ALBEDO) uniform usamplerBuffer coat_albedo_texels;
+layout(set = 0, binding = BINDING_COAT_ALBEDO) uniform utextureBuffer coat_albedo_texels;
 float coat_albedo(int i) { return uintBitsToFloat(texelFetch(coat_albedo_texels, i).x); }
 #endif
 #ifdef FEATURE_AOV

@@ -12,9 +12,9 @@
 #include "common/types.glsl"
 
 // obvhs CwBvhNode, 80 bytes = 5 RGBA32UI texels, uploaded byte for byte.
-layout(set = 0, binding = BINDING_BVH_NODES) uniform usamplerBuffer bvh_nodes;
+layout(set = 0, binding = BINDING_BVH_NODES) uniform utextureBuffer bvh_nodes;
 // Triangle i (BVH order): texel 3i+k, xyz = vertex k (float bits); texel 3i, w = the material index.
-layout(set = 0, binding = BINDING_TRI_VERTS) uniform usamplerBuffer tri_verts;
+layout(set = 0, binding = BINDING_TRI_VERTS) uniform utextureBuffer tri_verts;
 
 uvec4 bvh_node_texel(uint i) { return texelFetch(bvh_nodes, int(i)); }
 uvec4 tri_vert_texel(uint i) { return texelFetch(tri_verts, int(i)); }

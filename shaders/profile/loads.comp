@@ -23,7 +23,7 @@ layout(local_size_x = 64, local_size_y = 1, local_size_z = 1) in;
 
 layout(std430, set = 0, binding = 0) readonly buffer Ssbo { uvec4 ssbo[]; };
 layout(std140, set = 0, binding = 1) uniform Ubo { uvec4 ubo[TABLE]; };
-layout(set = 0, binding = 2) uniform usamplerBuffer texels;
+layout(set = 0, binding = 2) uniform utextureBuffer texels;
 layout(std430, set = 0, binding = 3) writeonly buffer Out { uint result[]; };
 layout(push_constant) uniform Push {
     uint iterations;
