@@ -26,9 +26,57 @@ pub fn repo_root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
-/// The read-only shared material beside the repository.
-pub fn shared() -> PathBuf {
-    repo_root().join("..").join("shared")
+/// The external model corpus (Khronos samples, the Stanford bunny...), which is not in the
+/// repository: `Some(folder)` when `ASHLIGHT_SCENES` names it (a relative path is taken from the
+/// repository root, as `.ci/run` sets it: `../shared/scenes`). When the variable is unset this prints
+/// one line saying that `what` was skipped and returns `None`; when it is set but names no folder the
+/// test fails: a CI run that asked for the corpus must not pass without it.
+pub fn scene_corpus(what: &str) -> Option<PathBuf> {
+    let Some(value) = std::env::var_os("ASHLIGHT_SCENES").filter(|v| !v.is_empty()) else {
+        // Written to stderr directly, not through eprintln!, so that cargo test shows it on a pass too.
+        use std::io::Write;
+        let _ = writeln!(
+            std::io::stderr(),
+            "skipped: {what} (needs the external model corpus: set ASHLIGHT_SCENES to its folder)"
+        );
+        return None;
+    };
+    let path = PathBuf::from(&value);
+    let path = if path.is_relative() { repo_root().join(path) } else { path };
+    assert!(
+        path.is_dir(),
+        "ASHLIGHT_SCENES={} names no folder ({} does not exist or is not a directory): the external model \
+         corpus was asked for but is missing; unset ASHLIGHT_SCENES to skip the corpus tests",
+        value.to_string_lossy(),
+        path.display()
+    );
+    Some(path)
+}
+
+/// The committed Cornell reference (`assets/cornell/ref_cornell_256.exr`): Mitsuba 3 at 32768 spp,
+/// 256x256, stored as half floats (see `assets/cornell/README.md` and `half_float_rounding_bound`).
+pub fn cornell_reference() -> Image {
+    Image::read_exr(&repo_root().join("assets/cornell/ref_cornell_256.exr")).unwrap()
+}
+
+/// The largest relative rounding error a half float can hide in `img`: a stored value v stands for
+/// an original within half a unit in the last place of v, so |original - v| / |v| <= ulp(v) / (2 |v|),
+/// 2^-11 for normal half floats (larger for subnormals, whose absolute error is at most 2^-25).
+/// Returns (worst relative bound over values >= 2^-14, worst absolute bound over the rest).
+pub fn half_float_rounding_bound(img: &Image) -> (f64, f64) {
+    let (mut rel, mut abs) = (0f64, 0f64);
+    for p in &img.pixels {
+        for &v in p {
+            let v = v.abs() as f64;
+            if v >= 2f64.powi(-14) {
+                let ulp = 2f64.powi(v.log2().floor() as i32 - 10);
+                rel = rel.max(ulp / 2.0 / v);
+            } else {
+                abs = abs.max(2f64.powi(-25));
+            }
+        }
+    }
+    (rel, abs)
 }
 
 /// relMSE as the reference's README defines it (the library's metric).
