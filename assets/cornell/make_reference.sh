@@ -14,16 +14,21 @@
 # Lambertian `diffuse`). The converter prints the worst relative rounding (<= 2^-11 = 4.9e-4) and the
 # change of the image means; tests/cornell_reference.rs checks that bound against its tolerances.
 #
-# Needs the Mitsuba peer (../shared/peers/mitsuba, set up by its setup.sh) for the render, and cargo
-# for the conversion (examples/exr_to_half.rs, the exr crate). $MITSUBA_PEER and $MITSUBA_VENV
-# override where the peer and its venv are.
+# Needs the Mitsuba peer (../shared/peers/mitsuba, set up by its setup.sh) for the render and its venv
+# (numpy, OpenEXR) for the conversion (exr_to_half.py). $MITSUBA_PEER and $MITSUBA_VENV override where
+# the peer and its venv are.
 set -euo pipefail
 HERE="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 ROOT="$(cd "$HERE/../.." && pwd)"
 OUT="$HERE/ref_cornell_256.exr"
 
+P="${MITSUBA_PEER:-$ROOT/../shared/peers/mitsuba}"
+VENV="${MITSUBA_VENV:-$HOME/.cache/mitsuba-peer/venv}"
+. "$VENV/bin/activate"
+export MITSUBA_PEER="$P"
+
 convert() {  # float32.exr
-  (cd "$ROOT" && cargo run --quiet --release --example exr_to_half -- "$1" "$OUT")
+  python "$HERE/exr_to_half.py" "$1" "$OUT"
 }
 
 if [ "${1:-}" = "--convert" ]; then
@@ -32,9 +37,6 @@ if [ "${1:-}" = "--convert" ]; then
   exit 0
 fi
 
-P="${MITSUBA_PEER:-$ROOT/../shared/peers/mitsuba}"
-VENV="${MITSUBA_VENV:-$HOME/.cache/mitsuba-peer/venv}"
-. "$VENV/bin/activate"
 TMP="$(mktemp -d)"
 trap 'rm -rf "$TMP"' EXIT
 python3 "$HERE/make_cornell.py"
