@@ -35,8 +35,12 @@ const FEATURES: &[&str] = &[
 ];
 
 /// Entry points: (file under shaders/, whether it takes the scene feature defines).
-const ENTRIES: &[(&str, bool)] =
-    &[("pathtrace.comp", true), ("tests/bvh_trace.comp", false), ("tests/sampling.comp", false)];
+const ENTRIES: &[(&str, bool)] = &[
+    ("pathtrace.comp", true),
+    ("tests/bvh_trace.comp", false),
+    ("tests/sampling.comp", false),
+    ("profile/loads.comp", false),
+];
 
 fn main() {
     // Debian/Ubuntu multiarch folder, or SHADERC_LIB_DIR (which shaderc-sys also honours).
@@ -90,7 +94,11 @@ fn main() {
         // constant-probability roulette). Defines are NAME=VALUE.
         let all: Vec<String> = FEATURES.iter().map(|f| format!("{f}=1")).collect();
         let mut other = all.clone();
-        other.extend(["INTEGRATOR_STRATEGY=2".to_string(), "INTEGRATOR_RR_MODE=1".to_string()]);
+        other.extend([
+            "INTEGRATOR_STRATEGY=2".to_string(),
+            "INTEGRATOR_RR_MODE=1".to_string(),
+            "LOOP_LIMIT_GUARD=1".to_string(),
+        ]);
         let mut whitted = all.clone();
         whitted.extend(["INTEGRATOR_KIND=2".to_string()]);
         let variants: Vec<Vec<String>> = if *takes_features { vec![vec![], all, other, whitted] } else { vec![vec![]] };

@@ -28,10 +28,6 @@
 #extension GL_ARB_shader_clock : require
 #extension GL_KHR_shader_subgroup_basic : require
 #endif
-#ifdef COUNT_LOOP_ITERATIONS
-#extension GL_KHR_shader_subgroup_basic : require
-#extension GL_KHR_shader_subgroup_arithmetic : require
-#endif
 
 #ifndef WORKGROUP_SIZE_X
 #define WORKGROUP_SIZE_X 8
@@ -99,7 +95,6 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
     uint rr_depth = globals.dims.w;
 
     for (uint depth = 1u; depth <= max_depth; ++depth) {
-        LOOP_ITERATION();
         Hit hit;
         bool capped;
         PROFILE_START(t_trace);
@@ -250,7 +245,6 @@ void main() {
 #endif
     PROFILE_START(t_total);
     for (uint s = 0u; s < push.sample_count; ++s) {
-        LOOP_ITERATION();
         Rng rng = rng_init(pixel_index, push.sample_base + s, seed);
         Ray ray = camera_ray(globals, pixel, rng_next2(rng));
         PathSample ps = path_sample_init();
@@ -270,19 +264,15 @@ void main() {
     accum[pixel_index] = vec4(sum, 0.0);
     store_pixel_sums(pixel_index, sums);
 
-#ifdef COUNT_LOOP_ITERATIONS
+#ifdef LOOP_LIMIT_GUARD
     // A loop of two iterations whose bound the compiler cannot see: it runs once only if the driver's
     // loop budget is already spent, i.e. if some loop above was cut short.
     uint sentinel = 0u;
     for (uint i = 0u; i < 2u + (globals.dims.z >> 31); ++i) {
         sentinel += 1u;
     }
-    uint group_iterations = subgroupMax(loop_iterations);
-    if (subgroupElect()) {
-        atomicMax(stats[STAT_MAX_LOOP_ITERATIONS], group_iterations);
-        if (sentinel != 2u) {
-            atomicAdd(stats[STAT_LOOPS_CUT], 1u);
-        }
+    if (sentinel != 2u) {
+        atomicAdd(stats[STAT_LOOPS_CUT], 1u);  // per lane: counts the lanes of the cut groups
     }
 #endif
     atomicAdd(stats[STAT_CAMERA_RAYS], push.sample_count);

@@ -33,7 +33,6 @@ pub mod stat {
     pub const SHADOW_RAYS: usize = 2;
     pub const TRAVERSAL_CAPPED: usize = 3;
     pub const NONFINITE_SAMPLES: usize = 4;
-    pub const MAX_LOOP_ITERATIONS: usize = 5;
     pub const LOOPS_CUT: usize = 6;
     pub const COUNT: usize = 8;
 }

@@ -187,15 +187,20 @@ pub struct DispatchTiming {
     pub gpu_seconds: Option<f64>,
     pub wall_seconds: f64,
     pub counters: Counters,
-    /// On drivers with a loop limiter (lavapipe): the most loop iterations one lane took part in.
-    pub max_loop_iterations: Option<u32>,
 }
 
-/// Loop iterations the busiest lane of a SIMD group may take part in per dispatch on lavapipe: an
-/// eighth of the driver's budget of 65535 for the whole group (see `DeviceInfo::has_loop_limiter`),
-/// since the group runs more iterations than its busiest lane (measured SIMD occupancy 20–35 %), and
-/// for the spread between dispatches and pixels.
-pub const LOOP_BUDGET: u64 = 8192;
+/// Samples per pixel a dispatch may hold on a driver with a loop limiter (lavapipe, see
+/// `DeviceInfo::has_loop_limiter`): half the driver's budget of 65535 loop iterations per SIMD group,
+/// at an assumed 32 traversal iterations per ray (the default scene needs 13, large scenes 20–40) and
+/// the most rays a sample can trace (2 per path segment). The shader's guard turns a dispatch that
+/// still overran into an error.
+pub fn max_spp_per_dispatch(info: &crate::vk::DeviceInfo, max_depth: u32) -> u32 {
+    if !info.has_loop_limiter() {
+        return u32::MAX;
+    }
+    let iterations_per_sample = 32 * (2 * max_depth as u64 + 1) + max_depth as u64 + 1;
+    (32768 / iterations_per_sample).max(1) as u32
+}
 
 pub struct RenderResult {
     pub image: Image,
@@ -326,7 +331,7 @@ impl PathTracer {
         let mut defines = shaders::megakernel_defines(&features);
         defines.extend(settings.integrator_defines());
         if ctx.info.has_loop_limiter() {
-            defines.push(("COUNT_LOOP_ITERATIONS".into(), "1".into()));
+            defines.push(("LOOP_LIMIT_GUARD".into(), "1".into()));
         }
         let profile = if settings.profile_stages {
             if !ctx.limits.shader_clock {
@@ -512,16 +517,15 @@ impl PathTracer {
             };
             if raw[stat::LOOPS_CUT] != 0 {
                 bail!(
-                    "{} cut the loops of {} SIMD groups short in a dispatch of {count} samples per pixel: its compiler \
+                    "{} cut the loops of {} invocations short in a dispatch of {count} samples per pixel: its compiler \
                      ends every loop of an invocation after 65535 iterations in all, so the image would be biased \
                      (render with fewer samples per dispatch; `render` sizes its dispatches to stay far below that)",
                     self.ctx.info.name,
                     raw[stat::LOOPS_CUT]
                 );
             }
-            let max_loop_iterations = self.ctx.info.has_loop_limiter().then_some(raw[stat::MAX_LOOP_ITERATIONS]);
             self.samples_done += count;
-            Ok(DispatchTiming { samples_per_pixel: count, gpu_seconds, wall_seconds, counters, max_loop_iterations })
+            Ok(DispatchTiming { samples_per_pixel: count, gpu_seconds, wall_seconds, counters })
         }
     }
 
@@ -546,11 +550,8 @@ impl PathTracer {
             let dt = t.gpu_seconds.unwrap_or(t.wall_seconds).max(1e-6);
             let ideal = (self.settings.dispatch_seconds * n as f64 / dt).floor().max(1.0);
             chunk = (ideal.min(2.0 * n as f64).min(65536.0) as u32).max(1);
-            // Lavapipe: keep the SIMD groups' loop iterations far below the driver's limit.
-            if let Some(iterations) = t.max_loop_iterations {
-                let per_sample = (iterations as u64).div_ceil(n as u64).max(1);
-                chunk = chunk.min((LOOP_BUDGET / per_sample).max(1) as u32);
-            }
+            // Lavapipe: keep the SIMD groups' loop iterations below the driver's limit.
+            chunk = chunk.min(max_spp_per_dispatch(&self.ctx.info, self.settings.effective_max_depth()));
             timings.push(t);
             on_progress(self.samples_done);
         }

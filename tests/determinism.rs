@@ -56,8 +56,8 @@ fn same_seed_is_bit_identical_and_shards_merge_to_the_full_render() {
 }
 
 /// Lavapipe's compiler ends every loop of an invocation after 65535 iterations in all, silently: one
-/// dispatch of 2048 samples of a 16x16 image came out 18 % too dark before dispatches were sized to
-/// the measured loop iterations. A long render with a huge dispatch-time target must equal the same
+/// dispatch of 2048 samples of a 16x16 image came out 18 % too dark before dispatches were capped on
+/// that driver. A long render with a huge dispatch-time target must equal the same
 /// render in dispatches of 8 samples bit for bit, and a dispatch too large for the driver must be an
 /// error, not a biased image.
 #[test]

@@ -138,12 +138,10 @@ bool bvh_trace(Ray r, bool any_hit, out Hit hit, out bool capped) {
     }
 
     for (uint step = 0u; step < MAX_TRAVERSAL_STEPS; ++step) {
-        LOOP_ITERATION();
         PROFILE_COUNT_GROUP(PROFILE_NODE_ITERATIONS);
         // Triangles of the current leaf group (at most 24: the loop clears one bit per iteration).
         while (tri_group.y != 0u) {
-            LOOP_ITERATION();
-            PROFILE_COUNT(PROFILE_TRI_TESTS);
+                PROFILE_COUNT(PROFILE_TRI_TESTS);
             PROFILE_COUNT_GROUP(PROFILE_TRI_ITERATIONS);
             uint local = uint(findMSB(tri_group.y));
             tri_group.y &= ~(1u << local);

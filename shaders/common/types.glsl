@@ -39,8 +39,7 @@
 #define STAT_SHADOW_RAYS 2
 #define STAT_TRAVERSAL_CAPPED 3
 #define STAT_NONFINITE_SAMPLES 4
-#define STAT_MAX_LOOP_ITERATIONS 5  // with COUNT_LOOP_ITERATIONS: the most loop iterations of one lane
-#define STAT_LOOPS_CUT 6            // with COUNT_LOOP_ITERATIONS: groups whose loops the driver cut short
+#define STAT_LOOPS_CUT 6            // with LOOP_LIMIT_GUARD: invocations whose loops the driver cut short
 #define STAT_COUNT 8
 
 // Auxiliary layers (FEATURE_AOV): AOV_STRIDE vec4 per pixel, running sums over samples:
@@ -62,18 +61,10 @@
 // Lavapipe (Mesa's llvmpipe) ends every loop of an invocation once the invocation's SIMD group has run
 // 65535 loop iterations in all (gallivm's LP_MAX_TGSI_LOOP_ITERATIONS, one budget shared by every
 // loop), silently: paths are cut and the image is biased (measured: a 16x16 render of 2048 spp in one
-// dispatch came out 18 % too dark). On that driver the host compiles COUNT_LOOP_ITERATIONS: each lane
-// counts the loop iterations it takes part in, the largest count of a group is reported so the host
-// keeps dispatches far below the budget (the group runs more iterations than its busiest lane, hence
-// the host's margin), and a final loop detects a budget already spent (src/integrator.rs). Counting
-// in every lane costs one vector add per iteration; counting the group's own iterations exactly
-// (one elected lane each) cost 17 % of the kernel's instructions.
-#ifdef COUNT_LOOP_ITERATIONS
-uint loop_iterations = 0u;  // loop iterations this lane took part in
-#define LOOP_ITERATION() loop_iterations += 1u
-#else
-#define LOOP_ITERATION()
-#endif
+// dispatch came out 18 % too dark). On that driver the host keeps dispatches small (src/integrator.rs)
+// and compiles LOOP_LIMIT_GUARD: a final loop that detects a budget already spent, so a cut dispatch
+// is an error. (Counting every loop iteration to size dispatches exactly cost 25 % of the time on a
+// 144k-triangle scene for 1.5 % more instructions: a loop-carried counter through every loop.)
 #define BVH_STACK_SIZE 32
 
 struct Globals {
