@@ -133,3 +133,33 @@ fn converge_errors_fall_with_spp_and_chart_is_written() {
         assert!(bytes.windows(magic.len()).take(200).any(|w| w == magic), "{f} is not a {f} file");
     }
 }
+
+/// `profile` runs every memory-access kernel and the stage profile with validation on; the stage
+/// shares it prints cover the whole sample loop (they sum to 100 % up to rounding), and the traversal
+/// counters are plausible for the default scene (every ray tests at least one triangle or node).
+#[test]
+fn profile_prints_the_access_table_and_stage_shares() {
+    let (stdout, _) = ashlight(&["profile", "--repeats", "1", "--res", "32x32", "--spp-per-frame", "1"]);
+    for kind in ["storage buffer", "uniform buffer", "uniform texel buffer", "shared memory", "local array (scratch)"] {
+        assert_eq!(
+            stdout.lines().filter(|l| l.starts_with(kind)).count(),
+            2,
+            "no uniform and per-lane row for {kind}:\n{stdout}"
+        );
+    }
+    // (A device without VK_KHR_shader_clock prints "megakernel stages: skipped (...)".)
+    if !stdout.contains("megakernel stages: skipped") {
+        let shares: Vec<f64> = stdout
+            .lines()
+            .filter(|l| l.trim_end().ends_with('%') && l.starts_with("  ") && !l.contains("occupancy"))
+            .filter_map(|l| l.trim_end().trim_end_matches('%').split_whitespace().last()?.parse().ok())
+            .collect();
+        assert_eq!(shares.len(), 6, "expected 6 stage shares:\n{stdout}");
+        let total: f64 = shares.iter().sum();
+        assert!((total - 100.0).abs() < 0.5, "stage shares sum to {total} %:\n{stdout}");
+        let line = stdout.lines().find(|l| l.contains("traversal per ray")).expect("traversal counters");
+        let nums: Vec<f64> =
+            line.split(|c: char| !(c.is_ascii_digit() || c == '.')).filter_map(|t| t.parse().ok()).collect();
+        assert!(nums[0] + nums[1] > 0.5, "implausible traversal counters: {line}");
+    }
+}
