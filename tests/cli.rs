@@ -70,7 +70,17 @@ fn shards_merge_on_the_command_line() {
 
 #[test]
 fn ctrl_c_writes_the_samples_accumulated_so_far() {
-    let dir = common::temp_dir("cli-ctrlc");
+    interrupted_render_writes_its_samples("-INT");
+}
+
+/// SIGTERM (a batch system's or `kill`'s stop) is handled as Ctrl-C is.
+#[test]
+fn sigterm_writes_the_samples_accumulated_so_far() {
+    interrupted_render_writes_its_samples("-TERM");
+}
+
+fn interrupted_render_writes_its_samples(signal: &str) {
+    let dir = common::temp_dir(&format!("cli-signal{signal}"));
     let exr = dir.join("partial.exr");
     // Far more samples than can finish; short dispatches so the interrupt is seen quickly.
     let mut child = ashlight()
@@ -90,13 +100,13 @@ fn ctrl_c_writes_the_samples_accumulated_so_far() {
         .spawn()
         .unwrap();
     std::thread::sleep(Duration::from_secs(3));
-    let status = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    let status = Command::new("kill").args([signal, &child.id().to_string()]).status().unwrap();
     assert!(status.success());
     let deadline = Instant::now() + Duration::from_secs(60);
     while child.try_wait().unwrap().is_none() {
         if Instant::now() > deadline {
             child.kill().unwrap();
-            panic!("the render did not stop within 60 s of Ctrl-C");
+            panic!("the render did not stop within 60 s of kill {signal}");
         }
         std::thread::sleep(Duration::from_millis(50));
     }
