@@ -145,22 +145,8 @@ fn external_path(base: &Path, uri: &str) -> Result<std::path::PathBuf> {
     if uri.contains(':') {
         bail!("the uri '{uri}' has a scheme ashlight cannot read (only data:, file: and relative paths)");
     }
-    let bytes = uri.as_bytes();
-    let mut decoded = Vec::with_capacity(bytes.len());
-    let mut i = 0;
-    while i < bytes.len() {
-        let hex = |b: u8| (b as char).to_digit(16).map(|d| d as u8);
-        if bytes[i] == b'%' && i + 2 < bytes.len() {
-            if let (Some(hi), Some(lo)) = (hex(bytes[i + 1]), hex(bytes[i + 2])) {
-                decoded.push(hi * 16 + lo);
-                i += 3;
-                continue;
-            }
-        }
-        decoded.push(bytes[i]);
-        i += 1;
-    }
-    let decoded = String::from_utf8(decoded).map_err(|_| anyhow!("the uri '{uri}' is not UTF-8 after decoding"))?;
+    let decoded = String::from_utf8(urlencoding::decode_binary(uri.as_bytes()).into_owned())
+        .map_err(|_| anyhow!("the uri '{uri}' is not UTF-8 after decoding"))?;
     Ok(base.join(decoded))
 }
 
