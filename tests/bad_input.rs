@@ -3,6 +3,8 @@
 //! glTF files are assembled here, and a positive control proves the assembled files are valid, so
 //! each failure is due to the one defect injected.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -267,33 +269,9 @@ fn write_gltf_embedded(path: &Path, mut doc: Value, bin: &[u8]) {
     std::fs::write(path, serde_json::to_vec_pretty(&doc).unwrap()).unwrap();
 }
 
-/// The GLB container: 12-byte header, a JSON chunk padded with spaces, a BIN chunk padded with zeros.
-fn glb_bytes(doc: &Value, bin: &[u8]) -> Vec<u8> {
-    let mut json_bytes = serde_json::to_vec(doc).unwrap();
-    while !json_bytes.len().is_multiple_of(4) {
-        json_bytes.push(b' ');
-    }
-    let mut bin = bin.to_vec();
-    while !bin.len().is_multiple_of(4) {
-        bin.push(0);
-    }
-    let total = 12 + 8 + json_bytes.len() + 8 + bin.len();
-    let mut out = Vec::with_capacity(total);
-    out.extend_from_slice(&0x4654_6C67u32.to_le_bytes()); // "glTF"
-    out.extend_from_slice(&2u32.to_le_bytes());
-    out.extend_from_slice(&(total as u32).to_le_bytes());
-    out.extend_from_slice(&(json_bytes.len() as u32).to_le_bytes());
-    out.extend_from_slice(&0x4E4F_534Au32.to_le_bytes()); // "JSON"
-    out.extend_from_slice(&json_bytes);
-    out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
-    out.extend_from_slice(&0x004E_4942u32.to_le_bytes()); // "BIN\0"
-    out.extend_from_slice(&bin);
-    out
-}
-
 /// Write `doc` as a .glb whose buffer 0 is the BIN chunk.
 fn write_glb(path: &Path, doc: &Value, bin: &[u8]) {
-    std::fs::write(path, glb_bytes(doc, bin)).unwrap();
+    std::fs::write(path, common::glb_bytes(doc, bin)).unwrap();
 }
 
 /// Build `model` as an embedded .gltf in `dir`, render it, return the run and the scene path.
@@ -390,7 +368,7 @@ fn random_bytes_are_not_gltf() {
         render(&dir, Some(&path), &[]).assert_error(&[&shown(&path), "not a valid glTF"]);
     }
     // A GLB header followed by garbage.
-    let mut glb = glb_bytes(&Model::triangle().build().0, &[]);
+    let mut glb = common::glb_bytes(&Model::triangle().build().0, &[]);
     glb.truncate(20);
     glb.extend_from_slice(&bytes[..64]);
     let path = dir.join("garbage-after-header.glb");
@@ -432,7 +410,7 @@ fn glb_bin_chunk_cut_short() {
     let (doc, bin) = Model::triangle().build();
 
     // (i) The file itself is cut off in the middle of the BIN chunk (the chunk header claims more).
-    let mut bytes = glb_bytes(&doc, &bin);
+    let mut bytes = common::glb_bytes(&doc, &bin);
     bytes.truncate(bytes.len() - 16);
     let path = dir.join("truncated-file.glb");
     std::fs::write(&path, &bytes).unwrap();

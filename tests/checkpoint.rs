@@ -14,22 +14,13 @@
 mod common;
 
 use std::path::Path;
-use std::process::{Command, Output, Stdio};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use ashlight::checkpoint::{sum_channels, Checkpoint};
 use ashlight::output::Image;
 
-fn ashlight(args: &[&str]) -> Output {
-    let out = Command::new(env!("CARGO_BIN_EXE_ashlight"))
-        .args(args)
-        .env("ASHLIGHT_VALIDATION", "1")
-        .env_remove("RUST_BACKTRACE")
-        .output()
-        .unwrap();
-    assert!(!String::from_utf8_lossy(&out.stderr).contains("panicked"), "{out:?}");
-    out
-}
+use common::run_ashlight as ashlight;
 
 fn ok(args: &[&str]) -> String {
     let o = ashlight(args);

@@ -20,17 +20,7 @@ use std::process::{Command, Output};
 
 use ashlight::output::Image;
 
-fn ashlight(args: &[&str]) -> Output {
-    let out = Command::new(env!("CARGO_BIN_EXE_ashlight"))
-        .args(args)
-        .env("ASHLIGHT_VALIDATION", "1")
-        .env_remove("RUST_BACKTRACE")
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(!stderr.contains("panicked"), "ashlight {args:?} panicked:\n{stderr}");
-    out
-}
+use common::run_ashlight as ashlight;
 
 fn text(o: &Output) -> String {
     String::from_utf8_lossy(&o.stdout).into_owned() + &String::from_utf8_lossy(&o.stderr)

@@ -30,26 +30,7 @@ fn to_glb(doc: &Value, bin: &[u8]) -> Vec<u8> {
     if let Some(b) = doc["buffers"].get_mut(0).and_then(|b| b.as_object_mut()) {
         b.remove("uri");
     }
-    let mut json_bytes = serde_json::to_vec(&doc).unwrap();
-    while !json_bytes.len().is_multiple_of(4) {
-        json_bytes.push(b' ');
-    }
-    let mut bin = bin.to_vec();
-    while !bin.len().is_multiple_of(4) {
-        bin.push(0);
-    }
-    let total = 12 + 8 + json_bytes.len() + 8 + bin.len();
-    let mut out = Vec::with_capacity(total);
-    out.extend_from_slice(b"glTF");
-    out.extend_from_slice(&2u32.to_le_bytes());
-    out.extend_from_slice(&(total as u32).to_le_bytes());
-    out.extend_from_slice(&(json_bytes.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"JSON");
-    out.extend_from_slice(&json_bytes);
-    out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"BIN\0");
-    out.extend_from_slice(&bin);
-    out
+    common::glb_bytes(&doc, bin)
 }
 
 /// The embedded buffer 0 of a .gltf document.

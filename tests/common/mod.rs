@@ -223,3 +223,41 @@ pub fn chi_square(observed: &[f64], expected: &[f64]) -> (f64, f64, f64) {
     let dof = (cells - 1) as f64;
     (stat, dof, 1.0 - ChiSquared::new(dof).unwrap().cdf(stat))
 }
+
+/// Run the ashlight binary with validation on and no backtraces; whatever it returns, no panic may
+/// reach its stderr.
+pub fn run_ashlight(args: &[&str]) -> std::process::Output {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_ashlight"))
+        .args(args)
+        .env("ASHLIGHT_VALIDATION", "1")
+        .env_remove("RUST_BACKTRACE")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "ashlight {args:?} panicked:\n{stderr}");
+    out
+}
+
+/// The GLB container: 12-byte header, a JSON chunk padded with spaces, a BIN chunk padded with zeros.
+pub fn glb_bytes(doc: &serde_json::Value, bin: &[u8]) -> Vec<u8> {
+    let mut json_bytes = serde_json::to_vec(doc).unwrap();
+    while !json_bytes.len().is_multiple_of(4) {
+        json_bytes.push(b' ');
+    }
+    let mut bin = bin.to_vec();
+    while !bin.len().is_multiple_of(4) {
+        bin.push(0);
+    }
+    let total = 12 + 8 + json_bytes.len() + 8 + bin.len();
+    let mut out = Vec::with_capacity(total);
+    out.extend_from_slice(b"glTF");
+    out.extend_from_slice(&2u32.to_le_bytes());
+    out.extend_from_slice(&(total as u32).to_le_bytes());
+    out.extend_from_slice(&(json_bytes.len() as u32).to_le_bytes());
+    out.extend_from_slice(b"JSON");
+    out.extend_from_slice(&json_bytes);
+    out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
+    out.extend_from_slice(b"BIN\0");
+    out.extend_from_slice(&bin);
+    out
+}
