@@ -120,42 +120,44 @@ impl Buffer {
                 ctx.info.name
             );
         }
-        let mut buf = Buffer::new(
+        // (Buffer::new rounds the size up to 16 bytes, at least one texel of any format used.)
+        let mut buf = Buffer::device_local_with_data(
             ctx,
             name,
-            (data.len() as u64).max(texel),
-            vk::BufferUsageFlags::UNIFORM_TEXEL_BUFFER
-                | vk::BufferUsageFlags::TRANSFER_DST
-                | vk::BufferUsageFlags::TRANSFER_SRC,
-            MemoryLocation::GpuOnly,
+            data,
+            vk::BufferUsageFlags::UNIFORM_TEXEL_BUFFER | vk::BufferUsageFlags::TRANSFER_SRC,
         )?;
         buf.kind = BufferKind::Texels(format);
-        buf.upload(data)?;
         Ok(buf)
     }
 
     /// A device-local uniform buffer holding `data` (at most maxUniformBufferRange bytes).
     pub fn uniform_with_data(ctx: &Arc<Context>, name: &str, data: &[u8]) -> Result<Buffer> {
-        let buf = Buffer::new(
-            ctx,
-            name,
-            data.len() as u64,
-            vk::BufferUsageFlags::UNIFORM_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
-            MemoryLocation::GpuOnly,
-        )?;
-        buf.upload(data)?;
-        Ok(buf)
+        Buffer::device_local_with_data(ctx, name, data, vk::BufferUsageFlags::UNIFORM_BUFFER)
     }
 
     /// A device-local storage buffer holding `data` (uploaded through a staging buffer).
     pub fn storage_with_data(ctx: &Arc<Context>, name: &str, data: &[u8]) -> Result<Buffer> {
+        Buffer::device_local_with_data(
+            ctx,
+            name,
+            data,
+            vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_SRC,
+        )
+    }
+
+    /// A device-local buffer of `usage` (plus TRANSFER_DST) filled with `data` through a staging buffer.
+    fn device_local_with_data(
+        ctx: &Arc<Context>,
+        name: &str,
+        data: &[u8],
+        usage: vk::BufferUsageFlags,
+    ) -> Result<Buffer> {
         let buf = Buffer::new(
             ctx,
             name,
             data.len() as u64,
-            vk::BufferUsageFlags::STORAGE_BUFFER
-                | vk::BufferUsageFlags::TRANSFER_DST
-                | vk::BufferUsageFlags::TRANSFER_SRC,
+            usage | vk::BufferUsageFlags::TRANSFER_DST,
             MemoryLocation::GpuOnly,
         )?;
         buf.upload(data)?;
