@@ -1,15 +1,12 @@
-//! `render --checkpoint` / `--resume`: a render stopped part way (by its spp, or by SIGKILL after a
-//! checkpoint) and resumed ends bit-identical to the uninterrupted render, with and without layers; a
-//! checkpoint of another render, or without raw sums, is refused naming the option.
+//! `render --checkpoint` / `--resume`: a render stopped part way (by its spp, by SIGKILL after a
+//! checkpoint, or by SIGINT/SIGTERM at random moments) and resumed ends bit-identical to the
+//! uninterrupted render, with and without layers; a checkpoint of another render, or without raw
+//! sums, is refused naming the option.
 //!
-//! Every render here uses one sample per dispatch (`--dispatch-seconds 1e-9`). Found while writing
-//! these tests: on lavapipe the image depends on the dispatch chunking once a dispatch renders 512 or
-//! more samples per pixel (16x16: one dispatch of 512 samples differs from 512 one-sample dispatches in
-//! 93 of 256 pixels, by up to 0.4 %; chunks of 2, 8 or 256 agree; each chunking is repeatable, so it is
-//! not a race). The default chunking follows the measured dispatch time and reaches such dispatches on
-//! small films, so two long renders with the same seed can differ (README, "Not yet"). Until that is
-//! found in the shader, bit-identity holds for renders with the same chunking, which one-sample
-//! dispatches give.
+//! Every render here uses one sample per dispatch (`--dispatch-seconds 1e-9`), so a stop lands
+//! between many short dispatches. (These tests first found the image depending on the dispatch
+//! chunking at 512+ spp per dispatch; the cause was llvmpipe's per-invocation loop budget, now capped
+//! and guarded: tests/determinism.rs.)
 
 mod common;
 
@@ -113,6 +110,58 @@ fn a_killed_render_leaves_a_checkpoint_that_resumes_bit_identically() {
         "killed at {k} spp, resumed to {target}"
     );
     eprintln!("killed after a checkpoint at {k} spp; resumed to {target} spp bit-identically");
+}
+
+/// SIGINT (Ctrl-C) and SIGTERM (a batch system's stop) at random moments of a checkpointed render: the
+/// render stops, writes what it has with its raw sums, and resuming that file to a few more samples
+/// gives the bit-identical image of an uninterrupted render to the same spp. The moments are drawn
+/// from a seeded generator (uniform over 0-1.5 s after the first checkpoint appears, so they land
+/// between dispatches, inside dispatches and inside checkpoint writes); each trial prints its delay
+/// and the spp it stopped at.
+#[test]
+fn renders_stopped_by_sigint_or_sigterm_at_random_moments_resume_bit_identically() {
+    use rand::{Rng, SeedableRng};
+    let dir = common::temp_dir("checkpoint-signals");
+    let mut rng = rand::rngs::StdRng::seed_from_u64(0x5161);
+    for (trial, signal) in ["-INT", "-TERM", "-INT", "-TERM"].into_iter().enumerate() {
+        let out = dir.join(format!("stopped{trial}.exr"));
+        let child = Command::new(env!("CARGO_BIN_EXE_ashlight"))
+            .args(["render", "--res", "16x16", "--spp", "1000000", "--checkpoint", "0.2", ONE_SAMPLE])
+            .args(["-o", s(&out)])
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let deadline = Instant::now() + Duration::from_secs(60);
+        while !out.exists() {
+            assert!(Instant::now() < deadline, "no checkpoint within 60 s");
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        let delay = Duration::from_secs_f64(rng.random_range(0.0..1.5));
+        std::thread::sleep(delay);
+        let status = Command::new("kill").args([signal, &child.id().to_string()]).status().unwrap();
+        assert!(status.success());
+        let stopped = child.wait_with_output().unwrap();
+        let stderr = String::from_utf8_lossy(&stopped.stderr);
+        assert!(stopped.status.success(), "kill {signal} after {delay:?}: {stderr}");
+        let cp = Checkpoint::read(&out).unwrap_or_else(|e| panic!("kill {signal} after {delay:?}: {e:#}"));
+        let k = cp.image.spp.unwrap();
+        assert!(k > 0 && k < 1_000_000, "{k}");
+        assert!(stderr.contains(&format!("wrote the {k} spp")), "{stderr}");
+        let target = (k + 2).to_string();
+        let resumed = dir.join(format!("resumed{trial}.exr"));
+        ok(&["render", "--res", "16x16", "--spp", &target, "--resume", s(&out), "-o", s(&resumed), ONE_SAMPLE]);
+        let full = dir.join(format!("full{trial}.exr"));
+        ok(&["render", "--res", "16x16", "--spp", &target, "--checkpoint", "1000", "-o", s(&full), ONE_SAMPLE]);
+        assert!(
+            std::fs::read(&full).unwrap() == std::fs::read(&resumed).unwrap(),
+            "kill {signal} after {delay:?} at {k} spp, resumed to {target}: differs from the uninterrupted render"
+        );
+        eprintln!(
+            "kill {signal} {:.3} s after the first checkpoint: stopped at {k} spp, resumed to {target} bit-identically",
+            delay.as_secs_f64()
+        );
+    }
 }
 
 #[test]
