@@ -32,6 +32,7 @@ const FEATURES: &[&str] = &[
     "FEATURE_TEXTURES",
     "FEATURE_VOLUME",
     "FEATURE_NORMAL_MAP",
+    "FEATURE_RAY_QUERY",
 ];
 
 /// Entry points: (file under shaders/, whether it takes the scene feature defines).
@@ -92,7 +93,11 @@ fn main() {
     for (entry, takes_features) in ENTRIES {
         // No features; all features; all features with the other estimator switches (BSDF sampling only,
         // constant-probability roulette). Defines are NAME=VALUE.
-        let all: Vec<String> = FEATURES.iter().map(|f| format!("{f}=1")).collect();
+        // (The ray-query traversal replaces the CWBVH: its own variant, so `all` keeps the CWBVH.)
+        let all: Vec<String> =
+            FEATURES.iter().filter(|f| **f != "FEATURE_RAY_QUERY").map(|f| format!("{f}=1")).collect();
+        let mut ray_query = all.clone();
+        ray_query.push("FEATURE_RAY_QUERY=1".to_string());
         let mut other = all.clone();
         other.extend([
             "INTEGRATOR_STRATEGY=2".to_string(),
@@ -101,7 +106,13 @@ fn main() {
         ]);
         let mut whitted = all.clone();
         whitted.extend(["INTEGRATOR_KIND=2".to_string()]);
-        let variants: Vec<Vec<String>> = if *takes_features { vec![vec![], all, other, whitted] } else { vec![vec![]] };
+        let variants: Vec<Vec<String>> = if *takes_features {
+            vec![vec![], all, other, whitted, ray_query]
+        } else if *entry == "tests/bvh_trace.comp" {
+            vec![vec![], vec!["FEATURE_RAY_QUERY=1".to_string()]]
+        } else {
+            vec![vec![]]
+        };
         for defines in variants {
             let spv = out.join(format!("{}-{}.spv", entry.replace('/', "_"), define_tag(&defines)));
             let mut cmd = Command::new(&glslc);

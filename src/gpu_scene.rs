@@ -13,7 +13,7 @@ use crate::lights::build_emitters;
 use crate::scene::Scene;
 use crate::scene::TextureRef;
 use crate::shaders::{Feature, FeatureSet};
-use crate::vk::{Buffer, Context};
+use crate::vk::{Buffer, Context, SceneAccel};
 use ash::vk::Format;
 
 /// Figures about the scene for summaries and benchmarks.
@@ -46,6 +46,9 @@ pub struct GpuScene {
     /// Light-selection probability of each triangle (BVH order), for MIS; kept on the host and
     /// uploaded only by integrators that need it.
     pub light_pmf_per_triangle: Vec<f32>,
+    /// With the ray-query traversal (the context has ray queries enabled): the driver's acceleration
+    /// structure over the same triangles, in BVH order.
+    pub accel: Option<SceneAccel>,
 }
 
 /// The features the scene needs, and the BVH over it (built once, used for upload and tests).
@@ -118,7 +121,7 @@ impl GpuScene {
     pub fn upload(ctx: &Arc<Context>, scene: &Scene, background: Vec3) -> Result<GpuScene> {
         let bvh = SceneBvh::build(&scene.triangles);
         let emitters = build_emitters(scene, &bvh.order);
-        let features = scene_features(scene, &emitters, background);
+        let mut features = scene_features(scene, &emitters, background);
 
         // Triangle i in BVH order: three vec4 (xyz vertex; w of the first = material index bits).
         let mut verts: Vec<[f32; 4]> = Vec::with_capacity(bvh.order.len() * 3);
@@ -230,6 +233,14 @@ impl GpuScene {
             bytemuck::cast_slice(&verts),
             Format::R32G32B32A32_UINT,
         )?;
+        // The ray-query traversal, where the context enabled it (`--traversal`): the driver builds its
+        // own structure over the same triangles. (The CWBVH is still built: it fixes the triangle order.)
+        let accel = if ctx.limits.ray_query && !verts.is_empty() {
+            features.insert(Feature::RayQuery);
+            Some(SceneAccel::build(ctx, &verts)?)
+        } else {
+            None
+        };
         let materials_buf =
             Buffer::texels_with_data(ctx, "materials", bytemuck::cast_slice(&materials), Format::R32G32B32A32_UINT)?;
         let emitters_buf = if emitters.is_empty() {
@@ -246,7 +257,8 @@ impl GpuScene {
             + textures
                 .as_ref()
                 .map(|(t, a, b, c)| t.as_ref().map(|t| t.size).unwrap_or(0) + a.size + b.size + c.size)
-                .unwrap_or(0);
+                .unwrap_or(0)
+            + accel.as_ref().map(|a| a.device_bytes).unwrap_or(0);
         let mut light_pmf_per_triangle = vec![0f32; bvh.order.len()];
         for e in &emitters {
             light_pmf_per_triangle[e.tri as usize] = e.pmf;
@@ -255,6 +267,7 @@ impl GpuScene {
             textures,
             coat_albedo,
             light_pmf_per_triangle,
+            accel,
             stats: SceneStats {
                 triangles: scene.triangles.len(),
                 emissive_triangles: emitters.len(),

@@ -22,6 +22,8 @@ pub mod binding {
     pub const TRI_TANGENTS: u32 = 15;
     pub const COAT_ALBEDO: u32 = 16;
     pub const PROFILE: u32 = 17;
+    /// The top-level acceleration structure (ray-query traversal only).
+    pub const TLAS: u32 = 31;
     pub const TEST_IN: u32 = 8;
     pub const TEST_OUT: u32 = 9;
 }

@@ -386,6 +386,9 @@ impl PathTracer {
         if let Some(c) = &gpu.coat_albedo {
             bindings.push((binding::COAT_ALBEDO, c));
         }
+        if let Some(a) = &gpu.accel {
+            bindings.push((binding::TLAS, a.tlas()));
+        }
         if let Some((tangents, table, texels, uvs)) = &gpu.textures {
             bindings.extend([(binding::TEXTURES, table), (binding::TEXELS, texels), (binding::TRI_UVS, uvs)]);
             if let Some(t) = tangents {

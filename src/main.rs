@@ -113,6 +113,16 @@ struct Common {
     /// Enable the Vulkan validation layer (also ASHLIGHT_VALIDATION=1).
     #[arg(long)]
     validation: bool,
+    /// Scene traversal: "cwbvh" (the software compressed wide BVH, every device) or "ray-query" (the
+    /// driver's, through VK_KHR_ray_query, where the device has it).
+    #[arg(long, value_enum, default_value_t = Traversal::Cwbvh)]
+    traversal: Traversal,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum Traversal {
+    Cwbvh,
+    RayQuery,
 }
 
 #[derive(Args)]
@@ -457,7 +467,14 @@ fn prepare(
             scene.name
         );
     }
-    let ctx = Context::new(&ContextDesc { validation: c.validation, device: c.device.clone() })?;
+    let ray_query = c.traversal == Traversal::RayQuery;
+    let ctx = Context::new(&ContextDesc { validation: c.validation, device: c.device.clone(), ray_query })?;
+    if ray_query && !ctx.limits.ray_query {
+        bail!(
+            "--traversal ray-query: {} has no VK_KHR_ray_query with VK_KHR_acceleration_structure (use --traversal cwbvh)",
+            ctx.info.name
+        );
+    }
     check_limits(&ctx, &settings)?;
     let (_, camera_source) = scene.camera_frame(settings.width, settings.height);
     eprintln!("camera: {camera_source}");

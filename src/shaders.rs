@@ -36,10 +36,13 @@ pub enum Feature {
     Volume,
     /// Tangent-space normal maps (MikkTSpace tangents per vertex).
     NormalMap,
+    /// Traversal by the driver through VK_KHR_ray_query instead of the software CWBVH: a choice per
+    /// device, not per scene (`--traversal`; the scene's upload builds the acceleration structure).
+    RayQuery,
 }
 
 impl Feature {
-    pub const ALL: [Feature; 11] = [
+    pub const ALL: [Feature; 12] = [
         Feature::EmissiveTriangles,
         Feature::Background,
         Feature::VertexNormals,
@@ -51,6 +54,7 @@ impl Feature {
         Feature::Textures,
         Feature::Volume,
         Feature::NormalMap,
+        Feature::RayQuery,
     ];
 
     pub fn define(self) -> &'static str {
@@ -66,6 +70,7 @@ impl Feature {
             Feature::Textures => "FEATURE_TEXTURES",
             Feature::Volume => "FEATURE_VOLUME",
             Feature::NormalMap => "FEATURE_NORMAL_MAP",
+            Feature::RayQuery => "FEATURE_RAY_QUERY",
         }
     }
 
@@ -82,6 +87,7 @@ impl Feature {
             Feature::Textures => "textures",
             Feature::Volume => "volume",
             Feature::NormalMap => "normal-map",
+            Feature::RayQuery => "ray-query",
         }
     }
 }

@@ -30,24 +30,27 @@ pub fn trace_rays(ctx: &Arc<Context>, gpu: &GpuScene, rays: &[TestRay], any_hit:
     if rays.len().div_ceil(GROUP) > ctx.limits.max_compute_work_group_count[0] as usize {
         bail!("too many rays for one dispatch");
     }
-    let compiled = shaders::compile("tests/bvh_trace.comp", &[])?;
+    let defines: Vec<(String, String)> = if gpu.accel.is_some() {
+        vec![(shaders::Feature::RayQuery.define().to_string(), "1".to_string())]
+    } else {
+        Vec::new()
+    };
+    let compiled = shaders::compile("tests/bvh_trace.comp", &defines)?;
     let globals = crate::gpu_types::Globals { bvh_root: gpu.bvh_root, ..Default::default() };
     let globals = Buffer::uniform_with_data(ctx, "test globals", bytemuck::bytes_of(&globals))?;
     let input = Buffer::storage_with_data(ctx, "test rays", bytemuck::cast_slice(rays))?;
     let output = Buffer::storage_zeroed(ctx, "test hits", (rays.len() * 16) as u64)?;
-    let pipeline = ComputePipeline::new(
-        ctx,
-        "bvh_trace",
-        &compiled.spirv,
-        &[
-            (binding::GLOBALS, &globals),
-            (binding::BVH_NODES, &gpu.bvh_nodes),
-            (binding::TRI_VERTS, &gpu.tri_verts),
-            (binding::TEST_IN, &input),
-            (binding::TEST_OUT, &output),
-        ],
-        8,
-    )?;
+    let mut bindings = vec![
+        (binding::GLOBALS, &globals),
+        (binding::BVH_NODES, &gpu.bvh_nodes),
+        (binding::TRI_VERTS, &gpu.tri_verts),
+        (binding::TEST_IN, &input),
+        (binding::TEST_OUT, &output),
+    ];
+    if let Some(a) = &gpu.accel {
+        bindings.push((binding::TLAS, a.tlas()));
+    }
+    let pipeline = ComputePipeline::new(ctx, "bvh_trace", &compiled.spirv, &bindings, 8)?;
     let push: [u32; 2] = [rays.len() as u32, any_hit as u32];
     ctx.one_shot(|cmd| {
         pipeline.record_dispatch(cmd, bytemuck::bytes_of(&push), [rays.len().div_ceil(GROUP) as u32, 1, 1])

@@ -2,7 +2,8 @@
 //! shaders/tests/bvh_trace.comp) against obvhs's CPU traversal of the same BVH, on a mesh of the
 //! bunny's size generated here: a displaced, non-convex latitude-longitude sphere
 //! (127k triangles: slivers at the poles, concave folds, random jitter; fixed seed). The 144k-triangle
-//! Stanford bunny itself runs too when `ASHLIGHT_SCENES` names the external model corpus.
+//! Stanford bunny itself runs too when `ASHLIGHT_SCENES` names the external model corpus. The
+//! ray-query traversal (where a driver has it) is held to the same criteria.
 //!
 //! 120k rays in three families: from a sphere around the model towards random points in its bounds
 //! (mostly hits, many near silhouettes), from inside the bounds in random directions, and from the
@@ -20,8 +21,10 @@ use ashlight::gpu_scene::GpuScene;
 use ashlight::gpu_types::TestRay;
 use ashlight::scene::{load_gltf, LoadOptions, Material, Scene, Triangle};
 use ashlight::test_kernels::trace_rays;
+use ashlight::vk::{Context, ContextDesc};
 use glam::{Vec3, Vec3A};
 use rand::{Rng, SeedableRng};
+use std::sync::Arc;
 
 /// A sphere of `rings` x `segments` quads (two triangles each; the pole rings are thin slivers),
 /// its radius displaced by a sum of sines deep enough to fold the surface into concave ridges, plus
@@ -111,7 +114,42 @@ fn gpu_traversal_matches_obvhs_on_a_displaced_sphere() {
         .fold(0.0f32, f32::max);
     eprintln!("displaced sphere: {} triangles, worst edge ratio {thinnest:.0}", scene.triangles.len());
     assert!(thinnest > 30.0, "expected sliver triangles at the poles");
-    check_traversal(&scene);
+    check_traversal(&common::validated_context(), &scene);
+}
+
+/// The ray-query traversal (shaders/bvh/ray_query.glsl over the driver's acceleration structure)
+/// against obvhs, with the same rays and criteria. Runs on the default device if it has ray queries;
+/// otherwise, when ASHLIGHT_SECOND_ICD names a second driver (`.ci/run` provides Mesa 25's lavapipe,
+/// which has them), this test runs itself again in a child process on that driver.
+#[test]
+fn ray_query_traversal_matches_obvhs_on_a_displaced_sphere() {
+    const NAME: &str = "ray_query_traversal_matches_obvhs_on_a_displaced_sphere";
+    let ctx = Context::new(&ContextDesc { validation: true, device: None, ray_query: true }).unwrap();
+    if ctx.limits.ray_query {
+        let scene = displaced_sphere(200, 320, 0xb0b);
+        check_traversal(&ctx, &scene);
+        return;
+    }
+    let second = std::env::var("ASHLIGHT_SECOND_ICD").ok().filter(|v| !v.is_empty());
+    match second {
+        Some(icd) if std::env::var_os("ASHLIGHT_TWIN_CHILD").is_none() => {
+            drop(ctx);
+            let out = std::process::Command::new(std::env::current_exe().unwrap())
+                .args([NAME, "--exact", "--nocapture", "--test-threads=1"])
+                .env("VK_ICD_FILENAMES", &icd)
+                .env("ASHLIGHT_TWIN_CHILD", "1")
+                .output()
+                .unwrap();
+            let text = String::from_utf8_lossy(&out.stdout).into_owned() + &String::from_utf8_lossy(&out.stderr);
+            eprintln!("on {icd}:\n{text}");
+            assert!(out.status.success(), "the ray-query twin failed on {icd}");
+            assert!(text.contains("1 passed"), "the child ran no test:\n{text}");
+        }
+        _ => eprintln!(
+            "skipped: {NAME}: {} has no VK_KHR_ray_query (set ASHLIGHT_SECOND_ICD to a driver that has it, e.g. Mesa 25's lavapipe)",
+            ctx.info.name
+        ),
+    }
 }
 
 #[test]
@@ -119,13 +157,13 @@ fn gpu_traversal_matches_obvhs_on_stanford_bunny() {
     let Some(corpus) = common::scene_corpus("bvh_twin on the Stanford bunny") else { return };
     let scene = load_gltf(&corpus.join("StanfordBunny/bunny.glb"), &LoadOptions::default()).unwrap();
     assert!(scene.triangles.len() > 100_000, "expected the 144k-triangle bunny");
-    check_traversal(&scene);
+    check_traversal(&common::validated_context(), &scene);
 }
 
-fn check_traversal(scene: &Scene) {
+fn check_traversal(ctx: &Arc<Context>, scene: &Scene) {
     let bvh = SceneBvh::build(&scene.triangles);
-    let ctx = common::validated_context();
-    let gpu = GpuScene::upload(&ctx, scene, Vec3::ZERO).unwrap();
+    let gpu = GpuScene::upload(ctx, scene, Vec3::ZERO).unwrap();
+    assert_eq!(gpu.accel.is_some(), ctx.limits.ray_query, "the traversal under test is the context's");
     assert_eq!(gpu.stats.bvh_nodes, bvh.cwbvh.nodes.len(), "the uploaded BVH is the one we compare with");
 
     let (lo, hi) = (scene.bounds_min, scene.bounds_max);
@@ -148,8 +186,8 @@ fn check_traversal(scene: &Scene) {
         rays.push(TestRay { o: [o.x, o.y, o.z, 0.0], d: [d.x, d.y, d.z, f32::INFINITY] });
     }
 
-    let closest = trace_rays(&ctx, &gpu, &rays, false).unwrap();
-    let any = trace_rays(&ctx, &gpu, &rays, true).unwrap();
+    let closest = trace_rays(ctx, &gpu, &rays, false).unwrap();
+    let any = trace_rays(ctx, &gpu, &rays, true).unwrap();
     let (mut hits, mut hit_miss, mut t_bad, mut tri_same_t, mut any_bad, mut capped) = (0, 0, 0, 0, 0, 0);
     for (i, r) in rays.iter().enumerate() {
         let cpu = bvh.closest_hit_cpu(Vec3A::from_slice(&r.o[..3]), Vec3A::from_slice(&r.d[..3]), r.o[3], r.d[3]);
@@ -174,8 +212,9 @@ fn check_traversal(scene: &Scene) {
     }
     let n = rays.len() as f64;
     eprintln!(
-        "{}: {} rays, {hits} hits: hit/miss mismatches {hit_miss}, t mismatches {t_bad}, other triangle at equal t {tri_same_t}, any-hit disagreements {any_bad}, capped {capped}",
+        "{} ({}): {} rays, {hits} hits: hit/miss mismatches {hit_miss}, t mismatches {t_bad}, other triangle at equal t {tri_same_t}, any-hit disagreements {any_bad}, capped {capped}",
         scene.name,
+        if gpu.accel.is_some() { "ray queries" } else { "CWBVH" },
         rays.len()
     );
     assert!(hits as f64 > 0.3 * n, "the ray families should hit often ({hits} hits)");
@@ -186,5 +225,5 @@ fn check_traversal(scene: &Scene) {
     );
     assert!(any_bad as f64 <= 1e-4 * n, "any-hit disagrees with closest-hit on {any_bad} rays");
     assert_eq!(capped, 0, "no ray may hit the traversal caps on this mesh");
-    common::assert_no_validation_messages(&ctx);
+    common::assert_no_validation_messages(ctx);
 }

@@ -22,12 +22,6 @@
 #include "geometry/triangle.glsl"
 #include "integrator/profile.glsl"
 
-struct Hit {
-    float t;
-    uint tri;    // triangle index (BVH order), INVALID_INDEX on a miss
-    vec2 bary;   // weights of vertices 1 and 2
-};
-
 // Traversal order of a node's children depends on the ray octant (bits inverted, repeated per byte).
 uint bvh_octant_inv4(vec3 d) {
     return (d.x < 0.0 ? 0u : 0x04040404u) | (d.y < 0.0 ? 0u : 0x02020202u) | (d.z < 0.0 ? 0u : 0x01010101u);

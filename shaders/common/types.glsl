@@ -29,6 +29,7 @@
 #define BINDING_TRI_TANGENTS 15
 #define BINDING_COAT_ALBEDO 16
 #define BINDING_PROFILE 17  // `ashlight profile` only (PROFILE_STAGES)
+#define BINDING_TLAS 31     // the ray-query traversal only (FEATURE_RAY_QUERY)
 // Test entry points only.
 #define BINDING_TEST_IN 8
 #define BINDING_TEST_OUT 9

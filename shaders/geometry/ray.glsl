@@ -10,6 +10,13 @@ struct Ray {
     float tmax;
 };
 
+// What a traversal (bvh/trace.glsl) returns for a ray.
+struct Hit {
+    float t;
+    uint tri;    // triangle index (BVH order), INVALID_INDEX on a miss
+    vec2 bary;   // weights of vertices 1 and 2
+};
+
 // Move a surface point off the surface along the normal n (pointing to the side the new ray leaves
 // towards), so the new ray does not re-hit the surface it starts on. Wächter & Binder, "A Fast and
 // Robust Method for Avoiding Self-Intersection", Ray Tracing Gems (2019), ch. 6: away from the origin

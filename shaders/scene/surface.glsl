@@ -3,7 +3,7 @@
 #ifndef SCENE_SURFACE_GLSL
 #define SCENE_SURFACE_GLSL
 #include "common/bindings.glsl"
-#include "bvh/cwbvh.glsl"
+#include "bvh/trace.glsl"
 
 struct SurfaceInteraction {
     vec3 p;          // hit position, interpolated from the vertices (more precise than o + t d)

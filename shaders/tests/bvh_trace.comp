@@ -9,7 +9,7 @@ layout(local_size_x = 64, local_size_y = 1, local_size_z = 1) in;
 #include "common/types.glsl"
 layout(std140, set = 0, binding = BINDING_GLOBALS) uniform GlobalsBuf { Globals globals; };
 #define BVH_ROOT_IN_GLOBALS 1
-#include "bvh/cwbvh.glsl"
+#include "bvh/trace.glsl"
 
 struct TestRay {
     vec4 o;  // xyz origin, w tmin

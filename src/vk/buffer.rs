@@ -27,6 +27,8 @@ pub enum BufferKind {
     /// A uniform texel buffer of 32-bit unsigned texels with 1, 2 or 4 channels (the shader converts
     /// float data with uintBitsToFloat, so every bit pattern arrives exactly).
     Texels(vk::Format),
+    /// The storage of a top-level acceleration structure, bound as that structure (ray queries).
+    AccelerationStructure(vk::AccelerationStructureKHR),
     /// Staging memory, never bound.
     Staging,
 }

@@ -22,6 +22,10 @@ pub struct ContextDesc {
     pub validation: bool,
     /// `--device INDEX|NAME`: an index into [`list_devices`] or a case-insensitive substring of the name.
     pub device: Option<String>,
+    /// Enable VK_KHR_ray_query (with VK_KHR_acceleration_structure and buffer device addresses) where
+    /// the device has it, for the ray-query traversal (`--traversal`). Off: the context enables
+    /// nothing the software CWBVH does not need.
+    pub ray_query: bool,
 }
 
 /// Messages from the validation layer (warnings and errors), kept for tests to assert on.
@@ -129,6 +133,11 @@ pub struct Limits {
     pub shader_clock: bool,
     /// Lanes per subgroup (VkPhysicalDeviceSubgroupProperties::subgroupSize).
     pub subgroup_size: u32,
+    /// VK_KHR_ray_query and VK_KHR_acceleration_structure are enabled (asked for by
+    /// [`ContextDesc::ray_query`] and present): [`Context::accel`] is then set.
+    pub ray_query: bool,
+    /// minAccelerationStructureScratchOffsetAlignment (with ray queries).
+    pub accel_scratch_alignment: u64,
 }
 
 pub struct Context {
@@ -143,6 +152,8 @@ pub struct Context {
     pub queue_family: u32,
     pub info: DeviceInfo,
     pub limits: Limits,
+    /// VK_KHR_acceleration_structure's functions, when ray queries are enabled.
+    pub accel: Option<ash::khr::acceleration_structure::Device>,
     allocator: ManuallyDrop<Mutex<Allocator>>,
     command_pool: vk::CommandPool,
 }
@@ -350,6 +361,8 @@ impl Context {
                 unsafe { instance.get_physical_device_properties2(physical_device, &mut props2) };
                 sub.subgroup_size
             },
+            ray_query: false,
+            accel_scratch_alignment: 0,
         };
         let mut limits = limits;
 
@@ -366,8 +379,42 @@ impl Context {
         }
         limits.shader_clock = has_clock_ext && clock_features.shader_subgroup_clock == vk::TRUE;
         let mut enabled_clock = vk::PhysicalDeviceShaderClockFeaturesKHR::default().shader_subgroup_clock(true);
-        let device_extension_names =
+        let mut device_extension_names =
             if limits.shader_clock { vec![ash::khr::shader_clock::NAME.as_ptr()] } else { Vec::new() };
+
+        // Ray queries (asked for, and present with their features): the extensions they need.
+        let has_ext = |name: &CStr| {
+            device_extensions.iter().any(|e| e.extension_name_as_c_str().map(|n| n == name).unwrap_or(false))
+        };
+        let rq_extensions = [
+            ash::khr::acceleration_structure::NAME,
+            ash::khr::ray_query::NAME,
+            ash::khr::deferred_host_operations::NAME,
+        ];
+        if desc.ray_query && rq_extensions.iter().all(|n| has_ext(n)) {
+            let mut accel_f = vk::PhysicalDeviceAccelerationStructureFeaturesKHR::default();
+            let mut rq_f = vk::PhysicalDeviceRayQueryFeaturesKHR::default();
+            let mut v12 = vk::PhysicalDeviceVulkan12Features::default();
+            let mut features2 =
+                vk::PhysicalDeviceFeatures2::default().push_next(&mut accel_f).push_next(&mut rq_f).push_next(&mut v12);
+            unsafe { instance.get_physical_device_features2(physical_device, &mut features2) };
+            if accel_f.acceleration_structure == vk::TRUE
+                && rq_f.ray_query == vk::TRUE
+                && v12.buffer_device_address == vk::TRUE
+            {
+                limits.ray_query = true;
+                device_extension_names.extend(rq_extensions.iter().map(|n| n.as_ptr()));
+                let mut accel_p = vk::PhysicalDeviceAccelerationStructurePropertiesKHR::default();
+                let mut props2 = vk::PhysicalDeviceProperties2::default().push_next(&mut accel_p);
+                unsafe { instance.get_physical_device_properties2(physical_device, &mut props2) };
+                limits.accel_scratch_alignment =
+                    accel_p.min_acceleration_structure_scratch_offset_alignment.max(1) as u64;
+            }
+        }
+        let mut enabled_accel =
+            vk::PhysicalDeviceAccelerationStructureFeaturesKHR::default().acceleration_structure(true);
+        let mut enabled_rq = vk::PhysicalDeviceRayQueryFeaturesKHR::default().ray_query(true);
+        let mut enabled_v12 = vk::PhysicalDeviceVulkan12Features::default().buffer_device_address(true);
 
         let priorities = [1.0f32];
         let queue_info =
@@ -377,6 +424,10 @@ impl Context {
             .enabled_extension_names(&device_extension_names);
         if limits.shader_clock {
             device_info = device_info.push_next(&mut enabled_clock);
+        }
+        if limits.ray_query {
+            device_info =
+                device_info.push_next(&mut enabled_accel).push_next(&mut enabled_rq).push_next(&mut enabled_v12);
         }
         let device = match unsafe { instance.create_device(physical_device, &device_info, None) } {
             Ok(d) => d,
@@ -392,7 +443,7 @@ impl Context {
             device: device.clone(),
             physical_device,
             debug_settings: Default::default(),
-            buffer_device_address: false,
+            buffer_device_address: limits.ray_query,
             allocation_sizes: Default::default(),
         });
         let allocator = match allocator {
@@ -408,6 +459,7 @@ impl Context {
             .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER);
         let command_pool = unsafe { device.create_command_pool(&pool_info, None)? };
 
+        let accel = limits.ray_query.then(|| ash::khr::acceleration_structure::Device::new(&instance, &device));
         Ok(Arc::new(Context {
             entry,
             instance,
@@ -419,6 +471,7 @@ impl Context {
             queue_family,
             info,
             limits,
+            accel,
             allocator: ManuallyDrop::new(Mutex::new(allocator)),
             command_pool,
         }))

@@ -1,8 +1,10 @@
-//! Vulkan host layer: context, buffers, compute pipelines. RAII wrappers; children hold an `Arc<Context>`.
+//! Vulkan host layer: context, buffers, compute pipelines, acceleration structures (ray queries). RAII wrappers; children hold an `Arc<Context>`.
+pub mod accel;
 pub mod buffer;
 pub mod context;
 pub mod pipeline;
 
+pub use accel::SceneAccel;
 pub use buffer::{Buffer, BufferKind};
 pub use context::{list_devices, Context, ContextDesc, DeviceInfo};
 pub use pipeline::{ComputePipeline, TimestampPool};

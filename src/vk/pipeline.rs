@@ -41,6 +41,7 @@ impl ComputePipeline {
             BufferKind::Storage => Ok(vk::DescriptorType::STORAGE_BUFFER),
             BufferKind::Uniform => Ok(vk::DescriptorType::UNIFORM_BUFFER),
             BufferKind::Texels(_) => Ok(vk::DescriptorType::UNIFORM_TEXEL_BUFFER),
+            BufferKind::AccelerationStructure(_) => Ok(vk::DescriptorType::ACCELERATION_STRUCTURE_KHR),
             BufferKind::Staging => Err(anyhow::anyhow!("pipeline '{name}': staging buffer '{}' bound", buf.name)),
         };
         let types = bindings.iter().map(|(_, buf)| descriptor_type(buf)).collect::<Result<Vec<_>>>()?;
@@ -88,6 +89,7 @@ impl ComputePipeline {
             vk::DescriptorType::STORAGE_BUFFER,
             vk::DescriptorType::UNIFORM_BUFFER,
             vk::DescriptorType::UNIFORM_TEXEL_BUFFER,
+            vk::DescriptorType::ACCELERATION_STRUCTURE_KHR,
         ]
         .into_iter()
         .filter_map(|ty| {
@@ -129,16 +131,28 @@ impl ComputePipeline {
                 view_of.push([vk::BufferView::null()]);
             }
         }
+        let accels: Vec<[vk::AccelerationStructureKHR; 1]> = bindings
+            .iter()
+            .map(|(_, buf)| match buf.kind {
+                BufferKind::AccelerationStructure(a) => [a],
+                _ => [vk::AccelerationStructureKHR::null()],
+            })
+            .collect();
+        let mut accel_writes: Vec<vk::WriteDescriptorSetAccelerationStructureKHR> = accels
+            .iter()
+            .map(|a| vk::WriteDescriptorSetAccelerationStructureKHR::default().acceleration_structures(a))
+            .collect();
         let writes: Vec<_> = bindings
             .iter()
             .zip(&types)
             .zip(infos.iter().zip(&view_of))
-            .map(|(((b, _), ty), (info, view))| {
+            .zip(accel_writes.iter_mut())
+            .map(|((((b, _), ty), (info, view)), accel)| {
                 let w = vk::WriteDescriptorSet::default().dst_set(set).dst_binding(*b).descriptor_type(*ty);
-                if *ty == vk::DescriptorType::UNIFORM_TEXEL_BUFFER {
-                    w.texel_buffer_view(view)
-                } else {
-                    w.buffer_info(info)
+                match *ty {
+                    vk::DescriptorType::UNIFORM_TEXEL_BUFFER => w.texel_buffer_view(view),
+                    vk::DescriptorType::ACCELERATION_STRUCTURE_KHR => w.descriptor_count(1).push_next(accel),
+                    _ => w.buffer_info(info),
                 }
             })
             .collect();

@@ -13,7 +13,8 @@ use glam::Vec3;
 
 /// A context on the default device (lavapipe here) with the validation layer on.
 pub fn validated_context() -> Arc<Context> {
-    Context::new(&ContextDesc { validation: true, device: None }).expect("a Vulkan device with validation layers")
+    Context::new(&ContextDesc { validation: true, device: None, ray_query: false })
+        .expect("a Vulkan device with validation layers")
 }
 
 /// Fail the test if the validation layer said anything.
