@@ -4,6 +4,7 @@
 //
 // Specialised per scene: the host defines FEATURE_* for what the scene uses (see src/shaders.rs).
 //   FEATURE_EMISSIVE_TRIANGLES  next-event estimation on emissive triangles
+//   FEATURE_PUNCTUAL_LIGHTS     KHR_lights_punctual lights in the emitter table (light sampling only)
 //   FEATURE_BACKGROUND          a constant environment radiance
 //   FEATURE_VERTEX_NORMALS      interpolated shading normals
 //   FEATURE_AOV                 auxiliary layers (per-bounce radiance, albedo, normal, depth, moments)
@@ -47,7 +48,7 @@
 #ifndef INTEGRATOR_RR_Q
 #define INTEGRATOR_RR_Q 0.5
 #endif
-#if defined(FEATURE_EMISSIVE_TRIANGLES) && INTEGRATOR_STRATEGY != 0
+#if (defined(FEATURE_EMISSIVE_TRIANGLES) || defined(FEATURE_PUNCTUAL_LIGHTS)) && INTEGRATOR_STRATEGY != 0
 #define USE_LIGHT_SAMPLING 1
 #else
 #define USE_LIGHT_SAMPLING 0

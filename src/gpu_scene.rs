@@ -8,8 +8,11 @@ use anyhow::Result;
 use glam::Vec3;
 
 use crate::bvh::SceneBvh;
-use crate::gpu_types::{GpuEmitter, GpuMaterial, GpuTexture, MATERIAL_FLAG_DOUBLE_SIDED, MATERIAL_FLAG_THIN_WALLED};
-use crate::lights::build_emitters;
+use crate::gpu_types::{
+    GpuEmitter, GpuMaterial, GpuTexture, EMITTER_KIND_SHIFT, EMITTER_KIND_TRIANGLE, MATERIAL_FLAG_DOUBLE_SIDED,
+    MATERIAL_FLAG_THIN_WALLED,
+};
+use crate::lights::{build_emitters, punctual_lights};
 use crate::scene::Scene;
 use crate::scene::TextureRef;
 use crate::shaders::{Feature, FeatureSet};
@@ -38,6 +41,8 @@ pub struct GpuScene {
     pub materials: Buffer,
     pub emitters: Option<Buffer>,
     pub emitter_count: u32,
+    /// With punctual lights in the emitter table: the lights (GpuPunctualLight).
+    pub punctual_lights: Option<Buffer>,
     pub triangle_count: u32,
     /// With textures: the texture table, the texels, and TEXCOORD_0 per triangle vertex.
     pub textures: Option<(Option<Buffer>, Buffer, Buffer, Buffer)>,
@@ -51,8 +56,11 @@ pub struct GpuScene {
 /// The features the scene needs, and the BVH over it (built once, used for upload and tests).
 pub fn scene_features(scene: &Scene, emitters: &[GpuEmitter], background: Vec3) -> FeatureSet {
     let mut f = FeatureSet::new();
-    if !emitters.is_empty() {
+    if emitters.iter().any(is_triangle_record) {
         f.insert(Feature::EmissiveTriangles);
+    }
+    if emitters.iter().any(|e| !is_triangle_record(e)) {
+        f.insert(Feature::PunctualLights);
     }
     if background.max_element() > 0.0 {
         f.insert(Feature::Background);
@@ -91,6 +99,11 @@ pub fn scene_features(scene: &Scene, emitters: &[GpuEmitter], background: Vec3) 
     f
 }
 
+/// An emitter-table record of an emissive triangle (not a punctual light).
+fn is_triangle_record(e: &GpuEmitter) -> bool {
+    e.tri >> EMITTER_KIND_SHIFT == EMITTER_KIND_TRIANGLE
+}
+
 /// The coat albedo tables as a storage buffer.
 pub fn coat_albedo_buffer(ctx: &Arc<Context>) -> Result<Buffer> {
     Buffer::texels_with_data(
@@ -107,6 +120,7 @@ impl GpuScene {
         let mut v: Vec<&Buffer> = vec![&self.bvh_nodes, &self.tri_verts, &self.materials];
         v.extend(self.tri_normals.iter());
         v.extend(self.emitters.iter());
+        v.extend(self.punctual_lights.iter());
         v.extend(self.coat_albedo.iter());
         if let Some((tangents, table, texels, uvs)) = &self.textures {
             v.extend(tangents.iter());
@@ -237,7 +251,19 @@ impl GpuScene {
         } else {
             Some(Buffer::texels_with_data(ctx, "emitters", bytemuck::cast_slice(&emitters), Format::R32G32B32A32_UINT)?)
         };
+        let punctual_lights_buf = if features.contains(&Feature::PunctualLights) {
+            let lights = punctual_lights(scene);
+            Some(Buffer::texels_with_data(
+                ctx,
+                "punctual lights",
+                bytemuck::cast_slice(&lights),
+                Format::R32G32B32A32_UINT,
+            )?)
+        } else {
+            None
+        };
         let device_bytes = bvh_nodes.size
+            + punctual_lights_buf.as_ref().map(|b| b.size).unwrap_or(0)
             + tri_verts.size
             + materials_buf.size
             + tri_normals.as_ref().map(|b| b.size).unwrap_or(0)
@@ -248,7 +274,7 @@ impl GpuScene {
                 .map(|(t, a, b, c)| t.as_ref().map(|t| t.size).unwrap_or(0) + a.size + b.size + c.size)
                 .unwrap_or(0);
         let mut light_pmf_per_triangle = vec![0f32; bvh.order.len()];
-        for e in &emitters {
+        for e in emitters.iter().filter(|e| is_triangle_record(e)) {
             light_pmf_per_triangle[e.tri as usize] = e.pmf;
         }
         Ok(GpuScene {
@@ -257,7 +283,7 @@ impl GpuScene {
             light_pmf_per_triangle,
             stats: SceneStats {
                 triangles: scene.triangles.len(),
-                emissive_triangles: emitters.len(),
+                emissive_triangles: emitters.iter().filter(|e| is_triangle_record(e)).count(),
                 materials: scene.materials.len(),
                 bvh_nodes: bvh.cwbvh.nodes.len(),
                 bvh_build_time: bvh.build_time,
@@ -271,6 +297,7 @@ impl GpuScene {
             materials: materials_buf,
             emitter_count: emitters.len() as u32,
             emitters: emitters_buf,
+            punctual_lights: punctual_lights_buf,
             triangle_count: scene.triangles.len() as u32,
         })
     }

@@ -22,6 +22,7 @@ pub mod binding {
     pub const TRI_TANGENTS: u32 = 15;
     pub const COAT_ALBEDO: u32 = 16;
     pub const PROFILE: u32 = 17;
+    pub const PUNCTUAL_LIGHTS: u32 = 18;
     pub const TEST_IN: u32 = 8;
     pub const TEST_OUT: u32 = 9;
 }
@@ -121,6 +122,28 @@ pub struct GpuEmitter {
     pub pmf: f32,
 }
 
+/// With punctual lights, GpuEmitter::tri's top two bits are the record's kind (shaders/common/types.glsl
+/// EMITTER_KIND_*) and the rest its index: a triangle (BVH order; < MAX_TRIANGLES = 2^26) or a
+/// punctual light (GpuPunctualLight buffer). Triangle records have kind 0, so they read as before.
+pub const EMITTER_KIND_SHIFT: u32 = 30;
+pub const EMITTER_KIND_TRIANGLE: u32 = 0;
+pub const EMITTER_KIND_POINT: u32 = 1;
+pub const EMITTER_KIND_SPOT: u32 = 2;
+pub const EMITTER_KIND_DIRECTIONAL: u32 = 3;
+
+/// One KHR_lights_punctual light (shaders/common/types.glsl PunctualLight).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuPunctualLight {
+    /// xyz world position, w 1 / range (0: no range)
+    pub position_inv_range: [f32; 4],
+    /// xyz unit direction the light travels, w spot angle scale 1 / max(1e-3, cos_inner - cos_outer)
+    pub direction_angle_scale: [f32; 4],
+    /// rgb colour x intensity (W/sr, or W/m^2 for a directional light), w spot angle offset
+    /// -cos_outer * angle scale
+    pub intensity_angle_offset: [f32; 4],
+}
+
 /// Push constants of pathtrace.comp.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
@@ -144,6 +167,7 @@ const _: () = {
     assert!(std::mem::size_of::<GpuMaterial>() == 224);
     assert!(std::mem::size_of::<GpuTexture>() == 16);
     assert!(std::mem::size_of::<GpuEmitter>() == 16);
+    assert!(std::mem::size_of::<GpuPunctualLight>() == 48);
     assert!(std::mem::size_of::<PathPush>() == 8);
     assert!(std::mem::size_of::<TestRay>() == 32);
     // obvhs's CWBVH node is uploaded byte for byte as 5 uvec4.

@@ -363,6 +363,9 @@ impl PathTracer {
         if let Some(e) = &gpu.emitters {
             bindings.push((binding::EMITTERS, e));
         }
+        if let Some(l) = &gpu.punctual_lights {
+            bindings.push((binding::PUNCTUAL_LIGHTS, l));
+        }
         if let Some(a) = &aov {
             bindings.push((binding::AOV, a));
         }
@@ -371,7 +374,7 @@ impl PathTracer {
         }
         // MIS weighs BSDF-sampled emitter hits by the light-sampling pdf: a per-triangle pmf table,
         // uploaded only for that strategy.
-        let tri_light_pmf = match (settings.strategy, gpu.emitters.is_some()) {
+        let tri_light_pmf = match (settings.strategy, gpu.features.contains(&Feature::EmissiveTriangles)) {
             (Strategy::Mis, true) => Some(Buffer::texels_with_data(
                 ctx,
                 "triangle light pmf",

@@ -3,9 +3,16 @@
 //!
 //! Power of a one-sided Lambertian emitter of radiance Le and area A: Phi = pi * A * Le; we weigh by
 //! the luminance of Phi (Rec. 709 weights), as pbrt's PowerLightSampler does with its spectrum average.
+//!
+//! KHR_lights_punctual lights join the same table (their records tagged with their kind, see
+//! gpu_types::EMITTER_KIND_SHIFT), weighed by their power as pbrt computes it: point 4 pi I, spot
+//! 2 pi I (1 - (cos_inner + cos_outer) / 2), directional pi r^2 E over the scene's bounding sphere of
+//! radius r (pbrt-v3). One function per kind, below.
 
-use crate::gpu_types::GpuEmitter;
-use crate::scene::Scene;
+use crate::gpu_types::{
+    GpuEmitter, GpuPunctualLight, EMITTER_KIND_DIRECTIONAL, EMITTER_KIND_POINT, EMITTER_KIND_SHIFT, EMITTER_KIND_SPOT,
+};
+use crate::scene::{LightKind, PunctualLight, Scene};
 
 pub fn luminance(c: glam::Vec3) -> f32 {
     0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z
@@ -37,7 +44,8 @@ pub fn alias_table(weights: &[f64]) -> Vec<(f32, u32, f32)> {
     (0..n).map(|i| (q[i] as f32, alias[i], pmf[i] as f32)).collect()
 }
 
-/// The emitter table for the scene, with triangles given by their BVH slot. Empty when nothing emits.
+/// The emitter table for the scene, with triangles given by their BVH slot and punctual lights by
+/// their index in `scene.lights` (tagged with their kind). Empty when nothing emits.
 pub fn build_emitters(scene: &Scene, bvh_order: &[u32]) -> Vec<GpuEmitter> {
     let mut slots = Vec::new();
     let mut weights = Vec::new();
@@ -53,6 +61,13 @@ pub fn build_emitters(scene: &Scene, bvh_order: &[u32]) -> Vec<GpuEmitter> {
             weights.push(power);
         }
     }
+    for (i, light) in scene.lights.iter().enumerate() {
+        let power = punctual_power(light, scene.bounding_radius() as f64);
+        if power > 0.0 && power.is_finite() {
+            slots.push((punctual_kind(light) << EMITTER_KIND_SHIFT) | i as u32);
+            weights.push(power);
+        }
+    }
     if slots.is_empty() {
         return Vec::new();
     }
@@ -60,6 +75,65 @@ pub fn build_emitters(scene: &Scene, bvh_order: &[u32]) -> Vec<GpuEmitter> {
         .into_iter()
         .zip(slots)
         .map(|((q, alias, pmf), tri)| GpuEmitter { q, alias, tri, pmf })
+        .collect()
+}
+
+/// Emitted power of a point light of intensity I (W/sr): 4 pi I.
+fn point_power(intensity: f64) -> f64 {
+    4.0 * std::f64::consts::PI * intensity
+}
+
+/// Emitted power of a spot light (pbrt-v4's SpotLight::Phi): 2 pi I (1 - (cos_inner + cos_outer) / 2),
+/// the cone's solid angle with the falloff band counted half.
+fn spot_power(intensity: f64, cos_inner: f64, cos_outer: f64) -> f64 {
+    2.0 * std::f64::consts::PI * intensity * (1.0 - 0.5 * (cos_inner + cos_outer))
+}
+
+/// Power a directional light of irradiance E (W/m^2) delivers to the scene: pi r^2 E over the disc of
+/// the scene's bounding sphere (pbrt-v3's DistantLight::Power).
+fn directional_power(irradiance: f64, scene_radius: f64) -> f64 {
+    std::f64::consts::PI * scene_radius * scene_radius * irradiance
+}
+
+/// The selection weight of a punctual light: the luminance of its power.
+pub fn punctual_power(light: &PunctualLight, scene_radius: f64) -> f64 {
+    let i = luminance(light.intensity) as f64;
+    match light.kind {
+        LightKind::Point => point_power(i),
+        LightKind::Spot { cos_inner, cos_outer } => spot_power(i, cos_inner as f64, cos_outer as f64),
+        LightKind::Directional => directional_power(i, scene_radius),
+    }
+}
+
+fn punctual_kind(light: &PunctualLight) -> u32 {
+    match light.kind {
+        LightKind::Point => EMITTER_KIND_POINT,
+        LightKind::Spot { .. } => EMITTER_KIND_SPOT,
+        LightKind::Directional => EMITTER_KIND_DIRECTIONAL,
+    }
+}
+
+/// The scene's punctual lights as the shader reads them (indexed by their emitter records).
+pub fn punctual_lights(scene: &Scene) -> Vec<GpuPunctualLight> {
+    scene
+        .lights
+        .iter()
+        .map(|l| {
+            let (scale, offset) = match l.kind {
+                // The glTF spec's reference: saturate(cd * scale + offset)^2.
+                LightKind::Spot { cos_inner, cos_outer } => {
+                    let scale = 1.0 / (cos_inner - cos_outer).max(1e-3);
+                    (scale, -cos_outer * scale)
+                }
+                _ => (0.0, 0.0),
+            };
+            let inv_range = l.range.map_or(0.0, |r| 1.0 / r);
+            GpuPunctualLight {
+                position_inv_range: [l.position.x, l.position.y, l.position.z, inv_range],
+                direction_angle_scale: [l.direction.x, l.direction.y, l.direction.z, scale],
+                intensity_angle_offset: [l.intensity.x, l.intensity.y, l.intensity.z, offset],
+            }
+        })
         .collect()
 }
 

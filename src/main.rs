@@ -451,7 +451,7 @@ fn prepare(
         ..RenderSettings::default()
     };
     customise(&mut settings);
-    if scene.emissive_triangle_count() == 0 && settings.background.max_element() <= 0.0 {
+    if scene.emissive_triangle_count() == 0 && scene.lights.is_empty() && settings.background.max_element() <= 0.0 {
         eprintln!(
             "warning: {}: the scene has no emitters and the background is black, so the image is black (light it with --background R,G,B)",
             scene.name

@@ -36,10 +36,12 @@ pub enum Feature {
     Volume,
     /// Tangent-space normal maps (MikkTSpace tangents per vertex).
     NormalMap,
+    /// KHR_lights_punctual point, spot and directional lights in the emitter table.
+    PunctualLights,
 }
 
 impl Feature {
-    pub const ALL: [Feature; 11] = [
+    pub const ALL: [Feature; 12] = [
         Feature::EmissiveTriangles,
         Feature::Background,
         Feature::VertexNormals,
@@ -51,6 +53,7 @@ impl Feature {
         Feature::Textures,
         Feature::Volume,
         Feature::NormalMap,
+        Feature::PunctualLights,
     ];
 
     pub fn define(self) -> &'static str {
@@ -66,6 +69,7 @@ impl Feature {
             Feature::Textures => "FEATURE_TEXTURES",
             Feature::Volume => "FEATURE_VOLUME",
             Feature::NormalMap => "FEATURE_NORMAL_MAP",
+            Feature::PunctualLights => "FEATURE_PUNCTUAL_LIGHTS",
         }
     }
 
@@ -82,6 +86,7 @@ impl Feature {
             Feature::Textures => "textures",
             Feature::Volume => "volume",
             Feature::NormalMap => "normal-map",
+            Feature::PunctualLights => "punctual-lights",
         }
     }
 }

@@ -96,6 +96,7 @@ fn scene(specs: &[Spec]) -> Scene {
         uvs: vec![],
         textures: vec![],
         tangents: vec![],
+        lights: vec![],
         bounds_min: Vec3::ZERO,
         bounds_max: Vec3::ONE,
     }

@@ -81,6 +81,7 @@ fn displaced_sphere(rings: usize, segments: usize, seed: u64) -> Scene {
         uvs: vec![],
         textures: vec![],
         tangents: vec![],
+        lights: vec![],
         bounds_min: lo,
         bounds_max: hi,
     }

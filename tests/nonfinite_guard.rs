@@ -34,6 +34,7 @@ fn infinite_samples_are_dropped_and_counted() {
         uvs: vec![],
         textures: vec![],
         tangents: vec![],
+        lights: vec![],
         bounds_min: Vec3::new(-2.0, 0.0, -2.0),
         bounds_max: Vec3::new(2.0, 0.05, 2.0),
     };

@@ -78,6 +78,7 @@ fn emitter_scene() -> Scene {
         uvs: vec![],
         textures: vec![],
         tangents: vec![],
+        lights: vec![],
         bounds_min: Vec3::new(0.0, -3.0, 0.0),
         bounds_max: Vec3::new(12.0, 2.0, 1.0),
     }

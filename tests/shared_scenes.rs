@@ -2,7 +2,7 @@
 //! others; skipped with a note when the variable is unset, failed when it names no folder) loads and
 //! renders at 64x64 with a few spp, lit by a constant background where it has no emitter: no error,
 //! no non-finite sample, no ray cut by a loop cap, and a warning for each feature it uses that
-//! ashlight does not render yet (textures, rough metals, punctual lights...), never silence.
+//! ashlight does not render yet (clearcoat, orthographic cameras...), never silence.
 
 mod common;
 
@@ -31,7 +31,6 @@ fn models(corpus: &std::path::Path) -> Vec<std::path::PathBuf> {
 fn expected_warnings(name: &str) -> &'static [&'static str] {
     match name {
         "DamagedHelmet.glb" => &["occlusion textures"],
-        "LightsPunctualLamp.gltf" => &["KHR_lights_punctual"],
         "SpecularTest.glb" => &["KHR_materials_specular"],
         "Cameras.gltf" => &["orthographic"],
         "ClearCoatTest.glb" => &["KHR_materials_clearcoat"],

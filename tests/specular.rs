@@ -62,6 +62,7 @@ fn glass_slab(thin_walled: bool) -> Scene {
         uvs: vec![],
         textures: vec![],
         tangents: vec![],
+        lights: vec![],
         bounds_min: lo,
         bounds_max: hi,
     }

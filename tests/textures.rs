@@ -261,6 +261,7 @@ fn light_sampling_uses_the_emissive_texture() {
         warnings: vec![],
         uvs,
         tangents: vec![],
+        lights: vec![],
         textures: vec![Texture {
             name: "t".into(),
             width: 2,

@@ -36,13 +36,24 @@ vec3 material_emission_factor(uint m) { return material_texel(m, 1u).rgb; }
 uint material_flags(uint m) { return floatBitsToUint(material_texel(m, 2u).z); }
 float material_transmission(uint m) { return material_texel(m, 1u).w; }
 vec3 material_absorption(uint m) { return material_texel(m, 12u).rgb; }
-#ifdef FEATURE_EMISSIVE_TRIANGLES
-// The alias table over emissive triangles (struct Emitter), one RGBA32UI texel each.
+#if defined(FEATURE_EMISSIVE_TRIANGLES) || defined(FEATURE_PUNCTUAL_LIGHTS)
+// The alias table over emissive triangles and punctual lights (struct Emitter), one RGBA32UI texel each.
 layout(set = 0, binding = BINDING_EMITTERS) uniform utextureBuffer emitter_texels;
 Emitter emitter_load(uint slot) {
     uvec4 t = texelFetch(emitter_texels, int(slot));
     return Emitter(uintBitsToFloat(t.x), t.y, t.z, uintBitsToFloat(t.w));
 }
+#endif
+#ifdef FEATURE_PUNCTUAL_LIGHTS
+layout(set = 0, binding = BINDING_PUNCTUAL_LIGHTS) uniform utextureBuffer punctual_light_texels;
+PunctualLight punctual_light_load(uint i) {
+    vec4 a = uintBitsToFloat(texelFetch(punctual_light_texels, int(3u * i)));
+    vec4 b = uintBitsToFloat(texelFetch(punctual_light_texels, int(3u * i + 1u)));
+    vec4 c = uintBitsToFloat(texelFetch(punctual_light_texels, int(3u * i + 2u)));
+    return PunctualLight(a.xyz, a.w, b.xyz, b.w, c.xyz, c.w);
+}
+#endif
+#ifdef FEATURE_EMISSIVE_TRIANGLES
 #if defined(INTEGRATOR_STRATEGY) && INTEGRATOR_STRATEGY == 2
 // MIS needs the light-sampling pdf of any emitter a BSDF-sampled ray hits: the selection probability
 // per triangle (BVH order; 0 for triangles that do not emit).

@@ -29,6 +29,7 @@
 #define BINDING_TRI_TANGENTS 15
 #define BINDING_COAT_ALBEDO 16
 #define BINDING_PROFILE 17  // `ashlight profile` only (PROFILE_STAGES)
+#define BINDING_PUNCTUAL_LIGHTS 18
 // Test entry points only.
 #define BINDING_TEST_IN 8
 #define BINDING_TEST_OUT 9
@@ -104,5 +105,26 @@ struct Emitter {
     uint tri;      // triangle index (BVH order)
     float pmf;     // probability that this emitter is chosen (for the pdf)
 };
+#ifdef FEATURE_PUNCTUAL_LIGHTS
+// With punctual lights the table holds them too: `tri`'s top two bits are the kind, the rest the
+// triangle index or the index into the punctual light buffer (src/gpu_types.rs EMITTER_KIND_*).
+#define EMITTER_KIND_SHIFT 30u
+#define EMITTER_KIND_TRIANGLE 0u
+#define EMITTER_KIND_POINT 1u
+#define EMITTER_KIND_SPOT 2u
+#define EMITTER_KIND_DIRECTIONAL 3u
+uint emitter_kind(Emitter e) { return e.tri >> EMITTER_KIND_SHIFT; }
+uint emitter_index(Emitter e) { return e.tri & ((1u << EMITTER_KIND_SHIFT) - 1u); }
+
+// One KHR_lights_punctual light (src/gpu_types.rs GpuPunctualLight), 3 RGBA32UI texels.
+struct PunctualLight {
+    vec3 position;      // world position (point, spot)
+    float inv_range;    // 1 / range (0: no range)
+    vec3 direction;     // unit direction the light travels: the node's world -Z (spot axis, directional)
+    float angle_scale;  // spot: 1 / max(1e-3, cos_inner - cos_outer)
+    vec3 intensity;     // colour x intensity: W/sr (point, spot) or W/m^2 (directional)
+    float angle_offset; // spot: -cos_outer * angle_scale
+};
+#endif
 
 #endif

@@ -9,6 +9,7 @@
 #define INTEGRATOR_NEXT_EVENT_GLSL
 #include "bsdf/common.glsl"
 #include "lights/emitters.glsl"
+#include "lights/punctual.glsl"
 #include "scene/surface.glsl"
 #include "integrator/profile.glsl"
 
@@ -20,11 +21,9 @@ float power_heuristic(float a, float b) {
 }
 
 #ifdef FEATURE_EMISSIVE_TRIANGLES
-vec3 estimate_direct(SurfaceInteraction si, Frame frame, Material m, Lobes lobes, inout Rng rng,
-                     inout uint shadow_rays, inout uint capped_rays) {
-    float u_select = rng_next(rng);
-    vec2 u_point = rng_next2(rng);
-    EmitterSample ls = sample_emitter(u_select, u_point);
+// Direct light from the point `ls` on an emissive triangle.
+vec3 direct_from_triangle(SurfaceInteraction si, Frame frame, Material m, Lobes lobes, EmitterSample ls,
+                          inout uint shadow_rays, inout uint capped_rays) {
 
     vec3 to_light = ls.p - si.p;
     float dist2 = dot(to_light, to_light);
@@ -76,6 +75,74 @@ vec3 estimate_direct(SurfaceInteraction si, Frame frame, Material m, Lobes lobes
     float w = 1.0;
 #endif
     return f_cos * ls.Le * (w / pdf_solid_angle);
+}
+#endif
+
+#ifdef FEATURE_PUNCTUAL_LIGHTS
+// Direct light from the punctual light of record `e` (chosen with probability e.pmf): one shadow ray,
+// to the light's position (point, spot) or to infinity (directional). A delta light: no MIS weight.
+vec3 direct_from_punctual(SurfaceInteraction si, Frame frame, Material m, Lobes lobes, Emitter e,
+                          inout uint shadow_rays, inout uint capped_rays) {
+    PunctualSample ls = punctual_sample(e, si.p);
+    if (!(max(ls.Li.r, max(ls.Li.g, ls.Li.b)) > 0.0) || !(e.pmf > 0.0)) {
+        return vec3(0.0);  // outside the cone or the range, or at the light itself
+    }
+    bool below = dot(si.ng, ls.wi) <= 0.0;
+    if (below && !lobes_rough_transmission(lobes)) {
+        return vec3(0.0);
+    }
+    vec3 wo_local = to_local(frame, si.wo);
+    vec3 wi_local = to_local(frame, ls.wi);
+    if (below != (wi_local.z < 0.0)) {
+        return vec3(0.0);
+    }
+    vec3 f_cos = bsdf_eval(m, wo_local, wi_local, si.front);
+    if (all(equal(f_cos, vec3(0.0)))) {
+        return vec3(0.0);
+    }
+    vec3 o = spawn_origin(si.p, below ? -si.ng : si.ng);
+    Ray shadow;
+    if (isinf(ls.dist)) {
+        shadow = Ray(o, 0.0, ls.wi, FLOAT_INF);
+    } else {
+        vec3 seg = (si.p + ls.wi * ls.dist) - o;
+        float seg_len = length(seg);
+        shadow = Ray(o, 0.0, seg / seg_len, seg_len);
+    }
+    Hit blocker;
+    bool capped;
+    shadow_rays += 1u;
+    PROFILE_START(t_shadow);
+    bool occluded = bvh_trace(shadow, true, blocker, capped);
+    PROFILE_STOP(t_shadow, PROFILE_SHADOW);
+    if (capped) {
+        capped_rays += 1u;
+    }
+    if (occluded || capped) {
+        return vec3(0.0);
+    }
+    return f_cos * ls.Li / e.pmf;
+}
+#endif
+
+#if defined(FEATURE_EMISSIVE_TRIANGLES) || defined(FEATURE_PUNCTUAL_LIGHTS)
+// One light sample: a record of the emitter table by power, then the light of its kind. Always draws
+// three numbers (so the random streams do not depend on which kind was chosen).
+vec3 estimate_direct(SurfaceInteraction si, Frame frame, Material m, Lobes lobes, inout Rng rng,
+                     inout uint shadow_rays, inout uint capped_rays) {
+    float u_select = rng_next(rng);
+    vec2 u_point = rng_next2(rng);
+    Emitter e = select_emitter(u_select);
+#ifdef FEATURE_PUNCTUAL_LIGHTS
+    if (emitter_kind(e) != EMITTER_KIND_TRIANGLE) {
+        return direct_from_punctual(si, frame, m, lobes, e, shadow_rays, capped_rays);
+    }
+#endif
+#ifdef FEATURE_EMISSIVE_TRIANGLES
+    return direct_from_triangle(si, frame, m, lobes, sample_triangle_emitter(e, u_point), shadow_rays, capped_rays);
+#else
+    return vec3(0.0);
+#endif
 }
 #endif
 

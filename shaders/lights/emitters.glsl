@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
 // Role: sampling a point on the emissive triangles, by area, with the triangle chosen in proportion to
-// its emitted power (an alias table built on the host, O(1) per sample).
+// its emitted power (an alias table built on the host, O(1) per sample). With punctual lights the
+// table holds them too (lights/punctual.glsl); select_emitter picks a record of either kind.
 //
 // The pdf is with respect to AREA on the emitter: p_A(y) = pmf(triangle) / area(triangle). The caller
 // converts it to solid angle at the shading point x: p_w = p_A * |x - y|^2 / cos(theta_y).
@@ -19,8 +20,9 @@ struct EmitterSample {
     float pdf_area;
 };
 
-#ifdef FEATURE_EMISSIVE_TRIANGLES
-EmitterSample sample_emitter(float u_select, vec2 u_point) {
+#if defined(FEATURE_EMISSIVE_TRIANGLES) || defined(FEATURE_PUNCTUAL_LIGHTS)
+// One record of the table, chosen in proportion to power (pmf e.pmf).
+Emitter select_emitter(float u_select) {
     uint count = globals.params.y;
     // Alias table: a uniform slot, then keep it with probability q or take its alias.
     float scaled = u_select * float(count);
@@ -30,7 +32,13 @@ EmitterSample sample_emitter(float u_select, vec2 u_point) {
     if (!(frac < e.q)) {
         e = emitter_load(e.alias);
     }
+    return e;
+}
+#endif
 
+#ifdef FEATURE_EMISSIVE_TRIANGLES
+// A point uniformly on the emissive triangle of record `e`.
+EmitterSample sample_triangle_emitter(Emitter e, vec2 u_point) {
     vec3 v0 = tri_vertex(e.tri, 0u);
     vec3 v1 = tri_vertex(e.tri, 1u);
     vec3 v2 = tri_vertex(e.tri, 2u);
@@ -49,6 +57,11 @@ EmitterSample sample_emitter(float u_select, vec2 u_point) {
     s.Le = material_emission(tri_material(e.tri), uv);
     s.pdf_area = e.pmf / area;
     return s;
+}
+
+// A triangle chosen by power, a point uniformly on it (for scenes whose table holds triangles only).
+EmitterSample sample_emitter(float u_select, vec2 u_point) {
+    return sample_triangle_emitter(select_emitter(u_select), u_point);
 }
 
 #ifdef USE_MIS

@@ -160,6 +160,35 @@ impl Material {
     }
 }
 
+/// The kind of a KHR_lights_punctual light, with a spot's cone.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum LightKind {
+    Point,
+    /// glTF's smooth falloff between the cosines of innerConeAngle and outerConeAngle.
+    Spot {
+        cos_inner: f32,
+        cos_outer: f32,
+    },
+    Directional,
+}
+
+/// A KHR_lights_punctual light in world space. Units as the Mitsuba peer: 1 cd = 1 W/sr (point, spot),
+/// 1 lux = 1 W/m^2 (directional); the node's scale changes neither intensity nor range (glTF spec).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PunctualLight {
+    pub kind: LightKind,
+    /// The node's world translation (point, spot).
+    pub position: Vec3,
+    /// Unit direction the light travels: the node's world -Z (spot axis, directional light).
+    pub direction: Vec3,
+    /// colour x intensity: W/sr (point, spot on its axis) or W/m^2 (directional).
+    pub intensity: Vec3,
+    /// glTF `range` (None: infinite); light fades to 0 at it as the spec recommends.
+    pub range: Option<f32>,
+    /// e.g. "light 2 'Lamp' (node 5)", for messages.
+    pub source: String,
+}
+
 #[derive(Clone, Debug)]
 pub struct Scene {
     /// Where the scene came from (file path or "default Cornell box"), used in messages.
@@ -176,6 +205,8 @@ pub struct Scene {
     /// generated with MikkTSpace (empty unless a material uses a normal map).
     pub tangents: Vec<[Vec4; 3]>,
     pub textures: Vec<Texture>,
+    /// KHR_lights_punctual lights of the node tree, in depth-first order.
+    pub lights: Vec<PunctualLight>,
     pub bounds_min: Vec3,
     pub bounds_max: Vec3,
 }
@@ -183,6 +214,12 @@ pub struct Scene {
 impl Scene {
     pub fn has_vertex_normals(&self) -> bool {
         self.triangles.iter().any(|t| t.n.is_some())
+    }
+
+    /// The radius of the bounding sphere of the triangles' bounds (pbrt-v3's scene radius, which a
+    /// directional light's power is taken over).
+    pub fn bounding_radius(&self) -> f32 {
+        0.5 * (self.bounds_max - self.bounds_min).length()
     }
 
     pub fn emissive_triangle_count(&self) -> usize {
@@ -222,6 +259,12 @@ impl Scene {
             )
             .as_bytes(),
         );
+        // Only scenes with punctual lights hash them (the hash of every other scene is unchanged).
+        if !self.lights.is_empty() {
+            let lights: Vec<_> =
+                self.lights.iter().map(|l| PunctualLight { source: String::new(), ..l.clone() }).collect();
+            h.update(format!("{lights:?}").as_bytes());
+        }
         if let Some(c) = &self.camera {
             h.update(format!("{:?} {:?} {:?} {:?}", c.eye, c.forward, c.up, c.yfov).as_bytes());
         }

@@ -196,6 +196,7 @@ pub fn furnace_scene() -> Scene {
         uvs: vec![],
         textures: vec![],
         tangents: vec![],
+        lights: vec![],
         bounds_min: Vec3::splat(-1.0),
         bounds_max: Vec3::splat(1.0),
     }

@@ -37,6 +37,7 @@ pub struct LoadOptions {
 /// Extensions whose required use we can honour (the scene renders correctly or with a warning).
 /// Extensions rendered as specified, or metadata that changes nothing in the image.
 const SUPPORTED_EXTENSIONS: &[&str] = &[
+    "KHR_lights_punctual",
     "KHR_materials_emissive_strength",
     "KHR_materials_ior",
     "KHR_materials_transmission",
@@ -47,7 +48,7 @@ const SUPPORTED_EXTENSIONS: &[&str] = &[
 ];
 
 /// Extensions whose use is warned about per material or node below (so no extension-level line).
-const WARNED_IN_DETAIL: &[&str] = &["KHR_materials_unlit", "KHR_lights_punctual", "KHR_texture_transform"];
+const WARNED_IN_DETAIL: &[&str] = &["KHR_materials_unlit", "KHR_texture_transform"];
 
 const KNOWN_EXTENSIONS: &[&str] = &[
     "KHR_materials_emissive_strength",
@@ -231,15 +232,16 @@ fn load_inner(bytes: &[u8], name: &str, base_dir: Option<&Path>, opts: &LoadOpti
     meshes::check_declared_triangles(name, &roots)?;
     let mut meshes = meshes::Meshes::new(materials.len() as u32);
     let mut cameras = cameras::Cameras::default();
+    let mut lights = lights::Lights::default();
     nodes::walk(name, roots, |node, world| {
         cameras.visit_node(name, node, world, &mut warnings)?;
-        meshes.visit_node(name, node, world, &buffers, &mut warnings)
+        meshes.visit_node(name, node, world, &buffers, &mut warnings)?;
+        lights.visit_node(name, doc, node, world)
     })?;
     let meshes::Meshes { triangles, mut uvs, mut tangents, uses_default_material, .. } = meshes;
     if uses_default_material {
         materials.push(Material::default_material());
     }
-    lights::warn_unsupported(doc, &mut warnings);
 
     if triangles.is_empty() {
         bail!("{name}: the scene has no triangles to render");
@@ -266,6 +268,7 @@ fn load_inner(bytes: &[u8], name: &str, base_dir: Option<&Path>, opts: &LoadOpti
         uvs,
         tangents,
         textures: textures.textures,
+        lights: lights.lights,
         name: name.to_string(),
         triangles,
         materials,

@@ -1,0 +1,383 @@
+//! KHR_lights_punctual lights against their analytic direct light on a Lambertian plane.
+//!
+//! Scene: the plane y = 0 (albedo a, one-sided, facing +y) seen straight down by a pinhole camera,
+//! lit by one punctual light. With max depth 2 (direct light only) and one light in the emitter table
+//! the estimate has no randomness except the pixel jitter: each sample's radiance is exactly
+//!     L(x) = a / pi * I * cos(theta) / r^2 * falloff * window      (point, spot)
+//!     L(x) = a / pi * E * cos(theta)                                (directional)
+//! at the point x its camera ray hits. The test evaluates L in f64 at the same jittered film
+//! positions the shader uses (the counter-based pcg4d hash of shaders/sampling/rng.glsl, replicated
+//! below: dimensions 0 and 1 of each sample's key (pixel, sample, dimension, seed)), so expected and
+//! rendered pixels differ by float rounding alone.
+//!
+//! Tolerance (derived, not tuned): |rendered - expected| <= 5e-5 * expected + 1e-5 * peak.
+//!  - The hit point from the f32 ray-triangle test is off by a few ulps of the scene scale (plane
+//!    half-size 4: ulp 4.8e-7; allow 8 ulps = 4e-6). L changes by at most ~3 |dx| / r relative for the
+//!    inverse-square law and cosine (r >= 0.6 here): 2e-5 relative.
+//!  - The f32 shading arithmetic (~30 operations, 6e-8 each) and the f32 running sum over 64 samples
+//!    (64 x 6e-8): under 6e-6 relative.
+//!  - Together under 2.6e-5 relative; the bound allows 2x that. The absolute 1e-5 * peak term covers
+//!    pixels near the edge of a spot cone or a range, where L falls to 0 with a steep slope (d falloff
+//!    / d cos = 2 a / (cos_inner - cos_outer) <= 25 here; a cos error of 7e-7 (4e-6 / r) moves L by
+//!    under 2e-5 of the peak, and only in pixels whose samples straddle the edge).
+//!    Measured: the worst error is 0.6 % (point) to 6 % (spot) of this bound.
+//!
+//! The same expected image holds for the Whitted integrator (direct light with a shadow ray at diffuse
+//! vertices), for MIS (a delta light's MIS weight is 1) and at any max depth on a lone plane; BSDF
+//! sampling alone never finds a delta light (black image).
+
+mod common;
+
+use ashlight::integrator::{render_scene, Integrator, RenderSettings, Strategy};
+use ashlight::scene::{
+    load_gltf_bytes, LightKind, LoadOptions, Material, PerspectiveCamera, PunctualLight, Scene, Triangle,
+};
+use glam::{DVec3, Vec3};
+
+const RES: u32 = 48;
+const SPP: u32 = 64;
+const HALF: f32 = 4.0;
+
+fn pcg4d(mut v: [u32; 4]) -> [u32; 4] {
+    for x in v.iter_mut() {
+        *x = x.wrapping_mul(1664525).wrapping_add(1013904223);
+    }
+    let mix = |v: &mut [u32; 4]| {
+        v[0] = v[0].wrapping_add(v[1].wrapping_mul(v[3]));
+        v[1] = v[1].wrapping_add(v[2].wrapping_mul(v[0]));
+        v[2] = v[2].wrapping_add(v[0].wrapping_mul(v[1]));
+        v[3] = v[3].wrapping_add(v[1].wrapping_mul(v[2]));
+    };
+    mix(&mut v);
+    for x in v.iter_mut() {
+        *x ^= *x >> 16;
+    }
+    mix(&mut v);
+    v
+}
+
+/// The shader's rng_next for (pixel, sample, dimension, seed).
+fn rng(pixel: u32, sample: u32, dim: u32, seed: u32) -> f32 {
+    (pcg4d([pixel, sample, dim, seed])[0] >> 8) as f32 * (1.0 / 16777216.0)
+}
+
+fn plane_scene(albedo: Vec3, lights: Vec<PunctualLight>, eye: Vec3, tan_half: f32) -> Scene {
+    let c = |x: f32, z: f32| Vec3::new(x, 0.0, z);
+    let (l, h) = (-HALF, HALF);
+    // Counter-clockwise seen from +y.
+    let triangles = vec![
+        Triangle { p: [c(l, l), c(l, h), c(h, h)], n: None, material: 0 },
+        Triangle { p: [c(l, l), c(h, h), c(h, l)], n: None, material: 0 },
+    ];
+    let target = Vec3::new(eye.x, 0.0, eye.z);
+    Scene {
+        name: "punctual plane".into(),
+        triangles,
+        materials: vec![Material::lambertian("plane", albedo)],
+        camera: Some(PerspectiveCamera::look_at(eye, target, Vec3::NEG_Z, 2.0 * tan_half.atan(), "test".into())),
+        warnings: vec![],
+        uvs: vec![],
+        textures: vec![],
+        tangents: vec![],
+        lights,
+        bounds_min: Vec3::new(l, 0.0, l),
+        bounds_max: Vec3::new(h, 0.0, h),
+    }
+}
+
+/// Radiance towards the camera from plane point x lit by `light` (the glTF formulas, in f64).
+fn analytic(light: &PunctualLight, albedo: f64, x: DVec3) -> f64 {
+    let n = DVec3::Y;
+    let i = light.intensity.as_dvec3();
+    let (wi, li) = match light.kind {
+        LightKind::Directional => (-light.direction.as_dvec3(), i.x),
+        _ => {
+            let to = light.position.as_dvec3() - x;
+            let r2 = to.length_squared();
+            let wi = to / r2.sqrt();
+            let window = light.range.map_or(1.0, |r| (1.0 - (r2.sqrt() / r as f64).powi(4)).clamp(0.0, 1.0));
+            let falloff = match light.kind {
+                LightKind::Spot { cos_inner, cos_outer } => {
+                    let scale = 1.0 / (cos_inner as f64 - cos_outer as f64).max(1e-3);
+                    let cd = light.direction.as_dvec3().dot(-wi);
+                    let a = (cd * scale - cos_outer as f64 * scale).clamp(0.0, 1.0);
+                    a * a
+                }
+                _ => 1.0,
+            };
+            (wi, i.x * falloff * window / r2)
+        }
+    };
+    albedo / std::f64::consts::PI * li * n.dot(wi).max(0.0)
+}
+
+/// Expected image: the analytic radiance for the light's first channel at the shader's jittered film
+/// positions, scaled per channel by the light's colour and the albedo.
+fn expected_image(scene: &Scene, light: &PunctualLight, seed: u32) -> Vec<[f64; 3]> {
+    let (cam, _) = scene.camera_frame(RES, RES);
+    let o = cam.origin.as_dvec3();
+    let albedo = scene.materials[0].base_color.as_dvec3();
+    let colour = light.intensity.as_dvec3() / light.intensity.x as f64;
+    let mono = PunctualLight { intensity: Vec3::splat(light.intensity.x), ..light.clone() };
+    let mut out = vec![[0.0; 3]; (RES * RES) as usize];
+    for py in 0..RES {
+        for px in 0..RES {
+            let pixel = py * RES + px;
+            let mut sum = 0.0;
+            for s in 0..SPP {
+                let (jx, jy) = (rng(pixel, s, 0, seed), rng(pixel, s, 1, seed));
+                let fx = (px as f32 + jx) / RES as f32;
+                let fy = (py as f32 + jy) / RES as f32;
+                let d = (2.0 * fx as f64 - 1.0) * cam.right.as_dvec3()
+                    + (1.0 - 2.0 * fy as f64) * cam.up.as_dvec3()
+                    + cam.forward.as_dvec3();
+                let t = -o.y / d.y;
+                let x = o + t * d;
+                assert!(x.x.abs() < HALF as f64 && x.z.abs() < HALF as f64, "the view must stay on the plane");
+                sum += analytic(&mono, 1.0, x);
+            }
+            let v = sum / SPP as f64;
+            out[pixel as usize] = [v * albedo.x * colour.x, v * albedo.y * colour.y, v * albedo.z * colour.z];
+        }
+    }
+    out
+}
+
+/// Render and compare with the analytic image; returns the peak expected value.
+fn check(scene: &Scene, settings: &RenderSettings, what: &str) -> f64 {
+    let ctx = common::validated_context();
+    let r = render_scene(&ctx, scene, settings).unwrap();
+    common::assert_no_validation_messages(&ctx);
+    assert_eq!(r.counters.nonfinite_samples, 0);
+    let expected = expected_image(scene, &scene.lights[0], settings.seed);
+    let peak = expected.iter().flat_map(|p| p.iter()).cloned().fold(0.0, f64::max);
+    assert!(peak > 0.0, "{what}: the analytic image is black (test setup)");
+    let mut worst = 0.0f64;
+    for (i, (got, want)) in r.image.pixels.iter().zip(&expected).enumerate() {
+        for c in 0..3 {
+            let err = (got[c] as f64 - want[c]).abs();
+            let tol = 5e-5 * want[c] + 1e-5 * peak;
+            assert!(
+                err <= tol,
+                "{what}: pixel ({}, {}) channel {c}: rendered {} expected {} (error {err:.3e}, tolerance {tol:.3e})",
+                i as u32 % RES,
+                i as u32 / RES,
+                got[c],
+                want[c]
+            );
+            worst = worst.max(err / tol);
+        }
+    }
+    eprintln!("{what}: peak {peak:.5}, worst error / tolerance {worst:.3}");
+    peak
+}
+
+fn direct(settings: RenderSettings) -> RenderSettings {
+    RenderSettings { width: RES, height: RES, spp: SPP, max_depth: 2, seed: 7, ..settings }
+}
+
+fn point(position: Vec3, intensity: Vec3, range: Option<f32>) -> PunctualLight {
+    PunctualLight { kind: LightKind::Point, position, direction: Vec3::NEG_Y, intensity, range, source: "test".into() }
+}
+
+#[test]
+fn point_light_on_lambertian_plane() {
+    let light = point(Vec3::new(0.3, 1.0, -0.2), Vec3::new(2.0, 1.0, 0.5), None);
+    let scene = plane_scene(Vec3::new(0.8, 0.5, 0.3), vec![light], Vec3::new(0.0, 2.0, 0.0), 0.6);
+    check(&scene, &direct(RenderSettings::default()), "point");
+    // A delta light: MIS gives it weight 1, a longer path adds nothing on a lone plane.
+    check(&scene, &direct(RenderSettings { strategy: Strategy::Mis, ..Default::default() }), "point, MIS");
+    check(&scene, &RenderSettings { max_depth: 8, ..direct(RenderSettings::default()) }, "point, max depth 8");
+}
+
+#[test]
+fn whitted_point_light_gives_the_same_direct_light() {
+    let light = point(Vec3::new(-0.4, 0.8, 0.3), Vec3::new(1.5, 1.5, 3.0), None);
+    let scene = plane_scene(Vec3::new(0.6, 0.7, 0.2), vec![light], Vec3::new(0.0, 2.0, 0.0), 0.6);
+    let s = direct(RenderSettings { integrator: Integrator::Whitted, max_depth: 8, ..Default::default() });
+    check(&scene, &s, "Whitted point");
+}
+
+#[test]
+fn point_light_range_fades_as_the_spec_recommends() {
+    // range 1.2 from a light 0.7 above the plane: the window clamp(1 - (d/range)^4, 0, 1) cuts the
+    // lit disc at radius sqrt(1.2^2 - 0.7^2) = 0.97, inside the view.
+    let light = point(Vec3::new(0.1, 0.7, 0.0), Vec3::splat(1.0), Some(1.2));
+    let scene = plane_scene(Vec3::splat(0.5), vec![light], Vec3::new(0.0, 2.0, 0.0), 0.7);
+    check(&scene, &direct(RenderSettings::default()), "point with range");
+}
+
+#[test]
+fn spot_light_cone_falloff() {
+    // inner 0.3, outer 0.5 rad from 1.2 above, tilted: the cone and its falloff band are in view.
+    let light = PunctualLight {
+        kind: LightKind::Spot { cos_inner: 0.3f32.cos(), cos_outer: 0.5f32.cos() },
+        position: Vec3::new(0.0, 1.2, 0.0),
+        direction: Vec3::new(0.3, -1.0, 0.1).normalize(),
+        intensity: Vec3::new(3.0, 2.0, 1.0),
+        range: None,
+        source: "test".into(),
+    };
+    let scene = plane_scene(Vec3::splat(0.7), vec![light], Vec3::new(0.3, 2.0, 0.1), 0.6);
+    check(&scene, &direct(RenderSettings::default()), "spot");
+}
+
+#[test]
+fn directional_light_is_constant_irradiance() {
+    let light = PunctualLight {
+        kind: LightKind::Directional,
+        position: Vec3::ZERO,
+        direction: Vec3::new(0.5, -1.0, 0.3).normalize(),
+        intensity: Vec3::new(3.0, 2.5, 2.0),
+        range: None,
+        source: "test".into(),
+    };
+    let scene = plane_scene(Vec3::new(0.5, 0.4, 0.9), vec![light], Vec3::new(0.0, 2.0, 0.0), 0.6);
+    check(&scene, &direct(RenderSettings::default()), "directional");
+    // BSDF sampling alone cannot find a delta light.
+    let ctx = common::validated_context();
+    let r =
+        render_scene(&ctx, &scene, &direct(RenderSettings { strategy: Strategy::Bsdf, ..Default::default() })).unwrap();
+    assert!(r.image.pixels.iter().all(|p| p.iter().all(|&x| x == 0.0)), "BSDF-only sampling must not see it");
+}
+
+/// A glTF plane (4 x 4, facing +y) and `nodes` (node 0 the plane), `lights` in KHR_lights_punctual.
+fn gltf_plane(nodes: serde_json::Value, lights: serde_json::Value) -> Vec<u8> {
+    let positions: [[f32; 3]; 4] = [[-HALF, 0.0, -HALF], [-HALF, 0.0, HALF], [HALF, 0.0, HALF], [HALF, 0.0, -HALF]];
+    let indices: [u32; 6] = [0, 1, 2, 0, 2, 3];
+    let mut bin: Vec<u8> = bytemuck::cast_slice(&positions).to_vec();
+    bin.extend_from_slice(bytemuck::cast_slice(&indices));
+    let mut roots: Vec<usize> = vec![0];
+    roots.extend(1..nodes.as_array().unwrap().len());
+    // Only top-level nodes that are nobody's child are scene roots.
+    let children: Vec<u64> = nodes
+        .as_array()
+        .unwrap()
+        .iter()
+        .flat_map(|n| n["children"].as_array().cloned().unwrap_or_default())
+        .map(|c| c.as_u64().unwrap())
+        .collect();
+    roots.retain(|r| !children.contains(&(*r as u64)));
+    let doc = serde_json::json!({
+        "asset": {"version": "2.0"},
+        "extensionsUsed": ["KHR_lights_punctual", "KHR_materials_specular"],
+        "extensions": {"KHR_lights_punctual": {"lights": lights}},
+        "scene": 0,
+        "scenes": [{"nodes": roots}],
+        "nodes": nodes,
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "indices": 1, "material": 0}]}],
+        "materials": [{"pbrMetallicRoughness": {"baseColorFactor": [0.5, 0.5, 0.5, 1.0], "metallicFactor": 0.0},
+                       "extensions": {"KHR_materials_specular": {"specularFactor": 0.0}}}],
+        "accessors": [
+            {"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3",
+             "min": [-HALF, 0.0, -HALF], "max": [HALF, 0.0, HALF]},
+            {"bufferView": 1, "componentType": 5125, "count": 6, "type": "SCALAR"}
+        ],
+        "bufferViews": [
+            {"buffer": 0, "byteOffset": 0, "byteLength": 48},
+            {"buffer": 0, "byteOffset": 48, "byteLength": 24}
+        ],
+        "buffers": [{"byteLength": bin.len()}]
+    });
+    common::glb_bytes(&doc, &bin)
+}
+
+#[test]
+fn spot_light_under_a_scaled_rotated_node() {
+    // Parent: translation (0, 0.5, 0), rotation -90 deg about X, scale (2, 3, 0.5). Child: translation
+    // (0.1, 0.2, 0.3), rotation phi = 20 deg about Y, holding the spot. By hand:
+    //   position  = T_p + R_x(-90) S (0.1, 0.2, 0.3) = (0, 0.5, 0) + R_x(-90) (0.2, 0.6, 0.15)
+    //             = (0.2, 0.65, -0.6)     [R_x(-90) maps (x, y, z) to (x, z, -y)]
+    //   direction = normalize(R_x(-90) S R_y(phi) (0, 0, -1)) = normalize(R_x(-90) (-2 sin phi, 0, -0.5 cos phi))
+    //             = normalize(-2 sin phi, -0.5 cos phi, 0)
+    // The intensity is not scaled.
+    let phi = 20f64.to_radians();
+    let h = std::f64::consts::FRAC_1_SQRT_2;
+    let nodes = serde_json::json!([
+        {"mesh": 0},
+        {"translation": [0.0, 0.5, 0.0], "rotation": [-h, 0.0, 0.0, h], "scale": [2.0, 3.0, 0.5], "children": [2]},
+        {"translation": [0.1, 0.2, 0.3], "rotation": [0.0, (phi / 2.0).sin(), 0.0, (phi / 2.0).cos()],
+         "extensions": {"KHR_lights_punctual": {"light": 0}}}
+    ]);
+    let lights = serde_json::json!([
+        {"type": "spot", "color": [1.0, 0.8, 0.6], "intensity": 2.5,
+         "spot": {"innerConeAngle": 0.25, "outerConeAngle": 0.45}}
+    ]);
+    let bytes = gltf_plane(nodes, lights);
+    let mut scene = load_gltf_bytes(&bytes, "scaled-spot.glb", None, &LoadOptions::default()).unwrap();
+    assert!(scene.warnings.is_empty(), "{:?}", scene.warnings);
+    assert_eq!(scene.lights.len(), 1);
+    let l = &scene.lights[0];
+    let want_pos = DVec3::new(0.2, 0.65, -0.6);
+    let want_dir = DVec3::new(-2.0 * phi.sin(), -0.5 * phi.cos(), 0.0).normalize();
+    assert!((l.position.as_dvec3() - want_pos).length() < 1e-6, "position {:?}", l.position);
+    assert!((l.direction.as_dvec3() - want_dir).length() < 1e-6, "direction {:?} vs {want_dir:?}", l.direction);
+    assert!((l.intensity - Vec3::new(2.5, 2.0, 1.5)).abs().max_element() < 1e-6, "intensity {:?}", l.intensity);
+    assert_eq!(l.kind, LightKind::Spot { cos_inner: 0.25f32.cos(), cos_outer: 0.45f32.cos() });
+    // The cone axis meets the plane at (0.2 + 0.65 * 2 tan(phi) / 0.5, -0.6) = (1.146, -0.6): look there.
+    let axis_hit = want_pos.x - want_pos.y * want_dir.x / want_dir.y;
+    scene.camera = Some(PerspectiveCamera::look_at(
+        Vec3::new(axis_hit as f32, 2.0, -0.6),
+        Vec3::new(axis_hit as f32, 0.0, -0.6),
+        Vec3::NEG_Z,
+        2.0 * 0.6f32.atan(),
+        "test".into(),
+    ));
+    check(&scene, &direct(RenderSettings::default()), "spot under a scaled, rotated node");
+}
+
+#[test]
+fn bad_lights_are_errors_naming_the_light() {
+    let node = serde_json::json!([{"mesh": 0}, {"translation": [0.0, 1.0, 0.0], "extensions": {"KHR_lights_punctual": {"light": 0}}}]);
+    let cases = [
+        (serde_json::json!([{"type": "point", "intensity": -1.0, "name": "neg"}]), "intensity -1 is negative"),
+        (
+            serde_json::json!([{"type": "point", "color": [1.0, -0.5, 1.0], "name": "neg"}]),
+            "has a negative or non-finite component",
+        ),
+        (
+            serde_json::json!([{"type": "spot", "name": "cone", "spot": {"innerConeAngle": 0.6, "outerConeAngle": 0.4}}]),
+            "must satisfy 0 <= inner <= outer <= pi/2",
+        ),
+        (
+            serde_json::json!([{"type": "spot", "name": "wide", "spot": {"innerConeAngle": 0.1, "outerConeAngle": 2.0}}]),
+            "must satisfy 0 <= inner <= outer <= pi/2",
+        ),
+        (serde_json::json!([{"type": "spot", "name": "nospot"}]), "lights[0].spot: Missing data"),
+        (serde_json::json!([{"type": "point", "range": 0.0, "name": "r"}]), "range 0 must be positive"),
+        (serde_json::json!([{"type": "area", "name": "unknown"}]), "lights[0].type: Invalid value"),
+    ];
+    for (lights, needle) in cases {
+        let bytes = gltf_plane(node.clone(), lights.clone());
+        let err = match load_gltf_bytes(&bytes, "bad-light.glb", None, &LoadOptions::default()) {
+            Ok(_) => panic!("{lights}: loaded without an error"),
+            Err(e) => format!("{e:#}"),
+        };
+        eprintln!("{lights} -> {err}");
+        assert!(err.starts_with("bad-light.glb: "), "{err}");
+        assert!(err.contains(needle), "{lights}: '{err}' does not say '{needle}'");
+        assert!(!err.contains("internal inconsistency"), "{err}");
+    }
+}
+
+/// LightsPunctualLamp (shared corpus): its five point lights are loaded and light the scene.
+#[test]
+fn lights_punctual_lamp_is_lit() {
+    let Some(dir) = common::scene_corpus("LightsPunctualLamp") else { return };
+    let path = dir.join("LightsPunctualLamp/glTF/LightsPunctualLamp.gltf");
+    let scene = ashlight::scene::load_gltf(&path, &LoadOptions::default()).unwrap();
+    assert_eq!(scene.lights.len(), 5, "five point lights");
+    assert!(scene.lights.iter().all(|l| l.kind == LightKind::Point));
+    assert!(!scene.warnings.iter().any(|w| w.contains("light")), "{:?}", scene.warnings);
+    let ctx = common::validated_context();
+    let settings = RenderSettings { width: 48, height: 48, spp: 8, ..Default::default() };
+    let lit = render_scene(&ctx, &scene, &settings).unwrap();
+    let unlit = render_scene(&ctx, &Scene { lights: vec![], ..scene.clone() }, &settings).unwrap();
+    common::assert_no_validation_messages(&ctx);
+    let mean = |img: &ashlight::output::Image| {
+        img.pixels.iter().map(|p| (p[0] + p[1] + p[2]) as f64).sum::<f64>() / img.pixels.len() as f64
+    };
+    let (with, without) = (mean(&lit.image), mean(&unlit.image));
+    eprintln!("LightsPunctualLamp mean: with its lights {with:.5}, without {without:.5}");
+    assert!(with > 1.5 * without + 1e-3, "the point lights add light: {with} vs {without}");
+}
