@@ -137,11 +137,11 @@ pub const EMITTER_KIND_DIRECTIONAL: u32 = 3;
 pub struct GpuPunctualLight {
     /// xyz world position, w 1 / range (0: no range)
     pub position_inv_range: [f32; 4],
-    /// xyz unit direction the light travels, w spot angle scale 1 / max(1e-3, cos_inner - cos_outer)
+    /// xyz unit direction the light travels, w spot angle scale 1 / (cos_inner - cos_outer)
+    /// (f32::MAX for inner == outer: a hard edge)
     pub direction_angle_scale: [f32; 4],
-    /// rgb colour x intensity (W/sr, or W/m^2 for a directional light), w spot angle offset
-    /// -cos_outer * angle scale
-    pub intensity_angle_offset: [f32; 4],
+    /// rgb colour x intensity (W/sr, or W/m^2 for a directional light), w spot cos(outerConeAngle)
+    pub intensity_cos_outer: [f32; 4],
 }
 
 /// Push constants of pathtrace.comp.

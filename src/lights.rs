@@ -119,19 +119,23 @@ pub fn punctual_lights(scene: &Scene) -> Vec<GpuPunctualLight> {
         .lights
         .iter()
         .map(|l| {
-            let (scale, offset) = match l.kind {
-                // The glTF spec's reference: saturate(cd * scale + offset)^2.
-                LightKind::Spot { cos_inner, cos_outer } => {
-                    let scale = 1.0 / (cos_inner - cos_outer).max(1e-3);
-                    (scale, -cos_outer * scale)
+            let (scale, cos_outer) = match l.kind {
+                // The glTF spec's reference falloff saturate((cd - cos_outer) * scale)^2 with
+                // scale = 1 / (cos_inner - cos_outer); for inner == outer its limit, a hard edge
+                // (f32::MAX: any cd above cos_outer saturates to 1). The spec's sample code floors the
+                // difference at 1e-3 only to avoid dividing by zero; that floor would narrow cones
+                // whose falloff band is thinner than 1e-3 in cos.
+                LightKind::Spot { cos_inner, cos_outer } if cos_inner > cos_outer => {
+                    (1.0 / (cos_inner - cos_outer), cos_outer)
                 }
+                LightKind::Spot { cos_outer, .. } => (f32::MAX, cos_outer),
                 _ => (0.0, 0.0),
             };
             let inv_range = l.range.map_or(0.0, |r| 1.0 / r);
             GpuPunctualLight {
                 position_inv_range: [l.position.x, l.position.y, l.position.z, inv_range],
                 direction_angle_scale: [l.direction.x, l.direction.y, l.direction.z, scale],
-                intensity_angle_offset: [l.intensity.x, l.intensity.y, l.intensity.z, offset],
+                intensity_cos_outer: [l.intensity.x, l.intensity.y, l.intensity.z, cos_outer],
             }
         })
         .collect()
@@ -163,6 +167,55 @@ mod tests {
         for (i, p) in realised(&table).iter().enumerate() {
             assert!((p - weights[i] / total).abs() < 1e-6, "slot {i}: {p} vs {}", weights[i] / total);
         }
+    }
+
+    #[test]
+    fn punctual_lights_join_the_table_by_power() {
+        use crate::scene::{Material, Triangle};
+        use glam::Vec3;
+        let light = |kind, intensity: f32| PunctualLight {
+            kind,
+            position: Vec3::Y,
+            direction: Vec3::NEG_Y,
+            intensity: Vec3::splat(intensity),
+            range: None,
+            source: String::new(),
+        };
+        let (ci, co) = (0.3f32.cos(), 0.5f32.cos());
+        let scene = Scene {
+            name: "t".into(),
+            // One emissive triangle of area 0.5 and radiance 2: power pi.
+            triangles: vec![Triangle { p: [Vec3::ZERO, Vec3::X, Vec3::Z], n: None, material: 0 }],
+            materials: vec![Material { emission: Vec3::splat(2.0), ..Material::lambertian("e", Vec3::ONE) }],
+            camera: None,
+            warnings: vec![],
+            uvs: vec![],
+            tangents: vec![],
+            textures: vec![],
+            lights: vec![
+                light(LightKind::Point, 1.0),
+                light(LightKind::Spot { cos_inner: ci, cos_outer: co }, 3.0),
+                light(LightKind::Directional, 0.0), // no power: not in the table
+                light(LightKind::Directional, 2.0),
+            ],
+            bounds_min: Vec3::splat(-1.0),
+            bounds_max: Vec3::splat(1.0),
+        };
+        let pi = std::f64::consts::PI;
+        let r2 = 3.0; // bounding radius sqrt(3)
+        let powers = [pi, 4.0 * pi, 2.0 * pi * 3.0 * (1.0 - 0.5 * (ci as f64 + co as f64)), pi * r2 * 2.0];
+        let total: f64 = powers.iter().sum();
+        let table = build_emitters(&scene, &[0]);
+        let tags: Vec<u32> = table.iter().map(|e| e.tri).collect();
+        let k = |kind: u32, i: u32| (kind << EMITTER_KIND_SHIFT) | i;
+        assert_eq!(tags, vec![0, k(EMITTER_KIND_POINT, 0), k(EMITTER_KIND_SPOT, 1), k(EMITTER_KIND_DIRECTIONAL, 3)]);
+        for (e, p) in table.iter().zip(powers) {
+            assert!((e.pmf as f64 - p / total).abs() < 1e-6, "{e:?}: pmf {} vs {}", e.pmf, p / total);
+        }
+        let gpu = punctual_lights(&scene);
+        assert_eq!(gpu.len(), 4);
+        assert_eq!(gpu[1].direction_angle_scale[3], 1.0 / (ci - co));
+        assert_eq!(gpu[1].intensity_cos_outer[3], co);
     }
 
     #[test]

@@ -98,9 +98,8 @@ fn analytic(light: &PunctualLight, albedo: f64, x: DVec3) -> f64 {
             let window = light.range.map_or(1.0, |r| (1.0 - (r2.sqrt() / r as f64).powi(4)).clamp(0.0, 1.0));
             let falloff = match light.kind {
                 LightKind::Spot { cos_inner, cos_outer } => {
-                    let scale = 1.0 / (cos_inner as f64 - cos_outer as f64).max(1e-3);
                     let cd = light.direction.as_dvec3().dot(-wi);
-                    let a = (cd * scale - cos_outer as f64 * scale).clamp(0.0, 1.0);
+                    let a = ((cd - cos_outer as f64) / (cos_inner as f64 - cos_outer as f64)).clamp(0.0, 1.0);
                     a * a
                 }
                 _ => 1.0,
@@ -380,4 +379,17 @@ fn lights_punctual_lamp_is_lit() {
     let (with, without) = (mean(&lit.image), mean(&unlit.image));
     eprintln!("LightsPunctualLamp mean: with its lights {with:.5}, without {without:.5}");
     assert!(with > 1.5 * without + 1e-3, "the point lights add light: {with} vs {without}");
+}
+
+/// The default Cornell box with a point and a spot light added (the spot under a rotated node scaled
+/// by 3), against its Mitsuba 3 reference (assets/punctual: 16384 spp, 64x64; units 1 cd = 1 W/sr as
+/// the peer converts them): image mean within 5 standard errors per channel (ours from the variance
+/// layer, the reference's from its _var.exr). The spot is hard-edged (inner = outer), where glTF's and
+/// Mitsuba's falloffs agree. (With the glTF sample code's 1e-3 floor on cos_inner - cos_outer, which
+/// ashlight does not apply, the cone lost 0.38 % of the spot's light and this test measured z -1.8,
+/// -2.1, -2.3.)
+#[test]
+fn cornell_with_point_and_spot_matches_mitsuba() {
+    let dir = common::repo_root().join("assets/punctual");
+    common::manifest::check(&dir, "cornell_punctual", 512);
 }

@@ -121,9 +121,9 @@ struct PunctualLight {
     vec3 position;      // world position (point, spot)
     float inv_range;    // 1 / range (0: no range)
     vec3 direction;     // unit direction the light travels: the node's world -Z (spot axis, directional)
-    float angle_scale;  // spot: 1 / max(1e-3, cos_inner - cos_outer)
+    float angle_scale;  // spot: 1 / (cos_inner - cos_outer) (FLT_MAX for inner == outer: a hard edge)
     vec3 intensity;     // colour x intensity: W/sr (point, spot) or W/m^2 (directional)
-    float angle_offset; // spot: -cos_outer * angle_scale
+    float cos_outer;    // spot: cos(outerConeAngle)
 };
 #endif
 

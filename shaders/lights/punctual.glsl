@@ -6,7 +6,7 @@
 // Units follow the Mitsuba peer's convention (1 cd = 1 W/sr, 1 lux = 1 W/m^2):
 //   point        L-equivalent  I / d^2 * range window
 //   spot         I / d^2 * range window * cone falloff (the glTF spec's reference formula:
-//                saturate(cos_theta * angle_scale + angle_offset)^2)
+//                saturate((cos_theta - cos_outer) / (cos_inner - cos_outer))^2)
 //   directional  E (irradiance on a surface facing the light)
 // The range window is the spec's recommendation, clamp(1 - (d / range)^4, 0, 1) (inv_range 0: none).
 // Each kind has its own function: the light-BVH and environment code handle them apart.
@@ -40,10 +40,11 @@ PunctualSample point_light_sample(PunctualLight l, vec3 x) {
 }
 
 // glTF's smooth cone falloff: 1 inside the inner cone, 0 outside the outer, squared linear ramp in
-// cos(theta) between them (KHR_lights_punctual README, "Inner and Outer Cone Angles").
+// cos(theta) between them (KHR_lights_punctual README, "Inner and Outer Cone Angles"), without its
+// sample code's 1e-3 floor on cos_inner - cos_outer (a hard edge when they are equal; src/lights.rs).
 float spot_falloff(PunctualLight l, vec3 wi) {
     float cd = dot(l.direction, -wi);
-    float a = clamp(cd * l.angle_scale + l.angle_offset, 0.0, 1.0);
+    float a = clamp((cd - l.cos_outer) * l.angle_scale, 0.0, 1.0);
     return a * a;
 }
 
