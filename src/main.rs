@@ -674,6 +674,22 @@ fn render(a: RenderArgs) -> Result<()> {
             gpu.stats.bvh_build_time.as_secs_f64() * 1e3,
             gpu.stats.device_bytes as f64 / (1 << 20) as f64
         );
+        if !scene.lights.is_empty() {
+            use ashlight::scene::LightKind;
+            let kinds: Vec<String> = scene
+                .lights
+                .iter()
+                .map(|l| {
+                    let kind = match l.kind {
+                        LightKind::Point => "point",
+                        LightKind::Spot { .. } => "spot",
+                        LightKind::Directional => "directional",
+                    };
+                    format!("{kind} {}", l.source)
+                })
+                .collect();
+            eprintln!("punctual lights: {}: {}", scene.lights.len(), kinds.join(", "));
+        }
         eprintln!("megakernel features: {}", feature_list(&gpu.features));
     }
     let mut pt = PathTracer::new(&ctx, &gpu, &scene, &settings)?;
