@@ -33,6 +33,7 @@ const FEATURES: &[&str] = &[
     "FEATURE_VOLUME",
     "FEATURE_NORMAL_MAP",
     "FEATURE_RAY_QUERY",
+    "FEATURE_PUNCTUAL_LIGHTS",
 ];
 
 /// Entry points: (file under shaders/, whether it takes the scene feature defines).

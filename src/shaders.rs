@@ -39,10 +39,12 @@ pub enum Feature {
     /// Traversal by the driver through VK_KHR_ray_query instead of the software CWBVH: a choice per
     /// device, not per scene (`--traversal`; the scene's upload builds the acceleration structure).
     RayQuery,
+    /// KHR_lights_punctual point, spot and directional lights in the emitter table.
+    PunctualLights,
 }
 
 impl Feature {
-    pub const ALL: [Feature; 12] = [
+    pub const ALL: [Feature; 13] = [
         Feature::EmissiveTriangles,
         Feature::Background,
         Feature::VertexNormals,
@@ -55,6 +57,7 @@ impl Feature {
         Feature::Volume,
         Feature::NormalMap,
         Feature::RayQuery,
+        Feature::PunctualLights,
     ];
 
     pub fn define(self) -> &'static str {
@@ -71,6 +74,7 @@ impl Feature {
             Feature::Volume => "FEATURE_VOLUME",
             Feature::NormalMap => "FEATURE_NORMAL_MAP",
             Feature::RayQuery => "FEATURE_RAY_QUERY",
+            Feature::PunctualLights => "FEATURE_PUNCTUAL_LIGHTS",
         }
     }
 
@@ -88,6 +92,7 @@ impl Feature {
             Feature::Volume => "volume",
             Feature::NormalMap => "normal-map",
             Feature::RayQuery => "ray-query",
+            Feature::PunctualLights => "punctual-lights",
         }
     }
 }
