@@ -18,6 +18,9 @@
 //   FEATURE_TEXTURES            baseColor textures (texel buffers, TEXCOORD_0)
 //   FEATURE_VOLUME              Beer-Lambert absorption inside solid glass
 //   FEATURE_NORMAL_MAP          tangent-space normal maps
+//   FEATURE_MEDIA               participating media (shaders/media/): free flights, scattering vertices,
+//                               index-matched boundaries, transmittance along shadow rays;
+//                               MEDIA_MAX_SCATTER bounds the scattering events per path (--max-scatter)
 //   INTEGRATOR_KIND             0: path tracing; 2: Whitted (direct light at diffuse vertices, recursion
 //                               through mirrors and glass only, no indirect diffuse)
 //   INTEGRATOR_RR_MODE          Russian roulette: 0 off, 1 constant survival INTEGRATOR_RR_Q,
@@ -61,6 +64,12 @@ layout(local_size_x = WORKGROUP_SIZE_X, local_size_y = WORKGROUP_SIZE_Y, local_s
 #include "scene/surface.glsl"
 #include "bsdf/common.glsl"
 #include "integrator/next_event.glsl"
+#ifdef FEATURE_MEDIA
+#include "media/next_event.glsl"
+#ifndef MEDIA_MAX_SCATTER
+#define MEDIA_MAX_SCATTER 0xffffffffu
+#endif
+#endif
 #include "materials/textures.glsl"
 #include "integrator/path_sample.glsl"
 #include "integrator/profile.glsl"
@@ -76,6 +85,25 @@ struct RayCounts {
     uint shadow;
     uint capped;
 };
+
+// Russian roulette from vertex rr_depth on: survive with probability q (false: end the path), divide by q.
+bool survive_roulette(inout vec3 beta, float eta_scale, uint depth, uint rr_depth, inout Rng rng) {
+#if INTEGRATOR_RR_MODE != 0
+    if (depth >= rr_depth) {
+#if INTEGRATOR_RR_MODE == 1
+        float q = INTEGRATOR_RR_Q;
+#else
+        vec3 b = beta * eta_scale;
+        float q = min(max(b.r, max(b.g, b.b)), 0.95);
+#endif
+        if (!(rng_next(rng) < q)) {
+            return false;
+        }
+        beta /= q;
+    }
+#endif
+    return true;
+}
 
 // Unidirectional path tracing with next-event estimation (the lecture's iterative form).
 // Path length convention (Mitsuba's max_depth): `depth` is the index of the path segment being traced,
@@ -93,6 +121,12 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
                                 // the roulette decision (pbrt's etaScale, Mitsuba's throughput * eta^2)
     uint max_depth = globals.dims.z;
     uint rr_depth = globals.dims.w;
+#ifdef FEATURE_MEDIA
+    path_media = medium_stack_initial();  // the interiors the camera is in
+    uint scatter_count = 0u;    // scattering events in media so far (MEDIA_MAX_SCATTER)
+    uint null_crossings = 0u;   // index-matched boundaries crossed since the last vertex
+    float t_skipped = 0.0;      // the distance covered up to the last of them (for the emitter pdf)
+#endif
 
     for (uint depth = 1u; depth <= max_depth; ++depth) {
         Hit hit;
@@ -103,6 +137,51 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
         if (capped) {
             counts.capped += 1u;
         }
+#ifdef FEATURE_MEDIA
+        // ---- The medium along the segment: its emission, then a free flight that either scatters
+        //      inside (a medium vertex: direct light and phase sampling) or reaches the surface ----
+        uint med = medium_current(path_media);
+        if (med != INVALID_INDEX) {
+            Medium md = medium_load(med);
+            vec3 sigma_t = md.sigma_a + md.sigma_s;
+            float t_max = found ? hit.t : FLOAT_INF;
+            if (max3(md.emission) > 0.0) {
+                add_contribution(ps, beta * md.emission * medium_emission_integral(sigma_t, t_max), depth - 1u);
+            }
+            float t = t_max;
+            bool scattered = false;
+            if (scatter_count < MEDIA_MAX_SCATTER && max3(md.sigma_s) > 0.0) {
+                vec3 w;
+                scattered = medium_free_flight(sigma_t, md.sigma_s, t_max, rng_next2(rng), t, w);
+                beta *= w;
+            } else {
+                beta *= medium_transmittance(sigma_t, t_max);  // absorption only (or no more scattering)
+            }
+            if (scattered) {
+                if (depth == max_depth || all(equal(beta, vec3(0.0)))) {
+                    break;
+                }
+                scatter_count += 1u;
+                vec3 p = ray.o + t * ray.d;
+#if USE_LIGHT_SAMPLING
+                add_contribution(ps, beta * medium_direct(p, ray.d, md, path_media, rng, counts.shadow, counts.capped),
+                                 depth);
+#endif
+                float pdf;
+                vec3 wi = phase_sample(md.phase, md.g, ray.d, rng_next2(rng), pdf);  // weight 1: exact
+                pdf_bsdf_prev = pdf;
+                specular_prev = false;
+                if (!survive_roulette(beta, eta_scale, depth, rr_depth, rng)) {
+                    break;
+                }
+                ray = Ray(p, 0.0, wi, FLOAT_INF);
+                null_crossings = 0u;
+                t_skipped = 0.0;
+                counts.extension += 1u;
+                continue;
+            }
+        }
+#endif
 
         // ---- Escaped: environment radiance (no environment sampling yet, so every miss counts) ----
         if (!found) {
@@ -120,6 +199,24 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
         PROFILE_START(t_surface);
         SurfaceInteraction si = surface_interaction(ray, hit);
         PROFILE_STOP(t_surface, PROFILE_SURFACE);
+#ifdef FEATURE_MEDIA
+        // ---- An index-matched boundary is no path vertex: cross it and continue the segment ----
+        if (medium_is_null_boundary(si.material)) {
+            medium_cross(path_media, si.material, si.front);
+            null_crossings += 1u;
+            if (null_crossings > MEDIA_MAX_NULL_CROSSINGS) {
+                media_capped += 1u;
+                break;
+            }
+            t_skipped += hit.t;
+            ray = Ray(spawn_origin(si.p, -si.ng), 0.0, ray.d, FLOAT_INF);
+            depth -= 1u;  // the same segment goes on
+            continue;
+        }
+        float dist_prev = t_skipped + hit.t;  // from the previous vertex
+#else
+        float dist_prev = hit.t;
+#endif
         if (depth == 1u) {
             record_first_hit(ps, si, hit.t);
         }
@@ -131,7 +228,7 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
         }
 #ifdef USE_MIS
         else if (si.front && dot(material_emission_factor(si.material), vec3(1.0)) > 0.0) {
-            float w = power_heuristic(pdf_bsdf_prev, emitter_pdf_solid_angle(si.tri, ray.d, hit.t));
+            float w = power_heuristic(pdf_bsdf_prev, emitter_pdf_solid_angle(si.tri, ray.d, dist_prev));
             add_contribution(ps, beta * surface_emission(si) * w, depth - 1u);
         }
 #endif
@@ -197,28 +294,24 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
 #ifdef FEATURE_VOLUME
             medium = si.front ? si.material : INVALID_INDEX;  // entering or leaving the solid
 #endif
+#ifdef FEATURE_MEDIA
+            medium_cross(path_media, si.material, si.front);
+#endif
         }
 #endif
 
-        // ---- Russian roulette from vertex rr_depth on: survive with probability q, divide by q ----
-#if INTEGRATOR_RR_MODE != 0
-        if (depth >= rr_depth) {
-#if INTEGRATOR_RR_MODE == 1
-            float q = INTEGRATOR_RR_Q;
-#else
-            vec3 b = beta * eta_scale;
-            float q = min(max(b.r, max(b.g, b.b)), 0.95);
-#endif
-            if (!(rng_next(rng) < q)) {
-                break;
-            }
-            beta /= q;
+        // ---- Russian roulette from vertex rr_depth on ----
+        if (!survive_roulette(beta, eta_scale, depth, rr_depth, rng)) {
+            break;
         }
-#endif
 
         // ---- State update: the extension ray ----
         ray = Ray(spawn_origin(si.p, transmitted ? -si.ng : si.ng), 0.0, wi, FLOAT_INF);
         counts.extension += 1u;
+#ifdef FEATURE_MEDIA
+        null_crossings = 0u;
+        t_skipped = 0.0;
+#endif
         PROFILE_STOP(t_bsdf, PROFILE_BSDF);
     }
 }
@@ -284,4 +377,9 @@ void main() {
     if (nonfinite != 0u) {
         atomicAdd(stats[STAT_NONFINITE_SAMPLES], nonfinite);
     }
+#ifdef FEATURE_MEDIA
+    if (media_capped != 0u) {
+        atomicAdd(stats[STAT_MEDIA_CAPPED], media_capped);
+    }
+#endif
 }

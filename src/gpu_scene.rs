@@ -77,7 +77,9 @@ pub fn scene_features(scene: &Scene, emitters: &[GpuEmitter], background: Vec3) 
     if scene.materials.iter().zip(&used).any(|(m, &u)| u && m.has_coat()) {
         f.insert(Feature::Coat);
     }
-    if scene.materials.iter().zip(&used).any(|(m, &u)| u && m.has_volume()) {
+    if scene.materials.iter().zip(&used).any(|(m, &u)| u && m.medium.is_some()) {
+        f.insert(Feature::Media); // (absorbing glass then is a medium too: no Volume)
+    } else if scene.materials.iter().zip(&used).any(|(m, &u)| u && m.has_volume()) {
         f.insert(Feature::Volume);
     }
     if !scene.tangents.is_empty() && scene.materials.iter().zip(&used).any(|(m, &u)| u && m.normal_texture.is_some()) {

@@ -22,6 +22,7 @@ pub mod binding {
     pub const TRI_TANGENTS: u32 = 15;
     pub const COAT_ALBEDO: u32 = 16;
     pub const PROFILE: u32 = 17;
+    pub const MEDIA: u32 = 18;
     pub const TEST_IN: u32 = 8;
     pub const TEST_OUT: u32 = 9;
 }
@@ -33,6 +34,8 @@ pub mod stat {
     pub const SHADOW_RAYS: usize = 2;
     pub const TRAVERSAL_CAPPED: usize = 3;
     pub const NONFINITE_SAMPLES: usize = 4;
+    /// Medium stack overflows and media loops at their bound (FEATURE_MEDIA).
+    pub const MEDIA_CAPPED: usize = 5;
     pub const LOOPS_CUT: usize = 6;
     pub const COUNT: usize = 8;
 }

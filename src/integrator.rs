@@ -99,6 +99,9 @@ pub struct RenderSettings {
     pub shader_cache: bool,
     /// Compile the in-kernel stage timers (`ashlight profile`; needs VK_KHR_shader_clock).
     pub profile_stages: bool,
+    /// Scattering events in media per path (`--max-scatter`; 1 = single scattering; u32::MAX: no
+    /// limit). Beyond it a medium only attenuates.
+    pub max_scatter: u32,
 }
 
 impl Default for RenderSettings {
@@ -119,6 +122,7 @@ impl Default for RenderSettings {
             dispatch_seconds: 0.25,
             shader_cache: true,
             profile_stages: false,
+            max_scatter: u32::MAX,
         }
     }
 }
@@ -164,6 +168,8 @@ pub struct Counters {
     pub shadow_rays: u64,
     pub traversal_capped: u64,
     pub nonfinite_samples: u64,
+    /// Medium stack overflows and media loops that hit their bound (FEATURE_MEDIA).
+    pub media_capped: u64,
 }
 
 impl Counters {
@@ -173,6 +179,7 @@ impl Counters {
         self.shadow_rays += o.shadow_rays;
         self.traversal_capped += o.traversal_capped;
         self.nonfinite_samples += o.nonfinite_samples;
+        self.media_capped += o.media_capped;
     }
     pub fn total_rays(&self) -> u64 {
         self.camera_rays + self.extension_rays + self.shadow_rays
@@ -277,6 +284,7 @@ pub struct PathTracer {
     accum: Buffer,
     aov: Option<Buffer>,
     _tri_light_pmf: Option<Buffer>,
+    _media: Option<Buffer>,
     stats: Buffer,
     _globals: Buffer,
     /// With `profile_stages`: clock ticks per pixel and stage of the last dispatch.
@@ -333,6 +341,21 @@ impl PathTracer {
         if ctx.info.has_loop_limiter() {
             defines.push(("LOOP_LIMIT_GUARD".into(), "1".into()));
         }
+        // Media: the table with the interiors the camera is in, found here where the camera is known.
+        let media = if features.contains(&Feature::Media) {
+            if settings.max_scatter != u32::MAX {
+                defines.push(("MEDIA_MAX_SCATTER".into(), format!("{}u", settings.max_scatter)));
+            }
+            let stack = crate::scene::medium::interiors_containing(scene, cam.origin);
+            let mut head = [[0u32; 4]; 2];
+            head[0][0] = stack.len() as u32;
+            head[1][..stack.len()].copy_from_slice(&stack);
+            let mut texels: Vec<[f32; 4]> = head.iter().map(|h| h.map(f32::from_bits)).collect();
+            texels.extend(crate::scene::medium::media_texels(scene));
+            Some(Buffer::texels_with_data(ctx, "media", bytemuck::cast_slice(&texels), vk::Format::R32G32B32A32_UINT)?)
+        } else {
+            None
+        };
         let profile = if settings.profile_stages {
             if !ctx.limits.shader_clock {
                 bail!("stage profiling needs VK_KHR_shader_clock (shaderSubgroupClock), which {} lacks", ctx.info.name);
@@ -386,6 +409,9 @@ impl PathTracer {
         if let Some(c) = &gpu.coat_albedo {
             bindings.push((binding::COAT_ALBEDO, c));
         }
+        if let Some(m) = &media {
+            bindings.push((binding::MEDIA, m));
+        }
         if let Some((tangents, table, texels, uvs)) = &gpu.textures {
             bindings.extend([(binding::TEXTURES, table), (binding::TEXELS, texels), (binding::TRI_UVS, uvs)]);
             if let Some(t) = tangents {
@@ -402,6 +428,7 @@ impl PathTracer {
             accum,
             aov,
             _tri_light_pmf: tri_light_pmf,
+            _media: media,
             stats,
             _globals: globals_buf,
             profile,
@@ -514,6 +541,7 @@ impl PathTracer {
                 shadow_rays: raw[stat::SHADOW_RAYS] as u64,
                 traversal_capped: raw[stat::TRAVERSAL_CAPPED] as u64,
                 nonfinite_samples: raw[stat::NONFINITE_SAMPLES] as u64,
+                media_capped: raw[stat::MEDIA_CAPPED] as u64,
             };
             if raw[stat::LOOPS_CUT] != 0 {
                 bail!(
@@ -551,7 +579,11 @@ impl PathTracer {
             let ideal = (self.settings.dispatch_seconds * n as f64 / dt).floor().max(1.0);
             chunk = (ideal.min(2.0 * n as f64).min(65536.0) as u32).max(1);
             // Lavapipe: keep the SIMD groups' loop iterations below the driver's limit.
-            chunk = chunk.min(max_spp_per_dispatch(&self.ctx.info, self.settings.effective_max_depth()));
+            // Media trace more rays per segment (shadow rays in segments through index-matched
+            // boundaries, crossings of them along the path): budget four times the segments.
+            let depth = self.settings.effective_max_depth();
+            let depth = if self.features.contains(&Feature::Media) { depth.saturating_mul(4) } else { depth };
+            chunk = chunk.min(max_spp_per_dispatch(&self.ctx.info, depth));
             timings.push(t);
             on_progress(self.samples_done);
         }

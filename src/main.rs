@@ -101,6 +101,10 @@ struct Common {
     /// (direct light + mirror/glass recursion up to --max-depth, no indirect diffuse).
     #[arg(long, default_value = "path", value_parser = parse_integrator)]
     integrator: Integrator,
+    /// Scattering events in participating media per path: 1 = single scattering, 0 = none (media
+    /// only attenuate); default unlimited.
+    #[arg(long = "max-scatter")]
+    max_scatter: Option<u32>,
     /// Constant environment radiance R,G,B (or one value for grey), linear; default black.
     #[arg(long, value_parser = parse_rgb, allow_hyphen_values = true)]
     background: Option<Vec3>,
@@ -444,6 +448,7 @@ fn prepare(
         seed: c.seed,
         max_depth: c.max_depth,
         rr_depth: c.rr_depth,
+        max_scatter: c.max_scatter.unwrap_or(u32::MAX),
         rr: c.rr,
         strategy: c.strategy,
         integrator: c.integrator,
@@ -481,8 +486,10 @@ fn estimator_record(s: &RenderSettings) -> String {
         RussianRoulette::Constant(q) => q.to_string(),
     };
     let b = s.background;
+    // (maxScatter only where set: records of renders without it stay as they were.)
+    let max_scatter = if s.max_scatter == u32::MAX { String::new() } else { format!(",maxScatter={}", s.max_scatter) };
     format!(
-        "maxDepth={},rrDepth={},rr={rr},strategy={},integrator={},background={}/{}/{}",
+        "maxDepth={},rrDepth={},rr={rr},strategy={},integrator={},background={}/{}/{}{max_scatter}",
         s.effective_max_depth(),
         s.rr_depth,
         s.strategy.name(),
@@ -805,6 +812,12 @@ fn render(a: RenderArgs) -> Result<()> {
     }
     if c.traversal_capped > 0 {
         eprintln!("warning: {} rays hit the BVH traversal cap and were cut short", c.traversal_capped);
+    }
+    if c.media_capped > 0 {
+        eprintln!(
+            "warning: {} medium stack overflows or media loops at their bound (more than 4 nested interiors, 16 index-matched boundaries in a row, 8 along a shadow ray)",
+            c.media_capped
+        );
     }
     fail_on_validation(&ctx)
 }

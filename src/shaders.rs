@@ -36,10 +36,13 @@ pub enum Feature {
     Volume,
     /// Tangent-space normal maps (MikkTSpace tangents per vertex).
     NormalMap,
+    /// Participating media (material `extras.medium`): free flights, scattering vertices, media along
+    /// shadow rays. Replaces `Volume` (its absorbers become media).
+    Media,
 }
 
 impl Feature {
-    pub const ALL: [Feature; 11] = [
+    pub const ALL: [Feature; 12] = [
         Feature::EmissiveTriangles,
         Feature::Background,
         Feature::VertexNormals,
@@ -51,6 +54,7 @@ impl Feature {
         Feature::Textures,
         Feature::Volume,
         Feature::NormalMap,
+        Feature::Media,
     ];
 
     pub fn define(self) -> &'static str {
@@ -66,6 +70,7 @@ impl Feature {
             Feature::Textures => "FEATURE_TEXTURES",
             Feature::Volume => "FEATURE_VOLUME",
             Feature::NormalMap => "FEATURE_NORMAL_MAP",
+            Feature::Media => "FEATURE_MEDIA",
         }
     }
 
@@ -82,6 +87,7 @@ impl Feature {
             Feature::Textures => "textures",
             Feature::Volume => "volume",
             Feature::NormalMap => "normal-map",
+            Feature::Media => "media",
         }
     }
 }

@@ -29,6 +29,7 @@
 #define BINDING_TRI_TANGENTS 15
 #define BINDING_COAT_ALBEDO 16
 #define BINDING_PROFILE 17  // `ashlight profile` only (PROFILE_STAGES)
+#define BINDING_MEDIA 18    // FEATURE_MEDIA: the media table (media/tracking.glsl)
 // Test entry points only.
 #define BINDING_TEST_IN 8
 #define BINDING_TEST_OUT 9
@@ -39,6 +40,7 @@
 #define STAT_SHADOW_RAYS 2
 #define STAT_TRAVERSAL_CAPPED 3
 #define STAT_NONFINITE_SAMPLES 4
+#define STAT_MEDIA_CAPPED 5         // FEATURE_MEDIA: medium stack overflows and media loops at their bound
 #define STAT_LOOPS_CUT 6            // with LOOP_LIMIT_GUARD: invocations whose loops the driver cut short
 #define STAT_COUNT 8
 

@@ -11,6 +11,9 @@
 #include "lights/emitters.glsl"
 #include "scene/surface.glsl"
 #include "integrator/profile.glsl"
+#ifdef FEATURE_MEDIA
+#include "media/tracking.glsl"
+#endif
 
 // Veach's power heuristic (beta = 2) for the strategy with density a against b; 0 where it is not finite.
 float power_heuristic(float a, float b) {
@@ -54,6 +57,19 @@ vec3 estimate_direct(SurfaceInteraction si, Frame frame, Material m, Lobes lobes
     vec3 target = spawn_origin(ls.p, ls.n);
     vec3 seg = target - o;
     float seg_len = length(seg);
+#ifdef FEATURE_MEDIA
+    // Through media and index-matched boundaries: the transmittance along the way. Light from below
+    // the surface starts on its other side (in the interior it bounds, or outside it).
+    MediumStack stack = path_media;
+    if (below) {
+        medium_cross(stack, si.material, si.front);
+    }
+    vec3 tr = media_transmittance(o, target, stack, shadow_rays, capped_rays);
+    if (all(equal(tr, vec3(0.0)))) {
+        return vec3(0.0);
+    }
+    f_cos *= tr;
+#else
     Ray shadow = Ray(o, 0.0, seg / seg_len, seg_len);
     Hit blocker;
     bool capped;
@@ -67,6 +83,7 @@ vec3 estimate_direct(SurfaceInteraction si, Frame frame, Material m, Lobes lobes
     if (occluded || capped) {
         return vec3(0.0);
     }
+#endif
     float pdf_solid_angle = ls.pdf_area * dist2 / cos_light;
 #ifdef USE_MIS
     // Multiple importance sampling: weigh by the power heuristic against the chance that BSDF

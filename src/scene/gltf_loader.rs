@@ -369,7 +369,10 @@ fn load_inner(bytes: &[u8], name: &str, base_dir: Option<&Path>, opts: &LoadOpti
                 (Some(TextureRef { texture: index, transform: TextureRef::IDENTITY }), nt.scale())
             }
         };
+        let medium =
+            super::medium::parse_medium_extras(m.extras().as_deref().map(|r| r.get()), &format!("{name}: {mname}"))?;
         materials.push(Material {
+            medium,
             base_color_texture,
             metallic_roughness_texture,
             emissive_texture,
@@ -384,7 +387,7 @@ fn load_inner(bytes: &[u8], name: &str, base_dir: Option<&Path>, opts: &LoadOpti
             double_sided: m.double_sided(),
             transmission: transmission.clamp(0.0, 1.0),
             ior: m.ior().unwrap_or(1.5),
-            thin_walled,
+            thin_walled: thin_walled && medium.is_none(), // a medium fills a solid
             specular: specular.min(1.0),
             specular_color,
         });

@@ -3,11 +3,13 @@
 
 pub mod camera;
 pub mod gltf_loader;
+pub mod medium;
 
 use glam::{Vec2, Vec3, Vec4};
 
 pub use camera::{CameraFrame, PerspectiveCamera};
 pub use gltf_loader::{load_gltf, load_gltf_bytes, LoadOptions};
+pub use medium::{Medium, Phase};
 
 /// One world-space triangle. Winding is counter-clockwise seen from the front (glTF's convention),
 /// also after negative-determinant transforms (the loader reverses the winding there).
@@ -91,6 +93,8 @@ pub struct Material {
     pub specular: f32,
     /// KHR_materials_specular specularColorFactor: scales F0 of that layer.
     pub specular_color: Vec3,
+    /// The participating medium inside (material `extras.medium`, src/scene/medium.rs).
+    pub medium: Option<Medium>,
 }
 
 impl Material {
@@ -115,6 +119,7 @@ impl Material {
             normal_scale: 1.0,
             specular: 0.0,
             specular_color: Vec3::ONE,
+            medium: None,
         }
     }
     pub fn default_material() -> Material {
@@ -215,13 +220,21 @@ impl Scene {
             h.update(bytemuck::cast_slice(&t.texels));
         }
         // Debug formatting of f32 round-trips, so this covers every material field exactly.
+        // (Without the medium field where there is none: scenes without media keep the hash they had.)
         h.update(
             format!(
                 "{:?}",
-                self.materials.iter().map(|m| Material { name: String::new(), ..m.clone() }).collect::<Vec<_>>()
+                self.materials
+                    .iter()
+                    .map(|m| Material { name: String::new(), medium: None, ..m.clone() })
+                    .collect::<Vec<_>>()
             )
+            .replace(", medium: None", "")
             .as_bytes(),
         );
+        for m in self.materials.iter().filter_map(|m| m.medium.as_ref()) {
+            h.update(format!("{m:?}").as_bytes());
+        }
         if let Some(c) = &self.camera {
             h.update(format!("{:?} {:?} {:?} {:?}", c.eye, c.forward, c.up, c.yfov).as_bytes());
         }

@@ -1,0 +1,44 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+// Role: direct light at a scattering vertex in a medium ("requires more than a shadow ray": the shadow
+// ray accumulates the transmittance of every medium it crosses, media/tracking.glsl).
+//
+//   L_direct(x, d) ≈ p(d, wi) Le(y -> x) T(x, y) cos(theta_y) / (|x - y|^2 p_A(y))
+#ifndef MEDIA_NEXT_EVENT_GLSL
+#define MEDIA_NEXT_EVENT_GLSL
+#include "integrator/next_event.glsl"
+#include "media/tracking.glsl"
+
+#ifdef FEATURE_EMISSIVE_TRIANGLES
+// Next-event estimation at a scattering vertex p in medium `med`, reached along direction d: one
+// emitter sample, its transmittance, the phase function; MIS against phase sampling with USE_MIS.
+vec3 medium_direct(vec3 p, vec3 d, Medium md, MediumStack stack, inout Rng rng, inout uint shadow_rays,
+                   inout uint capped_rays) {
+    float u_select = rng_next(rng);
+    vec2 u_point = rng_next2(rng);
+    EmitterSample ls = sample_emitter(u_select, u_point);
+    vec3 to_light = ls.p - p;
+    float dist2 = dot(to_light, to_light);
+    if (!(dist2 > 0.0) || !(ls.pdf_area > 0.0)) {
+        return vec3(0.0);
+    }
+    vec3 wi = to_light * inversesqrt(dist2);
+    float cos_light = dot(ls.n, -wi);
+    if (cos_light <= 0.0) {
+        return vec3(0.0);
+    }
+    float ph = phase_eval(md.phase, md.g, dot(d, wi));
+    vec3 tr = media_transmittance(p, spawn_origin(ls.p, ls.n), stack, shadow_rays, capped_rays);
+    if (all(equal(tr, vec3(0.0)))) {
+        return vec3(0.0);
+    }
+    float pdf_solid_angle = ls.pdf_area * dist2 / cos_light;
+#ifdef USE_MIS
+    float w = power_heuristic(pdf_solid_angle, ph);
+#else
+    float w = 1.0;
+#endif
+    return tr * ls.Le * (ph * w / pdf_solid_angle);
+}
+#endif
+
+#endif
