@@ -84,6 +84,13 @@ pub enum SamplingRoutine {
     /// bsdf_pdf and bsdf_eval on a grid over the sphere (count cells, params[1] rows in cos theta):
     /// (pdf or NaN where eval < 0, eval(wo, wi).g, eval(wi, wo).g for wi.z > 0, P(delta)).
     BsdfGrid = 6,
+    /// Phase function sampling (shaders/media/phase.glsl) for type params[0] (0 isotropic, 1 HG,
+    /// 2 Rayleigh) and g = params[1], travel direction +z: (wi.xyz, pdf); pdf NaN where phase_eval
+    /// at wi disagrees.
+    Phase = 7,
+    /// Free-flight sampling (shaders/media/homogeneous.glsl), sigma_t = sigma_s = params[0..3], t_max =
+    /// params[3]: (t or -1 for a passage, weight.rgb).
+    FreeFlight = 8,
 }
 
 /// Draw `count` samples (keyed by index and `seed`) from a GLSL sampling routine. The scene must have

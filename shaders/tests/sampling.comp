@@ -19,6 +19,10 @@
 //           (midpoints) by count / param_b columns in phi: (bsdf_pdf, bsdf_eval(wo, wi).g,
 //           bsdf_eval(wi, wo).g where wi.z > 0 (reciprocity) else 0, P(delta lobe)); the pdf is NaN
 //           where any channel of bsdf_eval is negative or not finite.
+//   mode 7: phase function sampling (media/phase.glsl), type param_a, g = param_b, travel direction
+//           +z: (wi.xyz, pdf); the pdf is NaN where it differs from phase_eval at the returned wi.
+//   mode 8: free-flight sampling (media/homogeneous.glsl) with sigma_t = sigma_s = (param_a, param_b,
+//           param_c) and t_max = param_d: (t, or -1 for a passage to t_max; weight.rgb).
 #version 460
 #extension GL_GOOGLE_include_directive : require
 layout(local_size_x = 64, local_size_y = 1, local_size_z = 1) in;
@@ -32,6 +36,8 @@ layout(local_size_x = 64, local_size_y = 1, local_size_z = 1) in;
 #include "sampling/rng.glsl"
 #include "bsdf/common.glsl"
 #include "lights/emitters.glsl"
+#include "media/phase.glsl"
+#include "media/homogeneous.glsl"
 
 layout(std430, set = 0, binding = BINDING_TEST_OUT) writeonly buffer SamplesOut { vec4 samples[]; };
 
@@ -115,6 +121,19 @@ void main() {
         float f_rev = wi.z > 0.0 ? bsdf_eval(m, wi, wo, entering).g : 0.0;
         bool ok = all(greaterThanEqual(f, vec3(0.0))) && !any(isinf(f)) && !isinf(pdf) && pdf >= 0.0;
         samples[i] = vec4(ok ? pdf : uintBitsToFloat(0x7fc00000u), f.g, f_rev, lobes_delta(material_lobes(m, wo)));
+    } else if (test_push.mode == 7u) {
+        uint type = uint(test_push.param_a);
+        float g = test_push.param_b;
+        float pdf;
+        vec3 wi = phase_sample(type, g, vec3(0.0, 0.0, 1.0), rng_next2(rng), pdf);
+        float p2 = phase_eval(type, g, wi.z);
+        samples[i] = vec4(wi, abs(p2 - pdf) <= 1e-3 * pdf ? pdf : uintBitsToFloat(0x7fc00000u));
+    } else if (test_push.mode == 8u) {
+        vec3 sigma = vec3(test_push.param_a, test_push.param_b, test_push.param_c);
+        float t;
+        vec3 w;
+        bool collided = medium_free_flight(sigma, sigma, test_push.param_d, rng_next2(rng), t, w);
+        samples[i] = vec4(collided ? t : -1.0, w);
     } else if (test_push.mode == 2u) {
         float c = test_push.param_a;
         vec3 wo = vec3(sqrt(max(0.0, 1.0 - c * c)), 0.0, c);
