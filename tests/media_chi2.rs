@@ -8,6 +8,7 @@
 //!   probability under the mixture CDF mean_k (1 - exp(-σ_k t)) plus the passage cell, for grey,
 //!   chromatic, one clear channel and a dense case; and the weights' mean per channel = 1 (collision
 //!   and passage probabilities of each channel sum to 1), within 5 standard errors.
+//!
 //! α = 0.01 over all chi-square cases with Šidák's correction.
 
 mod common;
