@@ -62,14 +62,30 @@ fn scene(name: &str, triangles: Vec<Triangle>, materials: Vec<Material>, camera:
 /// The medium furnace: an inward-facing black emitter of radiance 1 (radius 2) around an
 /// index-matched sphere of `medium` (radius 1), seen from the centre.
 fn medium_furnace(medium: Medium) -> Scene {
+    medium_furnace_at(medium, 2.0)
+}
+
+fn medium_furnace_at(medium: Medium, emitter_radius: f32) -> Scene {
     let mut tris: Vec<Triangle> = common::inward_icosphere(3)
         .into_iter()
-        .map(|p| Triangle { p: p.map(|v| v * 2.0), n: None, material: 0 })
+        .map(|p| Triangle { p: p.map(|v| v * emitter_radius), n: None, material: 0 })
         .collect();
     tris.extend(outward_icosphere(3, 1.0, 1));
     let emitter = Material { emission: Vec3::ONE, ..Material::lambertian("emitter", Vec3::ZERO) };
     let cam = PerspectiveCamera::look_at(Vec3::ZERO, Vec3::NEG_Z, Vec3::Y, 1.2, "test".into());
     scene("medium furnace", tris, vec![emitter, null_boundary("medium", medium)], cam)
+}
+
+/// The furnace's inward black emitter of radiance 1 (radius 1) inside an index-matched sphere of
+/// `medium` (radius 2), seen from the centre.
+fn immersed_light(medium: Medium) -> Scene {
+    let mut s = medium_furnace_at(medium, 1.0);
+    for t in s.triangles.iter_mut().filter(|t| t.material == 1) {
+        t.p = t.p.map(|v| v * 2.0);
+    }
+    s.bounds_min = Vec3::splat(-2.0);
+    s.bounds_max = Vec3::splat(2.0);
+    s
 }
 
 fn render(label: &str, scene: &Scene, settings: &RenderSettings) -> RenderResult {
@@ -137,4 +153,227 @@ fn medium_furnace_conserves_radiance() {
             check_mean(&format!("furnace {name} {strategy:?}"), &r, [1.0; 3], 1e-6);
         }
     }
+}
+
+/// A closed box [lo, hi] of `material`, faces outward.
+fn boxed(lo: Vec3, hi: Vec3, material: u32) -> Vec<Triangle> {
+    let c = |x: usize, y: usize, z: usize| Vec3::new([lo.x, hi.x][x], [lo.y, hi.y][y], [lo.z, hi.z][z]);
+    let faces = [
+        [c(0, 1, 0), c(0, 1, 1), c(1, 1, 1), c(1, 1, 0)],
+        [c(0, 0, 0), c(1, 0, 0), c(1, 0, 1), c(0, 0, 1)],
+        [c(1, 0, 0), c(1, 1, 0), c(1, 1, 1), c(1, 0, 1)],
+        [c(0, 0, 0), c(0, 0, 1), c(0, 1, 1), c(0, 1, 0)],
+        [c(0, 0, 1), c(1, 0, 1), c(1, 1, 1), c(0, 1, 1)],
+        [c(0, 0, 0), c(0, 1, 0), c(1, 1, 0), c(1, 0, 0)],
+    ];
+    let centre = 0.5 * (lo + hi);
+    let mut out = Vec::new();
+    for f in faces {
+        for p in [[f[0], f[1], f[2]], [f[0], f[2], f[3]]] {
+            let t = Triangle { p, n: None, material };
+            assert!(t.normal_scaled().dot((p[0] + p[1] + p[2]) / 3.0 - centre) > 0.0, "faces must point outward");
+            out.push(t);
+        }
+    }
+    out
+}
+
+fn medium(sigma_a: Vec3, sigma_s: Vec3) -> Medium {
+    Medium { sigma_a, sigma_s, emission: Vec3::ZERO, phase: Phase::Isotropic }
+}
+
+/// A slab of medium 1 thick (y in [-0.5, 0.5]) seen straight down through a very narrow camera (yfov
+/// 0.002: rays within 0.001 rad of the normal, so their path length is 1 + 5e-7) against a uniform
+/// sky of radiance 1.
+fn slab(m: Medium) -> Scene {
+    let cam = PerspectiveCamera::look_at(Vec3::new(0.0, 3.0, 0.0), Vec3::ZERO, Vec3::Z, 0.002, "test".into());
+    scene("slab", boxed(Vec3::new(-2.0, -0.5, -2.0), Vec3::new(2.0, 0.5, 2.0), 0), vec![null_boundary("slab", m)], cam)
+}
+
+#[test]
+fn slab_transmittance_is_beer_lambert_per_channel() {
+    let sigma_t = Vec3::new(0.5, 2.0, 5.0);
+    let expected = [(-0.5f64).exp(), (-2.0f64).exp(), (-5.0f64).exp()];
+    let base = RenderSettings { width: 8, height: 8, spp: 16, background: Vec3::ONE, ..Default::default() };
+    // Pure absorber: deterministic (no random numbers in the medium); slack 1e-5 relative for float
+    // rounding and the 5e-7 obliquity.
+    let r = render("absorbing slab", &slab(medium(sigma_t, Vec3::ZERO)), &base);
+    check_mean("absorbing slab", &r, expected, 1e-5);
+    // A scattering medium with --max-scatter 0: only attenuation by sigma_t, also deterministic.
+    let scattering = medium(0.2 * sigma_t, 0.8 * sigma_t);
+    let r = render("max-scatter 0", &slab(scattering), &RenderSettings { max_scatter: 0, ..base.clone() });
+    check_mean("scattering slab, --max-scatter 0", &r, expected, 1e-5);
+    // The same medium with scattering, at depth 1: only light that crossed without a collision counts,
+    // so the image is the free-flight estimate of the transmittance (spectral MIS weights; random):
+    // 5 standard errors.
+    let s = RenderSettings { width: 16, height: 16, spp: 256, max_depth: 1, ..base.clone() };
+    let r = render("scattering slab, depth 1", &slab(scattering), &s);
+    check_mean("scattering slab, depth 1 (free-flight transmittance)", &r, expected, 1e-5);
+    // And in a glass container instead of an index-matched boundary: the absorber between two smooth
+    // ior-1.5 faces at normal incidence, where the glTF dielectric's Fresnel is F = ((n-1)/(n+1))^2
+    // = 0.04. With the sky above and below, the camera sees the slab's reflectance plus its
+    // transmittance, every inter-reflection summed: R = F + (1-F)^2 F T^2 / (1 - F^2 T^2),
+    // Tr = (1-F)^2 T / (1 - F^2 T^2). Depth 64 leaves F^63 of the light: nothing.
+    let mut glass = slab(medium(sigma_t, Vec3::ZERO));
+    glass.materials[0].ior = 1.5;
+    let s = RenderSettings { width: 8, height: 8, spp: 512, max_depth: 64, ..base };
+    let r = render("absorbing slab in glass", &glass, &s);
+    let f = 0.04f64;
+    let in_glass = expected.map(|t| {
+        let d = 1.0 - f * f * t * t;
+        f + (1.0 - f).powi(2) * f * t * t / d + (1.0 - f).powi(2) * t / d
+    });
+    check_mean("absorbing slab in glass", &r, in_glass, 1e-4);
+}
+
+/// Chords of a ray through the closed convex meshes of each material: (first, last) intersection t.
+fn chord(tris: &[Triangle], material: u32, o: Vec3, d: Vec3) -> f64 {
+    let (mut t0, mut t1) = (f32::INFINITY, f32::NEG_INFINITY);
+    for t in tris.iter().filter(|t| t.material == material) {
+        let (e1, e2) = (t.p[1] - t.p[0], t.p[2] - t.p[0]);
+        let pv = d.cross(e2);
+        let det = e1.dot(pv);
+        if det.abs() < 1e-12 {
+            continue;
+        }
+        let s = o - t.p[0];
+        let u = s.dot(pv) / det;
+        let q = s.cross(e1);
+        let v = d.dot(q) / det;
+        let tt = e2.dot(q) / det;
+        if u >= 0.0 && v >= 0.0 && u + v <= 1.0 && tt > 0.0 {
+            t0 = t0.min(tt);
+            t1 = t1.max(tt);
+        }
+    }
+    if t1 < t0 {
+        0.0
+    } else if t0 == t1 {
+        t0 as f64 // from inside: one exit
+    } else {
+        (t1 - t0) as f64
+    }
+}
+
+/// Render a scene of absorbers under a uniform sky and compare its image mean with the host's
+/// integral of exp(-sum_k sigma_k chord_k) over the film: per pixel 64 random film points give the
+/// pixel's mean and within-pixel variance v_p; the render's mean has variance sum v_p / (spp N^2),
+/// the host's sum v_p / (64 N^2); tolerance 5 combined standard errors + 1e-4.
+fn check_absorbers(label: &str, s: &Scene, absorbers: &[(u32, Vec3)], res: u32, spp: u32) {
+    use rand::{Rng, SeedableRng};
+    let settings = RenderSettings { width: res, height: res, spp, background: Vec3::ONE, ..Default::default() };
+    let r = render(label, s, &settings);
+    let (cam, _) = s.camera_frame(res, res);
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(7);
+    let k = 64;
+    let n = (res * res) as f64;
+    let (mut sum, mut var_sum) = ([0f64; 3], [0f64; 3]);
+    for py in 0..res {
+        for px in 0..res {
+            let (mut m, mut m2) = ([0f64; 3], [0f64; 3]);
+            for _ in 0..k {
+                let fx = (px as f32 + rng.random::<f32>()) / res as f32;
+                let fy = (py as f32 + rng.random::<f32>()) / res as f32;
+                let d = ((2.0 * fx - 1.0) * cam.right + (1.0 - 2.0 * fy) * cam.up + cam.forward).normalize();
+                let mut tau = [0f64; 3];
+                for &(mat, sigma) in absorbers {
+                    let c = chord(&s.triangles, mat, cam.origin, d);
+                    for ch in 0..3 {
+                        tau[ch] += sigma[ch] as f64 * c;
+                    }
+                }
+                for ch in 0..3 {
+                    let v = (-tau[ch]).exp();
+                    m[ch] += v / k as f64;
+                    m2[ch] += v * v / k as f64;
+                }
+            }
+            for ch in 0..3 {
+                sum[ch] += m[ch] / n;
+                var_sum[ch] += (m2[ch] - m[ch] * m[ch]).max(0.0) * k as f64 / (k - 1) as f64;
+            }
+        }
+    }
+    let mean = r.image.mean();
+    for ch in 0..3 {
+        let se = (var_sum[ch] / (spp as f64) + var_sum[ch] / k as f64).sqrt() / n;
+        let tol = 5.0 * se + 1e-4;
+        eprintln!("{label}: channel {ch} mean {:.6} host {:.6} (tolerance {tol:.2e})", mean[ch], sum[ch]);
+        assert!((mean[ch] - sum[ch]).abs() <= tol, "{label}: channel {ch}: {} vs {}", mean[ch], sum[ch]);
+    }
+}
+
+#[test]
+fn absorbing_spheres_under_a_uniform_sky_match_the_host_integral() {
+    let sigma = Vec3::new(0.5, 1.0, 2.0);
+    let outside = PerspectiveCamera::look_at(Vec3::new(0.0, 0.0, 3.0), Vec3::ZERO, Vec3::Y, 0.8, "test".into());
+    let sphere = outward_icosphere(3, 1.0, 0);
+    let s = scene(
+        "absorbing sphere",
+        sphere.clone(),
+        vec![null_boundary("fog", medium(sigma, Vec3::ZERO))],
+        outside.clone(),
+    );
+    check_absorbers("absorbing sphere", &s, &[(0, sigma)], 24, 16);
+
+    // The camera inside (found by the host: without it the image would be 1).
+    let inside =
+        PerspectiveCamera::look_at(Vec3::new(0.1, 0.05, 0.0), Vec3::new(0.1, 0.05, -1.0), Vec3::Y, 1.2, "test".into());
+    let s_in = Scene { camera: Some(inside), ..s.clone() };
+    check_absorbers("camera inside the absorbing sphere", &s_in, &[(0, sigma)], 24, 16);
+
+    // Nested: a clear index-matched ball (radius 0.5) inside the absorber: the stack takes the
+    // absorber off while the ray is in the ball: exp(-sigma (chord_outer - chord_inner)).
+    let mut tris = sphere;
+    tris.extend(outward_icosphere(3, 0.5, 1));
+    let clear = Material { transmission: 1.0, ior: 1.0, roughness: 0.0, ..Material::lambertian("clear", Vec3::ONE) };
+    let nested = scene("nested", tris, vec![null_boundary("fog", medium(sigma, Vec3::ZERO)), clear], outside);
+    check_absorbers("clear ball inside an absorbing sphere", &nested, &[(0, sigma), (1, -sigma)], 24, 16);
+}
+
+#[test]
+fn stability_dense_thin_and_touching_a_light() {
+    // Emission = absorption keeps L = 1 (see the furnace), so each case has an exact answer as well as
+    // the guards (no non-finite sample, no traversal or media loop at its bound; checked in render).
+    let balanced = |a: f32, s: f32| Medium {
+        sigma_a: Vec3::splat(a),
+        sigma_s: Vec3::splat(s),
+        emission: Vec3::splat(a),
+        phase: Phase::HenyeyGreenstein(0.3),
+    };
+    let cases = [
+        // Optical diameter 2000: a path scatters ~2 times before roulette ends it (albedo 0.5).
+        ("dense (sigma_t = 1000 in a sphere of radius 1)", medium_furnace(balanced(500.0, 500.0))),
+        ("very thin (sigma_t = 2e-4)", medium_furnace(balanced(1e-4, 1e-4))),
+        // The light immersed in the medium: the medium's sphere (radius 2) encloses the emitter's
+        // (radius 1), so the emitter's surface touches the medium on both sides.
+        ("light immersed in the medium", immersed_light(balanced(0.5, 1.0))),
+    ];
+    for (name, s) in cases {
+        for strategy in [Strategy::Light, Strategy::Mis] {
+            let settings =
+                RenderSettings { width: 16, height: 16, spp: 32, max_depth: 200, strategy, ..Default::default() };
+            let r = render(&format!("{name} {strategy:?}"), &s, &settings);
+            // Slack 1e-4: the float rounding of 1 - exp(-x) over ~1e3 segments.
+            check_mean(&format!("{name} {strategy:?}"), &r, [1.0; 3], 1e-4);
+        }
+    }
+    // Coincident faces: the medium's boundary on the emitter itself (same triangles, opposite facing).
+    // Which of the two a ray meets first is up to the traversal, and a ray that crosses the boundary
+    // first starts beyond the emitter and misses it, so the image is too dark (measured about 0.8);
+    // only the guards are checked.
+    let s = medium_furnace_at(balanced(0.5, 1.0), 1.0);
+    let settings = RenderSettings { width: 16, height: 16, spp: 16, max_depth: 200, ..Default::default() };
+    let r = render("coincident medium boundary and light", &s, &settings);
+    assert!(r.image.pixels.iter().all(|p| p.iter().all(|c| c.is_finite() && *c >= 0.0)));
+    // A dense pure absorber (sigma_t * diameter = 2000) under the sky: black but for the silhouette.
+    let sigma = Vec3::splat(1000.0);
+    let cam = PerspectiveCamera::look_at(Vec3::new(0.0, 0.0, 3.0), Vec3::ZERO, Vec3::Y, 0.8, "test".into());
+    let s = scene(
+        "dense absorber",
+        outward_icosphere(3, 1.0, 0),
+        vec![null_boundary("ink", medium(sigma, Vec3::ZERO))],
+        cam,
+    );
+    check_absorbers("dense absorbing sphere", &s, &[(0, sigma)], 16, 8);
 }
