@@ -377,3 +377,31 @@ fn stability_dense_thin_and_touching_a_light() {
     );
     check_absorbers("dense absorbing sphere", &s, &[(0, sigma)], 16, 8);
 }
+
+#[test]
+fn bad_media_are_errors_naming_the_file_and_material() {
+    let path = common::repo_root().join("assets/media/cornell_fog.gltf");
+    let good: serde_json::Value = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+    let fog = good["materials"].as_array().unwrap().iter().position(|m| m["name"] == "fog").unwrap();
+    for (edit, needle) in [
+        (serde_json::json!({"sigma_a": [-0.1, 0, 0]}), "non-negative"),
+        (serde_json::json!({"phase": {"type": "hg", "g": 1.0}}), "|g| < 1"),
+        (serde_json::json!({"phase": {"type": "mie"}}), "unknown phase type 'mie'"),
+        (serde_json::json!({"sigma_s": [1, 2]}), "3 numbers"),
+    ] {
+        let mut doc = good.clone();
+        let m = doc["materials"][fog]["extras"]["medium"].as_object_mut().unwrap();
+        for (k, v) in edit.as_object().unwrap() {
+            m.insert(k.clone(), v.clone());
+        }
+        let bytes = serde_json::to_vec(&doc).unwrap();
+        let err = ashlight::scene::load_gltf_bytes(&bytes, "bad_fog.gltf", None, &Default::default())
+            .err()
+            .unwrap_or_else(|| panic!("{edit} loaded"))
+            .to_string();
+        assert!(
+            err.contains("bad_fog.gltf") && err.contains("material 'fog'") && err.contains(needle),
+            "{edit}: {err}"
+        );
+    }
+}
