@@ -405,3 +405,113 @@ fn bad_media_are_errors_naming_the_file_and_material() {
         );
     }
 }
+
+#[test]
+fn camera_inside_nested_interiors() {
+    // The camera inside a clear ball (radius 0.5) inside an absorbing sphere (radius 1): the host's
+    // starting stack must be [absorber, ball], outermost first, so that leaving the ball returns to
+    // the absorber: exp(-sigma (t_exit_outer - t_exit_inner)).
+    let sigma = Vec3::new(0.5, 1.0, 2.0);
+    let mut tris = outward_icosphere(3, 1.0, 0);
+    tris.extend(outward_icosphere(3, 0.5, 1));
+    let clear = Material { transmission: 1.0, ior: 1.0, roughness: 0.0, ..Material::lambertian("clear", Vec3::ONE) };
+    let cam =
+        PerspectiveCamera::look_at(Vec3::new(0.05, 0.1, 0.0), Vec3::new(0.05, 0.1, -1.0), Vec3::Y, 1.2, "test".into());
+    let s = scene("nested, camera inside", tris, vec![null_boundary("fog", medium(sigma, Vec3::ZERO)), clear], cam);
+    let stack = ashlight::scene::medium::interiors_containing(&s, Vec3::new(0.05, 0.1, 0.0));
+    assert_eq!(stack, vec![0, 1], "outermost first");
+    check_absorbers("camera in a clear ball inside an absorber", &s, &[(0, sigma), (1, -sigma)], 24, 16);
+}
+
+/// E_2(x) = integral_0^1 exp(-x / mu) d mu (exponential integral), by Gauss–Legendre on 64 nodes in
+/// each of 64 sub-intervals of mu (the integrand is smooth; exact to ~1e-12 here).
+fn e2(x: f64) -> f64 {
+    let (nodes, weights) = gauss_legendre_8();
+    let parts = 64;
+    let mut sum = 0.0;
+    for k in 0..parts {
+        let (a, b) = (k as f64 / parts as f64, (k + 1) as f64 / parts as f64);
+        for (xi, wi) in nodes.iter().zip(weights) {
+            let mu = 0.5 * (a + b) + 0.5 * (b - a) * xi;
+            sum += 0.5 * (b - a) * wi * (-x / mu).exp();
+        }
+    }
+    sum
+}
+
+fn gauss_legendre_8() -> ([f64; 8], [f64; 8]) {
+    (
+        [
+            -0.9602898564975363,
+            -0.7966664774136267,
+            -0.5255324099163290,
+            -0.1834346424956498,
+            0.1834346424956498,
+            0.5255324099163290,
+            0.7966664774136267,
+            0.9602898564975363,
+        ],
+        [
+            0.1012285362903763,
+            0.2223810344533745,
+            0.3137066458778873,
+            0.3626837833783620,
+            0.3626837833783620,
+            0.3137066458778873,
+            0.2223810344533745,
+            0.1012285362903763,
+        ],
+    )
+}
+
+#[test]
+fn single_scattering_in_a_thin_slab_matches_its_closed_form() {
+    // A wide slab (100 x 1 x 100: light through its sides is below e^-40) of isotropic medium with
+    // albedo w and optical thickness tau, seen straight down, in a uniform sky of radiance 1 above and
+    // below, with --max-scatter 1. The camera ray collides at optical depth t with density e^-t, keeps
+    // w, scatters uniformly over the sphere, and reaches the sky through optical depth t / mu (up) or
+    // (tau - t) / mu (down) without another collision:
+    //   L = e^-tau + w integral_0^tau e^-t (E2(t) + E2(tau - t)) / 2 dt
+    // (E2 the exponential integral; both integrals by Gauss–Legendre quadrature here).
+    let (w, tau) = (0.8f64, 0.3f64);
+    let sigma_t = Vec3::splat(tau as f32);
+    let m = medium(sigma_t * (1.0 - w as f32), sigma_t * w as f32);
+    let cam = PerspectiveCamera::look_at(Vec3::new(0.0, 3.0, 0.0), Vec3::ZERO, Vec3::Z, 0.002, "test".into());
+    let s = scene(
+        "thin slab",
+        boxed(Vec3::new(-50.0, -0.5, -50.0), Vec3::new(50.0, 0.5, 50.0), 0),
+        vec![null_boundary("slab", m)],
+        cam,
+    );
+    let (nodes, weights) = gauss_legendre_8();
+    let parts = 64;
+    let mut single = 0.0;
+    for k in 0..parts {
+        let (a, b) = (tau * k as f64 / parts as f64, tau * (k + 1) as f64 / parts as f64);
+        for (xi, wi) in nodes.iter().zip(weights) {
+            let t = 0.5 * (a + b) + 0.5 * (b - a) * xi;
+            single += 0.5 * (b - a) * wi * (-t).exp() * 0.5 * (e2(t) + e2(tau - t));
+        }
+    }
+    let expected = (-tau).exp() + w * single;
+    // (No emitters: the sky is found by phase sampling alone.)
+    let settings = RenderSettings {
+        width: 16,
+        height: 16,
+        spp: 512,
+        max_depth: 64,
+        max_scatter: 1,
+        background: Vec3::ONE,
+        ..Default::default()
+    };
+    let r = render("single scattering slab", &s, &settings);
+    // Slack 1e-5: the 5e-7 obliquity of the narrow camera and float rounding.
+    check_mean("single scattering slab", &r, [expected; 3], 1e-5);
+    // Multiple scattering adds light (a sanity check that the limit is what changed the image).
+    let settings =
+        RenderSettings { width: 16, height: 16, spp: 64, max_depth: 64, background: Vec3::ONE, ..Default::default() };
+    let r = render("multiple scattering slab", &s, &settings);
+    let (mean, se) = common::mean_and_standard_error(&r.image);
+    eprintln!("multiple scattering slab: {:.5} (se {:.1e}) vs single {expected:.5}", mean[0], se[0]);
+    assert!(mean[0] - expected > 5.0 * se[0], "multiple scattering must add light to the single-scattering image");
+}
