@@ -126,6 +126,8 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
     uint scatter_count = 0u;    // scattering events in media so far (MEDIA_MAX_SCATTER)
     uint null_crossings = 0u;   // index-matched boundaries crossed since the last vertex
     float t_skipped = 0.0;      // the distance covered up to the last of them (for the emitter pdf)
+    uint hero = 3u;             // the path's hero channel for free flights (drawn at its first medium)
+    vec3 r_u = vec3(1.0);       // the other channels' path densities over the hero's (spectral MIS)
 #endif
 
     for (uint depth = 1u; depth <= max_depth; ++depth) {
@@ -151,9 +153,12 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
             float t = t_max;
             bool scattered = false;
             if (scatter_count < MEDIA_MAX_SCATTER && max3(md.sigma_s) > 0.0) {
-                vec3 w;
-                scattered = medium_free_flight(sigma_t, md.sigma_s, t_max, rng_next2(rng), t, w);
-                beta *= w;
+                if (hero == 3u) {
+                    hero = min(uint(rng_next(rng) * 3.0), 2u);
+                }
+                vec3 f_over_p, ratio;
+                scattered = medium_free_flight(sigma_t, md.sigma_s, t_max, hero, rng_next(rng), t, f_over_p, ratio);
+                media_spectral_mis(beta, r_u, f_over_p, ratio);
             } else {
                 beta *= medium_transmittance(sigma_t, t_max);  // absorption only (or no more scattering)
             }

@@ -5,12 +5,16 @@
 // Along a segment of length t in a medium of extinction sigma_t = sigma_a + sigma_s (per RGB channel):
 //   T(t) = exp(-sigma_t t)                                       (Beer-Lambert, per channel)
 //   emission reaching the start: integral_0^t T(s) j ds = j (1 - T(t)) / sigma_t
-// Free flight with spectral MIS (the one-sample balance heuristic over the three channels, what
-// pbrt-v4's hero wavelength and Mitsuba's channel sampling reduce to for RGB): pick a channel c
-// uniformly, draw t ~ sigma_t[c] exp(-sigma_t[c] t); the distance then has the mixture density
-//   pdf(t) = mean_k sigma_t[k] T_k(t)     and passes the surface at t_max with P = mean_k T_k(t_max),
-// so a collision weighs the throughput by sigma_s T(t) / pdf(t) and a passage by T(t_max) / P. Both
-// are exact for every channel, also where one channel's sigma_t is 0 or far from the others.
+// Free flight with spectral MIS over the three channels, at the level of whole paths as pbrt-v4 does
+// with its hero wavelength: each path picks a hero channel c uniformly and draws every distance from
+// sigma_t[c], t ~ sigma_t[c] exp(-sigma_t[c] t) (a collision) or a passage to t_max with T_c(t_max).
+// The path is weighed by the balance heuristic over the three channels' sampling strategies,
+// F / mean_k P_k, with F the path's contribution and P_k its density had channel k been the hero.
+// The integrator keeps B = F / P_c and R_k = P_k / P_c as running products, scaled so that
+// mean(R) = 1 (then B itself is the weight: media_spectral_mis). Per segment the factors are
+//   collision: f = sigma_s T(t),  p_k = sigma_t[k] T_k(t);    passage: f = T(t_max),  p_k = T_k(t_max).
+// Over one segment this is the mixture density mean_k p_k, exact for every channel, also where one
+// channel's sigma_t is 0 or far from the others; over many, the ratios do not multiply up.
 #ifndef MEDIA_HOMOGENEOUS_GLSL
 #define MEDIA_HOMOGENEOUS_GLSL
 #include "common/types.glsl"
@@ -32,24 +36,30 @@ vec3 medium_emission_integral(vec3 sigma_t, float t) {
     return r;
 }
 
-// Free-flight sampling: returns true for a collision at t < t_max, with weight = sigma_s T(t) / pdf(t)
-// (the albedo for a grey medium); false for a passage to t_max, with weight = T(t_max) / P. A zero
-// probability (all channels opaque over an infinite segment) gives a zero weight.
-bool medium_free_flight(vec3 sigma_t, vec3 sigma_s, float t_max, vec2 u, out float t, out vec3 weight) {
-    uint c = min(uint(u.x * 3.0), 2u);
+// Free-flight sampling from the hero channel c at u: returns true for a collision at t < t_max, false
+// for a passage to t_max; f_over_p = f / p_c and ratio = p / p_c (see above). An event of probability
+// zero (underflow) gives f_over_p = 0.
+bool medium_free_flight(vec3 sigma_t, vec3 sigma_s, float t_max, uint c, float u, out float t, out vec3 f_over_p,
+                        out vec3 ratio) {
     float s = sigma_t[c];
-    t = s > 0.0 ? -log(1.0 - u.y) / s : FLOAT_INF;
-    if (t < t_max) {
-        vec3 tr = medium_transmittance(sigma_t, t);
-        float pdf = dot(sigma_t * tr, vec3(1.0 / 3.0));
-        weight = pdf > 0.0 ? sigma_s * tr / pdf : vec3(0.0);
-        return true;
-    }
-    t = t_max;
-    vec3 tr = medium_transmittance(sigma_t, t_max);
-    float p = dot(tr, vec3(1.0 / 3.0));
-    weight = p > 0.0 ? tr / p : vec3(0.0);
-    return false;
+    t = s > 0.0 ? -log(1.0 - u) / s : FLOAT_INF;
+    bool collided = t < t_max;
+    t = collided ? t : t_max;
+    vec3 tr = medium_transmittance(sigma_t, t);
+    vec3 f = collided ? sigma_s * tr : tr;
+    vec3 p = collided ? sigma_t * tr : tr;
+    float pc = p[c];
+    f_over_p = pc > 0.0 ? f / pc : vec3(0.0);
+    ratio = pc > 0.0 ? p / pc : vec3(1.0);
+    return collided;
+}
+
+// One segment's factors into the path's (beta, r): beta = B / mean(R), r = R / mean(R).
+void media_spectral_mis(inout vec3 beta, inout vec3 r, vec3 f_over_p, vec3 ratio) {
+    r *= ratio;
+    float m = dot(r, vec3(1.0 / 3.0));
+    beta = m > 0.0 ? beta * f_over_p / m : vec3(0.0);
+    r = m > 0.0 ? r / m : vec3(1.0);
 }
 
 #endif

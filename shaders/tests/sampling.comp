@@ -22,7 +22,8 @@
 //   mode 7: phase function sampling (media/phase.glsl), type param_a, g = param_b, travel direction
 //           +z: (wi.xyz, pdf); the pdf is NaN where it differs from phase_eval at the returned wi.
 //   mode 8: free-flight sampling (media/homogeneous.glsl) with sigma_t = sigma_s = (param_a, param_b,
-//           param_c) and t_max = param_d: (t, or -1 for a passage to t_max; weight.rgb).
+//           param_c) and t_max = param_d, a uniformly chosen hero channel: (t, or -1 for a passage to
+//           t_max; the one-segment spectral MIS weight .rgb, media_spectral_mis from beta = r = 1).
 #version 460
 #extension GL_GOOGLE_include_directive : require
 layout(local_size_x = 64, local_size_y = 1, local_size_z = 1) in;
@@ -130,9 +131,12 @@ void main() {
         samples[i] = vec4(wi, abs(p2 - pdf) <= 1e-3 * pdf ? pdf : uintBitsToFloat(0x7fc00000u));
     } else if (test_push.mode == 8u) {
         vec3 sigma = vec3(test_push.param_a, test_push.param_b, test_push.param_c);
+        vec2 u = rng_next2(rng);
         float t;
-        vec3 w;
-        bool collided = medium_free_flight(sigma, sigma, test_push.param_d, rng_next2(rng), t, w);
+        vec3 f, ratio;
+        bool collided = medium_free_flight(sigma, sigma, test_push.param_d, min(uint(u.x * 3.0), 2u), u.y, t, f, ratio);
+        vec3 w = vec3(1.0), r = vec3(1.0);
+        media_spectral_mis(w, r, f, ratio);
         samples[i] = vec4(collided ? t : -1.0, w);
     } else if (test_push.mode == 2u) {
         float c = test_push.param_a;
