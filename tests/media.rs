@@ -515,3 +515,36 @@ fn single_scattering_in_a_thin_slab_matches_its_closed_form() {
     eprintln!("multiple scattering slab: {:.5} (se {:.1e}) vs single {expected:.5}", mean[0], se[0]);
     assert!(mean[0] - expected > 5.0 * se[0], "multiple scattering must add light to the single-scattering image");
 }
+
+#[test]
+fn max_scatter_is_an_estimator_setting_of_the_render_record() {
+    let dir = common::temp_dir("media-cli");
+    let scene = common::repo_root().join("assets/media/cornell_fog.gltf");
+    let (one, all) = (dir.join("single.exr"), dir.join("multi.exr"));
+    for (out, extra) in [(&one, vec!["--max-scatter", "1"]), (&all, vec![])] {
+        let mut args = vec![
+            "render",
+            scene.to_str().unwrap(),
+            "--res",
+            "8x8",
+            "--spp",
+            "2",
+            "--verbose",
+            "-o",
+            out.to_str().unwrap(),
+        ];
+        args.extend(extra);
+        let o = common::run_ashlight(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        assert!(String::from_utf8_lossy(&o.stderr).contains("media"), "the feature list names media");
+    }
+    let est = |p: &std::path::Path| ashlight::output::Image::read_exr(p).unwrap().estimator.unwrap();
+    assert!(est(&one).ends_with(",maxScatter=1"), "{}", est(&one));
+    assert!(!est(&all).contains("maxScatter"), "{}", est(&all));
+    // Shards of different --max-scatter do not merge.
+    let merged = dir.join("merged.exr");
+    let o =
+        common::run_ashlight(&["merge", one.to_str().unwrap(), all.to_str().unwrap(), "-o", merged.to_str().unwrap()]);
+    assert!(!o.status.success(), "shards with different --max-scatter merged");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -162,10 +162,11 @@ impl Material {
     pub fn interior_medium(&self) -> Medium {
         self.medium.unwrap_or(Medium::absorbing(if self.has_volume() { self.attenuation } else { Vec3::ZERO }))
     }
-    /// An invisible, index-matched boundary (transmission 1, ior 1, white, untextured): light passes
-    /// unchanged, so paths cross it without a vertex.
+    /// An invisible, index-matched boundary (transmission 1, ior 1, white, untextured, not emissive):
+    /// light passes unchanged, so paths cross it without a vertex.
     pub fn is_null_boundary(&self) -> bool {
         self.has_interior()
+            && !self.is_emissive()
             && self.transmission >= 1.0
             && self.ior == 1.0
             && self.metallic == 0.0
