@@ -34,6 +34,7 @@ const FEATURES: &[&str] = &[
     "FEATURE_NORMAL_MAP",
     "FEATURE_RAY_QUERY",
     "FEATURE_PUNCTUAL_LIGHTS",
+    "FEATURE_MEDIA",
 ];
 
 /// Entry points: (file under shaders/, whether it takes the scene feature defines).

@@ -88,7 +88,9 @@ pub fn scene_features(scene: &Scene, emitters: &[GpuEmitter], background: Vec3) 
     if scene.materials.iter().zip(&used).any(|(m, &u)| u && m.has_coat()) {
         f.insert(Feature::Coat);
     }
-    if scene.materials.iter().zip(&used).any(|(m, &u)| u && m.has_volume()) {
+    if scene.materials.iter().zip(&used).any(|(m, &u)| u && m.medium.is_some()) {
+        f.insert(Feature::Media); // (absorbing glass then is a medium too: no Volume)
+    } else if scene.materials.iter().zip(&used).any(|(m, &u)| u && m.has_volume()) {
         f.insert(Feature::Volume);
     }
     if !scene.tangents.is_empty() && scene.materials.iter().zip(&used).any(|(m, &u)| u && m.normal_texture.is_some()) {
@@ -136,6 +138,14 @@ impl GpuScene {
         let bvh = SceneBvh::build(&scene.triangles);
         let emitters = build_emitters(scene, &bvh.order);
         let mut features = scene_features(scene, &emitters, background);
+        // Not combined yet: punctual lights' shadow rays carry no medium transmittance and medium
+        // vertices sample emissive triangles only, so such a render would be biased. Refused instead.
+        if features.contains(&Feature::Media) && features.contains(&Feature::PunctualLights) {
+            anyhow::bail!(
+                "{}: participating media (extras.medium) together with KHR_lights_punctual lights are not supported yet",
+                scene.name
+            );
+        }
 
         // Triangle i in BVH order: three vec4 (xyz vertex; w of the first = material index bits).
         let mut verts: Vec<[f32; 4]> = Vec::with_capacity(bvh.order.len() * 3);

@@ -25,6 +25,7 @@ pub mod binding {
     /// The top-level acceleration structure (ray-query traversal only).
     pub const TLAS: u32 = 31;
     pub const PUNCTUAL_LIGHTS: u32 = 18;
+    pub const MEDIA: u32 = 19;
     pub const TEST_IN: u32 = 8;
     pub const TEST_OUT: u32 = 9;
 }
@@ -36,6 +37,8 @@ pub mod stat {
     pub const SHADOW_RAYS: usize = 2;
     pub const TRAVERSAL_CAPPED: usize = 3;
     pub const NONFINITE_SAMPLES: usize = 4;
+    /// Medium stack overflows and media loops at their bound (FEATURE_MEDIA).
+    pub const MEDIA_CAPPED: usize = 5;
     pub const LOOPS_CUT: usize = 6;
     pub const COUNT: usize = 8;
 }

@@ -41,10 +41,13 @@ pub enum Feature {
     RayQuery,
     /// KHR_lights_punctual point, spot and directional lights in the emitter table.
     PunctualLights,
+    /// Participating media (material `extras.medium`): free flights, scattering vertices, media along
+    /// shadow rays. Replaces `Volume` (its absorbers become media).
+    Media,
 }
 
 impl Feature {
-    pub const ALL: [Feature; 13] = [
+    pub const ALL: [Feature; 14] = [
         Feature::EmissiveTriangles,
         Feature::Background,
         Feature::VertexNormals,
@@ -58,6 +61,7 @@ impl Feature {
         Feature::NormalMap,
         Feature::RayQuery,
         Feature::PunctualLights,
+        Feature::Media,
     ];
 
     pub fn define(self) -> &'static str {
@@ -75,6 +79,7 @@ impl Feature {
             Feature::NormalMap => "FEATURE_NORMAL_MAP",
             Feature::RayQuery => "FEATURE_RAY_QUERY",
             Feature::PunctualLights => "FEATURE_PUNCTUAL_LIGHTS",
+            Feature::Media => "FEATURE_MEDIA",
         }
     }
 
@@ -93,6 +98,7 @@ impl Feature {
             Feature::NormalMap => "normal-map",
             Feature::RayQuery => "ray-query",
             Feature::PunctualLights => "punctual-lights",
+            Feature::Media => "media",
         }
     }
 }

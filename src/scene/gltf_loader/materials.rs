@@ -120,7 +120,10 @@ pub(super) fn load_materials(
                 (Some(TextureRef { texture: index, transform: TextureRef::IDENTITY }), nt.scale())
             }
         };
+        let medium =
+            crate::scene::medium::parse_medium_extras(m.extras().as_deref().map(|r| r.get()), &format!("{name}: {mname}"))?;
         materials.push(Material {
+            medium,
             base_color_texture,
             metallic_roughness_texture,
             emissive_texture,
@@ -135,7 +138,7 @@ pub(super) fn load_materials(
             double_sided: m.double_sided(),
             transmission: transmission.clamp(0.0, 1.0),
             ior: m.ior().unwrap_or(1.5),
-            thin_walled,
+            thin_walled: thin_walled && medium.is_none(), // a medium fills a solid
             specular: specular.min(1.0),
             specular_color,
         });
