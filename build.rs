@@ -32,6 +32,7 @@ const FEATURES: &[&str] = &[
     "FEATURE_TEXTURES",
     "FEATURE_VOLUME",
     "FEATURE_NORMAL_MAP",
+    "FEATURE_ENV_MAP",
 ];
 
 /// Entry points: (file under shaders/, whether it takes the scene feature defines).

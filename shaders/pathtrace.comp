@@ -4,7 +4,8 @@
 //
 // Specialised per scene: the host defines FEATURE_* for what the scene uses (see src/shaders.rs).
 //   FEATURE_EMISSIVE_TRIANGLES  next-event estimation on emissive triangles
-//   FEATURE_BACKGROUND          a constant environment radiance
+//   FEATURE_BACKGROUND          a constant environment radiance (sampled uniformly over the sphere)
+//   FEATURE_ENV_MAP             an environment map (importance-sampled; lights/environment.glsl)
 //   FEATURE_VERTEX_NORMALS      interpolated shading normals
 //   FEATURE_AOV                 auxiliary layers (per-bounce radiance, albedo, normal, depth, moments)
 // and the estimator variant (src/integrator.rs, IntegratorOptions):
@@ -47,7 +48,8 @@
 #ifndef INTEGRATOR_RR_Q
 #define INTEGRATOR_RR_Q 0.5
 #endif
-#if defined(FEATURE_EMISSIVE_TRIANGLES) && INTEGRATOR_STRATEGY != 0
+#if (defined(FEATURE_EMISSIVE_TRIANGLES) || defined(FEATURE_BACKGROUND) || defined(FEATURE_ENV_MAP)) && \
+    INTEGRATOR_STRATEGY != 0
 #define USE_LIGHT_SAMPLING 1
 #else
 #define USE_LIGHT_SAMPLING 0
@@ -104,10 +106,23 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
             counts.capped += 1u;
         }
 
-        // ---- Escaped: environment radiance (no environment sampling yet, so every miss counts) ----
+        // ---- Escaped: environment radiance, in full where light sampling could not have found it (the
+        //      camera ray, unless hidden; always without light sampling), with MIS weighted ----
         if (!found) {
-#ifdef FEATURE_BACKGROUND
-            add_contribution(ps, beta * globals.background.rgb, depth - 1u);
+#ifdef HAS_ENVIRONMENT
+            if (depth == 1u) {
+                if (globals.env_dims.z == 0u) {
+                    add_contribution(ps, env_radiance(ray.d), 0u);
+                }
+            } else if (USE_LIGHT_SAMPLING == 0 || specular_prev) {
+                add_contribution(ps, beta * env_radiance(ray.d), depth - 1u);
+            }
+#ifdef USE_MIS
+            else {
+                float w = power_heuristic(pdf_bsdf_prev, light_select_env_probability() * env_pdf(ray.d));
+                add_contribution(ps, beta * env_radiance(ray.d) * w, depth - 1u);
+            }
+#endif
 #endif
             break;
         }
@@ -129,9 +144,13 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
         if (depth == 1u || USE_LIGHT_SAMPLING == 0 || specular_prev) {
             add_contribution(ps, beta * surface_emission(si), depth - 1u);
         }
-#ifdef USE_MIS
+#if defined(USE_MIS) && defined(FEATURE_EMISSIVE_TRIANGLES)
         else if (si.front && dot(material_emission_factor(si.material), vec3(1.0)) > 0.0) {
-            float w = power_heuristic(pdf_bsdf_prev, emitter_pdf_solid_angle(si.tri, ray.d, hit.t));
+            float pdf_light = emitter_pdf_solid_angle(si.tri, ray.d, hit.t);
+#ifdef HAS_ENVIRONMENT
+            pdf_light *= 1.0 - light_select_env_probability();  // the combined light-sampling pdf
+#endif
+            float w = power_heuristic(pdf_bsdf_prev, pdf_light);
             add_contribution(ps, beta * surface_emission(si) * w, depth - 1u);
         }
 #endif

@@ -147,7 +147,7 @@ pub fn run(ctx: &Arc<Context>, scene: &Scene, settings: &RenderSettings, opts: &
     let mut settings = settings.clone();
     settings.shader_cache = false; // time the real GLSL compile
     settings.spp = (opts.warmup + opts.frames).saturating_mul(opts.spp_per_frame);
-    let gpu = GpuScene::upload(ctx, scene, settings.background)?;
+    let gpu = GpuScene::upload(ctx, scene, settings.lighting())?;
     let mut pt = PathTracer::new(ctx, &gpu, scene, &settings)?;
     for _ in 0..opts.warmup {
         pt.dispatch(opts.spp_per_frame)?;

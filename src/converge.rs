@@ -131,7 +131,7 @@ pub fn run(
             reference.height
         );
     }
-    let gpu = GpuScene::upload(ctx, scene, base.background)?;
+    let gpu = GpuScene::upload(ctx, scene, base.lighting())?;
     let never = AtomicBool::new(false);
     let mut points = Vec::new();
     for v in variants {

@@ -8,6 +8,7 @@ use anyhow::Result;
 use glam::Vec3;
 
 use crate::bvh::SceneBvh;
+use crate::env_map::EnvLight;
 use crate::gpu_types::{GpuEmitter, GpuMaterial, GpuTexture, MATERIAL_FLAG_DOUBLE_SIDED, MATERIAL_FLAG_THIN_WALLED};
 use crate::lights::build_emitters;
 use crate::scene::Scene;
@@ -15,6 +16,28 @@ use crate::scene::TextureRef;
 use crate::shaders::{Feature, FeatureSet};
 use crate::vk::{Buffer, Context};
 use ash::vk::Format;
+
+/// What lights the scene besides its emissive triangles: a constant background (`--background`) or
+/// an environment map (`--env`), never both.
+#[derive(Clone, Debug, Default)]
+pub struct Lighting {
+    pub background: Vec3,
+    pub env: Option<EnvLight>,
+}
+
+impl From<Vec3> for Lighting {
+    fn from(background: Vec3) -> Lighting {
+        Lighting { background, env: None }
+    }
+}
+
+/// The environment map on the device: texels with their cell pmf, and the alias table.
+pub struct GpuEnvMap {
+    pub texels: Buffer,
+    pub alias: Buffer,
+    pub width: u32,
+    pub height: u32,
+}
 
 /// Figures about the scene for summaries and benchmarks.
 #[derive(Clone, Debug, Default)]
@@ -46,15 +69,22 @@ pub struct GpuScene {
     /// Light-selection probability of each triangle (BVH order), for MIS; kept on the host and
     /// uploaded only by integrators that need it.
     pub light_pmf_per_triangle: Vec<f32>,
+    /// With `--env`: the map's buffers.
+    pub env_map: Option<GpuEnvMap>,
+    /// Globals.env: radiance scale, cos and sin of the rotation, probability of choosing the
+    /// environment over the emitter table.
+    pub env_params: [f32; 4],
 }
 
 /// The features the scene needs, and the BVH over it (built once, used for upload and tests).
-pub fn scene_features(scene: &Scene, emitters: &[GpuEmitter], background: Vec3) -> FeatureSet {
+pub fn scene_features(scene: &Scene, emitters: &[GpuEmitter], lighting: &Lighting) -> FeatureSet {
     let mut f = FeatureSet::new();
     if !emitters.is_empty() {
         f.insert(Feature::EmissiveTriangles);
     }
-    if background.max_element() > 0.0 {
+    if lighting.env.is_some() {
+        f.insert(Feature::EnvMap);
+    } else if lighting.background.max_element() > 0.0 {
         f.insert(Feature::Background);
     }
     if scene.has_vertex_normals() {
@@ -101,6 +131,50 @@ pub fn coat_albedo_buffer(ctx: &Arc<Context>) -> Result<Buffer> {
     )
 }
 
+/// The environment's buffers (with `--env`) and its globals: scale, rotation, selection probability.
+fn upload_environment(ctx: &Arc<Context>, scene: &Scene, lighting: &Lighting) -> Result<(Option<GpuEnvMap>, [f32; 4])> {
+    let radius = 0.5 * (scene.bounds_max - scene.bounds_min).length() as f64;
+    let emitter_power = crate::lights::total_emitted_power(scene);
+    let Some(env) = &lighting.env else {
+        let power = crate::lights::environment_power(crate::lights::luminance(lighting.background) as f64, radius);
+        let p_env = crate::lights::env_selection_probability(power, emitter_power);
+        return Ok((None, [1.0, 1.0, 0.0, p_env]));
+    };
+    let (map, reduced) = env.map.fit_to(ctx.limits.max_texel_buffer_elements);
+    if reduced {
+        eprintln!(
+            "warning: {}: the environment map's {}x{} texels exceed this device's largest texel buffer ({} texels); it is box-filtered to {}x{} for lookup and sampling",
+            env.map.path.display(),
+            env.map.width,
+            env.map.height,
+            ctx.limits.max_texel_buffer_elements,
+            map.width,
+            map.height
+        );
+    }
+    let tables = map.tables();
+    let power = crate::lights::environment_power(env.scale as f64 * tables.mean_luminance, radius);
+    let p_env = crate::lights::env_selection_probability(power, emitter_power);
+    let (s, c) = env.rotate_deg.to_radians().sin_cos();
+    let gpu = GpuEnvMap {
+        texels: Buffer::texels_with_data(
+            ctx,
+            "environment texels",
+            bytemuck::cast_slice(&tables.texels),
+            Format::R32G32B32A32_UINT,
+        )?,
+        alias: Buffer::texels_with_data(
+            ctx,
+            "environment alias table",
+            bytemuck::cast_slice(&tables.alias),
+            Format::R32G32_UINT,
+        )?,
+        width: map.width,
+        height: map.height,
+    };
+    Ok((Some(gpu), [env.scale, c, s, p_env]))
+}
+
 impl GpuScene {
     /// Every scene buffer on the device with its size in bytes (what `device_bytes` sums).
     pub fn buffer_sizes(&self) -> Vec<(String, u64)> {
@@ -108,6 +182,9 @@ impl GpuScene {
         v.extend(self.tri_normals.iter());
         v.extend(self.emitters.iter());
         v.extend(self.coat_albedo.iter());
+        if let Some(e) = &self.env_map {
+            v.extend([&e.texels, &e.alias]);
+        }
         if let Some((tangents, table, texels, uvs)) = &self.textures {
             v.extend(tangents.iter());
             v.extend([table, texels, uvs]);
@@ -115,10 +192,12 @@ impl GpuScene {
         v.into_iter().map(|b| (b.name.clone(), b.size)).collect()
     }
 
-    pub fn upload(ctx: &Arc<Context>, scene: &Scene, background: Vec3) -> Result<GpuScene> {
+    pub fn upload(ctx: &Arc<Context>, scene: &Scene, lighting: impl Into<Lighting>) -> Result<GpuScene> {
+        let lighting: Lighting = lighting.into();
         let bvh = SceneBvh::build(&scene.triangles);
         let emitters = build_emitters(scene, &bvh.order);
-        let features = scene_features(scene, &emitters, background);
+        let features = scene_features(scene, &emitters, &lighting);
+        let (env_map, env_params) = upload_environment(ctx, scene, &lighting)?;
 
         // Triangle i in BVH order: three vec4 (xyz vertex; w of the first = material index bits).
         let mut verts: Vec<[f32; 4]> = Vec::with_capacity(bvh.order.len() * 3);
@@ -243,6 +322,7 @@ impl GpuScene {
             + tri_normals.as_ref().map(|b| b.size).unwrap_or(0)
             + emitters_buf.as_ref().map(|b| b.size).unwrap_or(0)
             + coat_albedo.as_ref().map(|b| b.size).unwrap_or(0)
+            + env_map.as_ref().map(|e| e.texels.size + e.alias.size).unwrap_or(0)
             + textures
                 .as_ref()
                 .map(|(t, a, b, c)| t.as_ref().map(|t| t.size).unwrap_or(0) + a.size + b.size + c.size)
@@ -252,6 +332,8 @@ impl GpuScene {
             light_pmf_per_triangle[e.tri as usize] = e.pmf;
         }
         Ok(GpuScene {
+            env_map,
+            env_params,
             textures,
             coat_albedo,
             light_pmf_per_triangle,

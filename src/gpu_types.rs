@@ -22,6 +22,8 @@ pub mod binding {
     pub const TRI_TANGENTS: u32 = 15;
     pub const COAT_ALBEDO: u32 = 16;
     pub const PROFILE: u32 = 17;
+    pub const ENV_TEXELS: u32 = 18;
+    pub const ENV_ALIAS: u32 = 19;
     pub const TEST_IN: u32 = 8;
     pub const TEST_OUT: u32 = 9;
 }
@@ -75,6 +77,11 @@ pub struct Globals {
     pub scene: [f32; 4],
     /// A copy of the CWBVH root node (node 0), which every ray visits, read at uniform offsets.
     pub bvh_root: [[u32; 4]; 5],
+    /// Environment: radiance scale, cos and sin of the rotation about +Y, probability of choosing it
+    /// over the emitter table (shaders/lights/environment.glsl).
+    pub env: [f32; 4],
+    /// Environment map width, height; 1 if hidden from camera rays; unused.
+    pub env_dims: [u32; 4],
 }
 
 #[repr(C)]
@@ -140,7 +147,7 @@ pub struct TestRay {
 }
 
 const _: () = {
-    assert!(std::mem::size_of::<Globals>() == 208);
+    assert!(std::mem::size_of::<Globals>() == 240);
     assert!(std::mem::size_of::<GpuMaterial>() == 224);
     assert!(std::mem::size_of::<GpuTexture>() == 16);
     assert!(std::mem::size_of::<GpuEmitter>() == 16);

@@ -93,6 +93,10 @@ pub struct RenderSettings {
     pub aov: bool,
     /// Constant environment radiance.
     pub background: Vec3,
+    /// An environment map (`--env`, `--env-scale`, `--env-rotate`); excludes `background`.
+    pub env: Option<crate::env_map::EnvLight>,
+    /// Camera rays do not see the environment (`--hide-env`); it still lights the scene.
+    pub hide_env: bool,
     /// Target device time per dispatch, seconds.
     pub dispatch_seconds: f64,
     /// Reuse compiled SPIR-V from the disk cache (benchmarks turn this off to time the compile).
@@ -116,6 +120,8 @@ impl Default for RenderSettings {
             integrator: Integrator::Path,
             aov: false,
             background: Vec3::ZERO,
+            env: None,
+            hide_env: false,
             dispatch_seconds: 0.25,
             shader_cache: true,
             profile_stages: false,
@@ -124,6 +130,11 @@ impl Default for RenderSettings {
 }
 
 impl RenderSettings {
+    /// What lights the scene besides its emitters (for [`GpuScene::upload`]).
+    pub fn lighting(&self) -> crate::gpu_scene::Lighting {
+        crate::gpu_scene::Lighting { background: self.background, env: self.env.clone() }
+    }
+
     /// The path length limit the shader uses: the direct integrator stops after two segments.
     pub fn effective_max_depth(&self) -> u32 {
         match self.integrator {
@@ -265,6 +276,17 @@ pub fn check_limits(ctx: &Context, s: &RenderSettings) -> Result<()> {
     if !s.background.is_finite() || s.background.min_element() < 0.0 {
         bail!("--background must be finite and non-negative");
     }
+    if let Some(env) = &s.env {
+        if s.background != Vec3::ZERO {
+            bail!("--env and --background are exclusive: the environment map is the background");
+        }
+        if !(env.scale.is_finite() && env.scale >= 0.0) {
+            bail!("--env-scale must be finite and non-negative");
+        }
+        if !env.rotate_deg.is_finite() {
+            bail!("--env-rotate must be finite");
+        }
+    }
     Ok(())
 }
 
@@ -307,6 +329,13 @@ impl PathTracer {
             params: [settings.seed, gpu.emitter_count, gpu.triangle_count, 0],
             scene: [(scene.bounds_max - scene.bounds_min).max_element().max(f32::MIN_POSITIVE), 0.0, 0.0, 0.0],
             bvh_root: gpu.bvh_root,
+            env: gpu.env_params,
+            env_dims: [
+                gpu.env_map.as_ref().map(|e| e.width).unwrap_or(0),
+                gpu.env_map.as_ref().map(|e| e.height).unwrap_or(0),
+                settings.hide_env as u32,
+                0,
+            ],
         };
         let globals_buf = Buffer::uniform_with_data(ctx, "globals", bytemuck::bytes_of(&globals))?;
         let pixels = settings.width as u64 * settings.height as u64;
@@ -385,6 +414,9 @@ impl PathTracer {
         }
         if let Some(c) = &gpu.coat_albedo {
             bindings.push((binding::COAT_ALBEDO, c));
+        }
+        if let Some(e) = &gpu.env_map {
+            bindings.extend([(binding::ENV_TEXELS, &e.texels), (binding::ENV_ALIAS, &e.alias)]);
         }
         if let Some((tangents, table, texels, uvs)) = &gpu.textures {
             bindings.extend([(binding::TEXTURES, table), (binding::TEXELS, texels), (binding::TRI_UVS, uvs)]);
@@ -664,7 +696,7 @@ impl Drop for PathTracer {
 /// Upload, build and render in one call (the library's simplest entry point).
 pub fn render_scene(ctx: &Arc<Context>, scene: &Scene, settings: &RenderSettings) -> Result<RenderResult> {
     check_limits(ctx, settings)?;
-    let gpu = GpuScene::upload(ctx, scene, settings.background)?;
+    let gpu = GpuScene::upload(ctx, scene, settings.lighting())?;
     let mut pt = PathTracer::new(ctx, &gpu, scene, settings)?;
     pt.render(&AtomicBool::new(false), |_| {})
 }

@@ -10,6 +10,7 @@ pub mod bvh;
 pub mod checkpoint;
 pub mod compare;
 pub mod converge;
+pub mod env_map;
 pub mod gpu_scene;
 pub mod gpu_types;
 pub mod integrator;

@@ -63,6 +63,36 @@ pub fn build_emitters(scene: &Scene, bvh_order: &[u32]) -> Vec<GpuEmitter> {
         .collect()
 }
 
+/// Total emitted power of the emissive triangles (the weights of [`build_emitters`], summed).
+pub fn total_emitted_power(scene: &Scene) -> f64 {
+    scene
+        .triangles
+        .iter()
+        .map(|t| {
+            std::f64::consts::PI * t.area() as f64 * luminance(scene.materials[t.material as usize].emission) as f64
+        })
+        .filter(|p| *p > 0.0 && p.is_finite())
+        .sum()
+}
+
+/// Power of an environment of mean radiance luminance `mean_luminance` around a scene of bounding
+/// radius `radius`, as pbrt-v4 estimates it: the power a sphere of that radius receives,
+/// 4 pi r^2 (area) x pi L (irradiance).
+pub fn environment_power(mean_luminance: f64, radius: f64) -> f64 {
+    4.0 * std::f64::consts::PI * std::f64::consts::PI * radius * radius * mean_luminance
+}
+
+/// Light selection between the environment and the emitter table (shaders/lights/environment.glsl
+/// light_select_env_probability): the environment with probability in proportion to its power. One
+/// small function on purpose: a light BVH will replace this choice. With both kinds of light present it
+/// stays within [1e-3, 1 - 1e-3], so light sampling alone (`--strategy light`) still finds both.
+pub fn env_selection_probability(env_power: f64, emitter_power: f64) -> f32 {
+    if emitter_power <= 0.0 {
+        return 1.0;
+    }
+    (env_power / (env_power + emitter_power)).clamp(1e-3, 1.0 - 1e-3) as f32
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

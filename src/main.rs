@@ -104,6 +104,20 @@ struct Common {
     /// Constant environment radiance R,G,B (or one value for grey), linear; default black.
     #[arg(long, value_parser = parse_rgb, allow_hyphen_values = true)]
     background: Option<Vec3>,
+    /// Environment map: a lat-long .hdr (Radiance RGBE) or .exr of linear RGB radiance, importance
+    /// sampled; oriented as the Mitsuba peer's default (the image centre looks along +X, top row +Y).
+    #[arg(long, value_name = "FILE")]
+    env: Option<PathBuf>,
+    /// Multiplier of the environment map's radiance.
+    #[arg(long = "env-scale", default_value_t = 1.0, allow_hyphen_values = true)]
+    env_scale: f32,
+    /// Rotate the environment map by DEG degrees about +Y (right-handed): looking along d shows what
+    /// was at rot_y(-DEG) d.
+    #[arg(long = "env-rotate", default_value_t = 0.0, allow_hyphen_values = true)]
+    env_rotate: f32,
+    /// Camera rays do not see the environment (black there); it still lights the scene.
+    #[arg(long = "hide-env")]
+    hide_env: bool,
     /// Use the N-th perspective camera in depth-first node order.
     #[arg(long)]
     camera: Option<usize>,
@@ -448,10 +462,31 @@ fn prepare(
         strategy: c.strategy,
         integrator: c.integrator,
         background: c.background.unwrap_or(Vec3::ZERO),
+        hide_env: c.hide_env,
         ..RenderSettings::default()
     };
+    if c.env.is_none() && (c.env_scale != 1.0 || c.env_rotate != 0.0 || c.hide_env) {
+        bail!("--env-scale, --env-rotate and --hide-env need --env FILE");
+    }
+    if let Some(path) = &c.env {
+        if c.background.is_some() {
+            bail!("--env and --background are exclusive: the environment map is the background");
+        }
+        if !(c.env_scale.is_finite() && c.env_scale >= 0.0) {
+            bail!("--env-scale {}: must be finite and non-negative", c.env_scale);
+        }
+        if !c.env_rotate.is_finite() {
+            bail!("--env-rotate {}: must be a finite number of degrees", c.env_rotate);
+        }
+        let map = ashlight::env_map::EnvMap::load(path)?;
+        settings.env = Some(ashlight::env_map::EnvLight {
+            map: std::sync::Arc::new(map),
+            scale: c.env_scale,
+            rotate_deg: c.env_rotate,
+        });
+    }
     customise(&mut settings);
-    if scene.emissive_triangle_count() == 0 && settings.background.max_element() <= 0.0 {
+    if scene.emissive_triangle_count() == 0 && settings.background.max_element() <= 0.0 && settings.env.is_none() {
         eprintln!(
             "warning: {}: the scene has no emitters and the background is black, so the image is black (light it with --background R,G,B)",
             scene.name
@@ -481,7 +516,7 @@ fn estimator_record(s: &RenderSettings) -> String {
         RussianRoulette::Constant(q) => q.to_string(),
     };
     let b = s.background;
-    format!(
+    let mut r = format!(
         "maxDepth={},rrDepth={},rr={rr},strategy={},integrator={},background={}/{}/{}",
         s.effective_max_depth(),
         s.rr_depth,
@@ -490,7 +525,18 @@ fn estimator_record(s: &RenderSettings) -> String {
         b.x,
         b.y,
         b.z
-    )
+    );
+    // Only with an environment map, so the records of other renders are unchanged.
+    if let Some(env) = &s.env {
+        r += &format!(
+            ",env={},envScale={},envRotate={},hideEnv={}",
+            env.map.content_hash(),
+            env.scale,
+            env.rotate_deg,
+            s.hide_env as u8
+        );
+    }
+    r
 }
 
 fn fail_on_validation(ctx: &Context) -> Result<()> {
@@ -651,7 +697,6 @@ fn render(a: RenderArgs) -> Result<()> {
         s.aov = a.aov;
         s.dispatch_seconds = a.dispatch_seconds;
     })?;
-    let background = settings.background;
     let scene_rec = scene_record(&a.common, &scene);
     let estimator_rec = estimator_record(&settings);
     // A checkpoint is checked against this render before anything is built.
@@ -661,7 +706,7 @@ fn render(a: RenderArgs) -> Result<()> {
     };
     let t_loaded = t_start.elapsed();
 
-    let gpu = GpuScene::upload(&ctx, &scene, background)?;
+    let gpu = GpuScene::upload(&ctx, &scene, settings.lighting())?;
     let t_uploaded = t_start.elapsed();
     if a.verbose {
         eprintln!("device: {}", ctx.info);
@@ -890,7 +935,7 @@ fn render_with_variance(
     c: &Common,
     (scene, ctx, settings): &(Scene, Arc<Context>, RenderSettings),
 ) -> Result<RenderWithVariance> {
-    let gpu = GpuScene::upload(ctx, scene, settings.background)?;
+    let gpu = GpuScene::upload(ctx, scene, settings.lighting())?;
     let mut pt = PathTracer::new(ctx, &gpu, scene, settings)?;
     let mut result = pt.render(&AtomicBool::new(false), |_| {})?;
     fail_on_validation(ctx)?;

@@ -143,7 +143,7 @@ pub fn stage_profile(
     frames: u32,
     spp_per_frame: u32,
 ) -> Result<StageProfile> {
-    let gpu = GpuScene::upload(ctx, scene, settings.background)?;
+    let gpu = GpuScene::upload(ctx, scene, settings.lighting())?;
     let run = |profile: bool| -> Result<(f64, [u64; PROFILE_SECTIONS], String, u64)> {
         let s = RenderSettings { profile_stages: profile, ..settings.clone() };
         let mut tracer = PathTracer::new(ctx, &gpu, scene, &s)?;

@@ -16,7 +16,7 @@ pub const WORKGROUP_SIZE: [u32; 2] = [8, 8];
 pub enum Feature {
     /// Next-event estimation on emissive triangles (the scene has emitters).
     EmissiveTriangles,
-    /// A constant environment radiance (`--background`).
+    /// A constant environment radiance (`--background`), found by light and BSDF sampling.
     Background,
     /// Interpolated vertex normals (some primitive has NORMAL).
     VertexNormals,
@@ -36,10 +36,12 @@ pub enum Feature {
     Volume,
     /// Tangent-space normal maps (MikkTSpace tangents per vertex).
     NormalMap,
+    /// An importance-sampled environment map (`--env`).
+    EnvMap,
 }
 
 impl Feature {
-    pub const ALL: [Feature; 11] = [
+    pub const ALL: [Feature; 12] = [
         Feature::EmissiveTriangles,
         Feature::Background,
         Feature::VertexNormals,
@@ -51,6 +53,7 @@ impl Feature {
         Feature::Textures,
         Feature::Volume,
         Feature::NormalMap,
+        Feature::EnvMap,
     ];
 
     pub fn define(self) -> &'static str {
@@ -66,6 +69,7 @@ impl Feature {
             Feature::Textures => "FEATURE_TEXTURES",
             Feature::Volume => "FEATURE_VOLUME",
             Feature::NormalMap => "FEATURE_NORMAL_MAP",
+            Feature::EnvMap => "FEATURE_ENV_MAP",
         }
     }
 
@@ -82,6 +86,7 @@ impl Feature {
             Feature::Textures => "textures",
             Feature::Volume => "volume",
             Feature::NormalMap => "normal-map",
+            Feature::EnvMap => "env-map",
         }
     }
 }

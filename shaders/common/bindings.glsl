@@ -51,6 +51,17 @@ layout(set = 0, binding = BINDING_TRI_LIGHT_PMF) uniform utextureBuffer tri_ligh
 float tri_light_pmf(uint tri) { return uintBitsToFloat(texelFetch(tri_light_pmf_texels, int(tri)).x); }
 #endif
 #endif
+#ifdef FEATURE_ENV_MAP
+// The environment map (src/env_map.rs): per texel (rgb radiance, pmf of its sampling cell), row-major
+// from the top row, and the alias table over the cells (q bits, alias cell).
+layout(set = 0, binding = BINDING_ENV_TEXELS) uniform utextureBuffer env_texels;
+layout(set = 0, binding = BINDING_ENV_ALIAS) uniform utextureBuffer env_alias_texels;
+vec4 env_texel(uint i) { return uintBitsToFloat(texelFetch(env_texels, int(i))); }
+uvec2 env_alias(uint i) { return texelFetch(env_alias_texels, int(i)).xy; }
+#endif
+#if !defined(USE_MIS) && defined(INTEGRATOR_STRATEGY) && INTEGRATOR_STRATEGY == 2 && (defined(FEATURE_ENV_MAP) || defined(FEATURE_BACKGROUND))
+#define USE_MIS 1  // BSDF-sampled rays that escape are weighed against environment sampling
+#endif
 layout(std430, set = 0, binding = BINDING_ACCUM) buffer Accum { vec4 accum[]; };
 layout(std430, set = 0, binding = BINDING_STATS) buffer Stats { uint stats[]; };
 #ifdef FEATURE_TEXTURES

@@ -29,6 +29,8 @@
 #define BINDING_TRI_TANGENTS 15
 #define BINDING_COAT_ALBEDO 16
 #define BINDING_PROFILE 17  // `ashlight profile` only (PROFILE_STAGES)
+#define BINDING_ENV_TEXELS 18
+#define BINDING_ENV_ALIAS 19
 // Test entry points only.
 #define BINDING_TEST_IN 8
 #define BINDING_TEST_OUT 9
@@ -77,6 +79,9 @@ struct Globals {
     uvec4 params;      // seed, emitter count, triangle count, unused
     vec4 scene;        // x: largest extent of the scene bounds (scales ray offsets), yzw unused
     uvec4 bvh_root[5]; // a copy of the CWBVH root node (node 0), read at uniform offsets
+    vec4 env;          // environment: x radiance scale, y cos(rotation), z sin(rotation),
+                       // w probability of choosing it over the emitter table (lights/environment.glsl)
+    uvec4 env_dims;    // environment map width, height; z: 1 if hidden from camera rays; w unused
 };
 
 struct Material {

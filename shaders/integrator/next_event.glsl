@@ -9,6 +9,7 @@
 #define INTEGRATOR_NEXT_EVENT_GLSL
 #include "bsdf/common.glsl"
 #include "lights/emitters.glsl"
+#include "lights/environment.glsl"
 #include "scene/surface.glsl"
 #include "integrator/profile.glsl"
 
@@ -19,11 +20,67 @@ float power_heuristic(float a, float b) {
     return (isnan(w) || isinf(w)) ? 0.0 : w;
 }
 
-#ifdef FEATURE_EMISSIVE_TRIANGLES
+#ifdef HAS_ENVIRONMENT
+// Direct light from one environment direction (chosen with probability p_env among the lights), with a
+// shadow ray to infinity.
+vec3 estimate_direct_env(SurfaceInteraction si, Frame frame, Material m, Lobes lobes, vec2 u_point, float p_env,
+                         inout Rng rng, inout uint shadow_rays, inout uint capped_rays) {
+    EnvSample es = env_sample(rng, u_point);
+    if (!(es.pdf > 0.0)) {
+        return vec3(0.0);
+    }
+    vec3 wi = es.wi;
+    bool below = dot(si.ng, wi) <= 0.0;
+    if (below && !lobes_rough_transmission(lobes)) {
+        return vec3(0.0);
+    }
+    vec3 wo_local = to_local(frame, si.wo);
+    vec3 wi_local = to_local(frame, wi);
+    if (below != (wi_local.z < 0.0)) {
+        return vec3(0.0);
+    }
+    vec3 f_cos = bsdf_eval(m, wo_local, wi_local, si.front);
+    if (all(equal(f_cos, vec3(0.0))) || all(equal(es.Le, vec3(0.0)))) {
+        return vec3(0.0);
+    }
+    Ray shadow = Ray(spawn_origin(si.p, below ? -si.ng : si.ng), 0.0, wi, FLOAT_INF);
+    Hit blocker;
+    bool capped;
+    shadow_rays += 1u;
+    PROFILE_START(t_shadow);
+    bool occluded = bvh_trace(shadow, true, blocker, capped);
+    PROFILE_STOP(t_shadow, PROFILE_SHADOW);
+    if (capped) {
+        capped_rays += 1u;
+    }
+    if (occluded || capped) {
+        return vec3(0.0);
+    }
+    float pdf = es.pdf * p_env;
+#ifdef USE_MIS
+    float w = power_heuristic(pdf, bsdf_pdf_lobes(m, lobes, wo_local, wi_local, si.front));
+#else
+    float w = 1.0;
+#endif
+    return f_cos * es.Le * (w / pdf);
+}
+#endif
+
+#if defined(FEATURE_EMISSIVE_TRIANGLES) || defined(HAS_ENVIRONMENT)
 vec3 estimate_direct(SurfaceInteraction si, Frame frame, Material m, Lobes lobes, inout Rng rng,
                      inout uint shadow_rays, inout uint capped_rays) {
     float u_select = rng_next(rng);
     vec2 u_point = rng_next2(rng);
+#ifdef HAS_ENVIRONMENT
+    float p_env = light_select_env_probability();
+    if (u_select < p_env) {
+        return estimate_direct_env(si, frame, m, lobes, u_point, p_env, rng, shadow_rays, capped_rays);
+    }
+#endif
+#ifdef FEATURE_EMISSIVE_TRIANGLES
+#ifdef HAS_ENVIRONMENT
+    u_select = min((u_select - p_env) / (1.0 - p_env), 0.99999994);  // reused for the emitter choice
+#endif
     EmitterSample ls = sample_emitter(u_select, u_point);
 
     vec3 to_light = ls.p - si.p;
@@ -68,6 +125,9 @@ vec3 estimate_direct(SurfaceInteraction si, Frame frame, Material m, Lobes lobes
         return vec3(0.0);
     }
     float pdf_solid_angle = ls.pdf_area * dist2 / cos_light;
+#ifdef HAS_ENVIRONMENT
+    pdf_solid_angle *= 1.0 - p_env;  // the emitter table was chosen with probability 1 - p_env
+#endif
 #ifdef USE_MIS
     // Multiple importance sampling: weigh by the power heuristic against the chance that BSDF
     // sampling would have found this direction.
@@ -76,6 +136,9 @@ vec3 estimate_direct(SurfaceInteraction si, Frame frame, Material m, Lobes lobes
     float w = 1.0;
 #endif
     return f_cos * ls.Le * (w / pdf_solid_angle);
+#else
+    return vec3(0.0);
+#endif
 }
 #endif
 

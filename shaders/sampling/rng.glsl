@@ -36,6 +36,13 @@ float rng_next(inout Rng rng) {
     return float(h >> 8) * (1.0 / 16777216.0);
 }
 
+// 32 uniform bits (for choices among more than 2^24 items).
+uint rng_next_uint(inout Rng rng) {
+    uint h = pcg4d(rng.key).x;
+    rng.key.z += 1u;
+    return h;
+}
+
 vec2 rng_next2(inout Rng rng) {
     float a = rng_next(rng);
     float b = rng_next(rng);
