@@ -139,3 +139,83 @@ pub fn draw_samples_with(
     let bytes = output.read_back(count as u64 * 16)?;
     Ok(bytemuck::cast_slice(&bytes).to_vec())
 }
+
+/// What `tests/env_sampling.comp` returns per sample or direction.
+#[derive(Clone, Copy, Debug)]
+pub struct EnvProbe {
+    /// The sampled direction (mode 0) or the direction asked for.
+    pub wi: glam::Vec3,
+    /// The sample's pdf (mode 0) or env_pdf at the direction (mode 1).
+    pub pdf: f32,
+    /// env_pdf evaluated at the sampled direction (mode 0; equal to `pdf` in mode 1).
+    pub pdf_eval: f32,
+    /// The radiance the sample carries, or env_radiance at the direction.
+    pub le: glam::Vec3,
+    /// Mode 1: the (u, v) the GLSL reads at the direction.
+    pub uv: [f32; 2],
+}
+
+/// Run the GLSL environment light of `gpu` (which must have an environment map): `count` samples of
+/// env_sample keyed by `seed` when `dirs` is None, else env_radiance and env_pdf at `dirs`.
+pub fn env_probe(
+    ctx: &Arc<Context>,
+    gpu: &GpuScene,
+    count: u32,
+    seed: u32,
+    dirs: Option<&[glam::Vec3]>,
+) -> Result<Vec<EnvProbe>> {
+    const GROUP: u32 = 64; // local_size_x of tests/env_sampling.comp
+    let Some(env) = &gpu.env_map else { bail!("the scene has no environment map") };
+    let count = dirs.map(|d| d.len() as u32).unwrap_or(count);
+    let groups = count.div_ceil(GROUP);
+    if groups > ctx.limits.max_compute_work_group_count[0] {
+        bail!("too many samples for one dispatch");
+    }
+    let globals = crate::gpu_types::Globals {
+        env: gpu.env_params,
+        env_dims: [env.width, env.height, 0, 0],
+        ..Default::default()
+    };
+    let globals = Buffer::uniform_with_data(ctx, "test globals", bytemuck::bytes_of(&globals))?;
+    let input: Vec<[f32; 4]> = dirs.unwrap_or(&[glam::Vec3::Y]).iter().map(|d| [d.x, d.y, d.z, 0.0]).collect();
+    let input = Buffer::storage_with_data(ctx, "test directions", bytemuck::cast_slice(&input))?;
+    let output = Buffer::storage_zeroed(ctx, "test samples", count as u64 * 32)?;
+    let compiled = shaders::compile("tests/env_sampling.comp", &[])?;
+    let pipeline = ComputePipeline::new(
+        ctx,
+        "env_sampling",
+        &compiled.spirv,
+        &[
+            (binding::GLOBALS, &globals),
+            (binding::ENV_TEXELS, &env.texels),
+            (binding::ENV_ALIAS, &env.alias),
+            (binding::TEST_IN, &input),
+            (binding::TEST_OUT, &output),
+        ],
+        12,
+    )?;
+    let push: [u32; 3] = [count, dirs.is_some() as u32, seed];
+    ctx.one_shot(|cmd| pipeline.record_dispatch(cmd, bytemuck::bytes_of(&push), [groups, 1, 1]))?;
+    let bytes = output.read_back(count as u64 * 32)?;
+    let raw: &[[f32; 4]] = bytemuck::cast_slice(&bytes);
+    Ok(raw
+        .chunks_exact(2)
+        .enumerate()
+        .map(|(i, p)| match dirs {
+            None => EnvProbe {
+                wi: glam::Vec3::new(p[0][0], p[0][1], p[0][2]),
+                pdf: p[0][3],
+                pdf_eval: p[1][0],
+                le: glam::Vec3::new(p[1][1], p[1][2], p[1][3]),
+                uv: [f32::NAN; 2],
+            },
+            Some(d) => EnvProbe {
+                wi: d[i],
+                pdf: p[0][3],
+                pdf_eval: p[0][3],
+                le: glam::Vec3::new(p[0][0], p[0][1], p[0][2]),
+                uv: [p[1][0], p[1][1]],
+            },
+        })
+        .collect())
+}

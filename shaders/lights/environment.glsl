@@ -38,7 +38,9 @@ vec3 env_from_map(vec3 m) {
 vec2 env_map_uv(vec3 m) {
     float u = 0.5 + atan(m.z, m.x) * (0.5 * INV_PI);
     u -= floor(u);
-    return vec2(u, acos(clamp(m.y, -1.0, 1.0)) * INV_PI);
+    // theta = acos(y), computed as atan(sin, cos): llvmpipe's acos is off by up to 5e-5 * pi (a
+    // fortieth of a row of a 512-row map), its atan by float rounding (tests/env_map.rs).
+    return vec2(u, atan(length(m.xz), m.y) * INV_PI);
 }
 
 vec3 env_fetch(int i, int r) {
@@ -73,7 +75,7 @@ float env_pdf(vec3 d) {
     uint w = globals.env_dims.x, h = globals.env_dims.y;
     uint i = min(uint(uv.x * float(w)), w - 1u);
     uint r = min(uint(uv.y * float(h)), h - 1u);
-    float sin_theta = sqrt(max(0.0, 1.0 - m.y * m.y));
+    float sin_theta = length(m.xz);  // accurate near the poles, where 1 - y^2 cancels
     float pmf = env_texel(r * w + i).w;
     return sin_theta > 0.0 ? pmf * float(w) * float(h) / (2.0 * PI * PI * sin_theta) : 0.0;
 }
