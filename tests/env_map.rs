@@ -205,7 +205,12 @@ fn env_lookup_matches_the_host_twin() {
         du_max = du_max.max(du.min(1.0 - du));
         dv_max = dv_max.max((p.uv[1] as f64 - v).abs());
         let le = map.lookup_uv(u, v) * 2.0;
-        assert!((p.le - le).abs().max_element() <= 1e-3 * le.max_element() + 1e-5, "at {:?}: {:?} vs {le:?}", p.wi, p.le);
+        assert!(
+            (p.le - le).abs().max_element() <= 1e-3 * le.max_element() + 1e-5,
+            "at {:?}: {:?} vs {le:?}",
+            p.wi,
+            p.le
+        );
         let (i, r) = (((u * 13.0) as usize).min(12), ((v * 7.0) as usize).min(6));
         let sin_t = (1.0 - (p.wi.y as f64).powi(2)).sqrt();
         let host = pmf[r * 13 + i] * 91.0 / (2.0 * std::f64::consts::PI.powi(2) * sin_t);
@@ -277,9 +282,14 @@ fn white_furnace_under_a_constant_map_file() {
         vec![Material::lambertian("white", Vec3::ONE)],
         PerspectiveCamera::look_at(Vec3::new(0.0, 0.5, 3.0), Vec3::ZERO, Vec3::Y, 0.8, "test".into()),
     );
-    for (strategy, max_depth, spp) in
-        [(Strategy::Bsdf, 2, 4), (Strategy::Bsdf, 8, 4), (Strategy::Light, 2, 32), (Strategy::Mis, 2, 32), (Strategy::Mis, 8, 32), (Strategy::Light, 5, 32)]
-    {
+    for (strategy, max_depth, spp) in [
+        (Strategy::Bsdf, 2, 4),
+        (Strategy::Bsdf, 8, 4),
+        (Strategy::Light, 2, 32),
+        (Strategy::Mis, 2, 32),
+        (Strategy::Mis, 8, 32),
+        (Strategy::Light, 5, 32),
+    ] {
         let settings = RenderSettings {
             width: 32,
             height: 32,
@@ -311,7 +321,10 @@ fn white_furnace_under_a_constant_map_file() {
             for by in 0..4 {
                 for bx in 0..4 {
                     let (m, s) = block_stats(&r.image, bx * 8, by * 8, 8, c);
-                    assert!((m - 1.0).abs() <= 5.0 * s + 1e-4, "{strategy:?} depth {max_depth} block ({bx}, {by}): {m} (se {s:.2e})");
+                    assert!(
+                        (m - 1.0).abs() <= 5.0 * s + 1e-4,
+                        "{strategy:?} depth {max_depth} block ({bx}, {by}): {m} (se {s:.2e})"
+                    );
                 }
             }
         }
@@ -376,14 +389,29 @@ fn plane_under_one_hot_texel_matches_its_irradiance() {
         eprintln!("{strategy:?}: mean {mean:?} se {se:?} expected {expected:?}");
         for c in 0..3 {
             let tol = 5.0 * se[c] + 1e-5 * expected[c];
-            assert!((mean[c] - expected[c]).abs() <= tol, "{strategy:?} channel {c}: {} vs {} (tol {tol:.2e})", mean[c], expected[c]);
+            assert!(
+                (mean[c] - expected[c]).abs() <= tol,
+                "{strategy:?} channel {c}: {} vs {} (tol {tol:.2e})",
+                mean[c],
+                expected[c]
+            );
         }
         // Per-sample variance (se^2 x pixels x spp), green channel.
         variances.push(se[1].powi(2) * 1024.0 * spp as f64);
     }
     let best = variances[0].min(variances[1]);
-    eprintln!("per-sample variance light {:.3e} bsdf {:.3e} mis {:.3e}: mis / best {:.3}", variances[0], variances[1], variances[2], variances[2] / best);
-    assert!(variances[2] <= 1.5 * best, "MIS variance {:.3e} above 1.5 x the better strategy's {best:.3e}", variances[2]);
+    eprintln!(
+        "per-sample variance light {:.3e} bsdf {:.3e} mis {:.3e}: mis / best {:.3}",
+        variances[0],
+        variances[1],
+        variances[2],
+        variances[2] / best
+    );
+    assert!(
+        variances[2] <= 1.5 * best,
+        "MIS variance {:.3e} above 1.5 x the better strategy's {best:.3e}",
+        variances[2]
+    );
     common::assert_no_validation_messages(&ctx);
 }
 
@@ -398,7 +426,8 @@ fn hide_env_blacks_out_the_background_only() {
         vec![Material::lambertian("grey", Vec3::splat(0.6))],
         PerspectiveCamera::look_at(Vec3::new(0.0, 0.0, 3.5), Vec3::ZERO, Vec3::Y, 0.8, "test".into()),
     );
-    let base = RenderSettings { width: 24, height: 24, spp: 4, env: Some(env_light(map, 1.0, 0.0)), ..Default::default() };
+    let base =
+        RenderSettings { width: 24, height: 24, spp: 4, env: Some(env_light(map, 1.0, 0.0)), ..Default::default() };
     let shown = render_scene(&ctx, &scene, &base).unwrap();
     let hidden = render_scene(&ctx, &scene, &RenderSettings { hide_env: true, ..base.clone() }).unwrap();
     let depth_probe = RenderSettings { aov: true, ..base };
@@ -473,4 +502,64 @@ fn bad_environment_maps_are_refused_with_a_clear_error() {
     // The good map renders.
     let o = common::run_ashlight(&["render", "--res", "8x8", "--spp", "1", "-o", out, "--env", &s(&good)]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+/// Orientation and lookup against Mitsuba 3: assets/envmap/env_spheres.gltf (a Lambertian and a mirror
+/// sphere, the map seen directly around them and in the mirror) lit by the asymmetric
+/// assets/envmap/env_asym_64x32.exr, against the peer's 8192-spp reference (assets/envmap/
+/// make_reference.sh: the peer's default convention). Per pixel and channel z = (a - r) /
+/// sqrt(var_a + var_r + (4.9e-4 r)^2) (the variance layer, the reference's variance of the mean, and
+/// the half-float rounding of the stored reference as a bound); at least 98 % of the pixel-channels
+/// within |z| <= 3 (the peer's README: Mitsuba against its own reference gives 98.5-99.1 % at 256 spp;
+/// measured here 99.5 %), and each channel's image mean within 5 standard errors of the difference
+/// (measured -2.5, -0.9, -2.5: the coarse sphere's shading normals, where the two renderers' conventions
+/// differ, darken ashlight's spheres by < 0.2 %). The same render with the map turned by 90 degrees
+/// must fail both, so the check sees orientation.
+#[test]
+fn env_lit_spheres_match_mitsuba() {
+    use ashlight::output::Image;
+    let ctx = common::validated_context();
+    let dir = common::repo_root().join("assets/envmap");
+    let reference = Image::read_exr(&dir.join("ref_env_64.exr")).unwrap();
+    let ref_var = Image::read_exr(&dir.join("ref_env_64_var.exr")).unwrap();
+    let scene = ashlight::scene::load_gltf(&dir.join("env_spheres.gltf"), &Default::default()).unwrap();
+    let map = Arc::new(EnvMap::load(&dir.join("env_asym_64x32.exr")).unwrap());
+    let judge = |rotate: f32, spp: u32| -> (f64, [f64; 3]) {
+        let settings = RenderSettings {
+            width: 64,
+            height: 64,
+            spp,
+            strategy: Strategy::Mis,
+            aov: true,
+            env: Some(EnvLight { map: map.clone(), scale: 1.0, rotate_deg: rotate }),
+            ..Default::default()
+        };
+        let r = render_scene(&ctx, &scene, &settings).unwrap();
+        let var = r.aov.unwrap().variance;
+        let (mut within, mut total) = (0usize, 0usize);
+        let (mut sum_a, mut sum_r, mut sum_v) = ([0f64; 3], [0f64; 3], [0f64; 3]);
+        for k in 0..r.image.pixels.len() {
+            for c in 0..3 {
+                let a = r.image.pixels[k][c] as f64;
+                let rf = reference.pixels[k][c] as f64;
+                let v = var[k][c] as f64 + ref_var.pixels[k][c] as f64;
+                let z = (a - rf) / (v + (4.9e-4 * rf).powi(2)).sqrt().max(1e-30);
+                within += (z.abs() <= 3.0) as usize;
+                total += 1;
+                sum_a[c] += a;
+                sum_r[c] += rf;
+                sum_v[c] += v;
+            }
+        }
+        let mean_z = [0, 1, 2].map(|c| (sum_a[c] - sum_r[c]) / sum_v[c].sqrt());
+        (within as f64 / total as f64, mean_z)
+    };
+    let (fraction, mean_z) = judge(0.0, 256);
+    eprintln!("ashlight vs Mitsuba: {:.2} % of pixel-channels within |z| <= 3, mean z {mean_z:.2?}", 100.0 * fraction);
+    assert!(fraction >= 0.98, "only {:.2} % of pixel-channels agree with Mitsuba", 100.0 * fraction);
+    assert!(mean_z.iter().all(|z| z.abs() <= 5.0), "image means differ from Mitsuba's: z {mean_z:?}");
+    let (fraction, mean_z) = judge(90.0, 32);
+    eprintln!("turned by 90 degrees: {:.2} % within, mean z {mean_z:.1?}", 100.0 * fraction);
+    assert!(fraction < 0.9 && mean_z.iter().any(|z| z.abs() > 5.0), "a turned map still passes");
+    common::assert_no_validation_messages(&ctx);
 }

@@ -1,6 +1,8 @@
 //! baseColor textures end to end (glTF image, sampler, KHR_texture_transform, sRGB decoding), on a
 //! scene with an exact answer: a Lambertian quad filling the film under a uniform background of
-//! radiance 1, path length 2. Every BSDF-sampled ray escapes to the background and cosine sampling's
+//! radiance 1, path length 2, rendered with BSDF sampling alone (`--strategy bsdf`: the background is
+//! also found by light sampling since it became a constant environment, which would add noise). Every
+//! BSDF-sampled ray escapes to the background and cosine sampling's
 //! weight is the albedo, so each sample's value is exactly the (linear) texture colour where it hits:
 //! with NEAREST filtering, every pixel inside one texel's region equals that texel, decoded from sRGB.
 
@@ -105,7 +107,15 @@ fn with_lambertian_base(mut material: serde_json::Value) -> serde_json::Value {
 fn render(path: &std::path::Path, spp: u32) -> ashlight::output::Image {
     render_with(
         path,
-        RenderSettings { width: 16, height: 16, spp, max_depth: 2, background: Vec3::ONE, ..Default::default() },
+        RenderSettings {
+            width: 16,
+            height: 16,
+            spp,
+            max_depth: 2,
+            background: Vec3::ONE,
+            strategy: ashlight::integrator::Strategy::Bsdf,
+            ..Default::default()
+        },
     )
 }
 
