@@ -538,11 +538,11 @@ fn env_lit_spheres_match_mitsuba() {
         let var = r.aov.unwrap().variance;
         let (mut within, mut total) = (0usize, 0usize);
         let (mut sum_a, mut sum_r, mut sum_v) = ([0f64; 3], [0f64; 3], [0f64; 3]);
-        for k in 0..r.image.pixels.len() {
+        for (k, (px, pv)) in r.image.pixels.iter().zip(&var).enumerate() {
             for c in 0..3 {
-                let a = r.image.pixels[k][c] as f64;
+                let a = px[c] as f64;
                 let rf = reference.pixels[k][c] as f64;
-                let v = var[k][c] as f64 + ref_var.pixels[k][c] as f64;
+                let v = pv[c] as f64 + ref_var.pixels[k][c] as f64;
                 let z = (a - rf) / (v + (4.9e-4 * rf).powi(2)).sqrt().max(1e-30);
                 within += (z.abs() <= 3.0) as usize;
                 total += 1;
@@ -561,5 +561,65 @@ fn env_lit_spheres_match_mitsuba() {
     let (fraction, mean_z) = judge(90.0, 32);
     eprintln!("turned by 90 degrees: {:.2} % within, mean z {mean_z:.1?}", 100.0 * fraction);
     assert!(fraction < 0.9 && mean_z.iter().any(|z| z.abs() > 5.0), "a turned map still passes");
+    common::assert_no_validation_messages(&ctx);
+}
+
+/// The environment and emissive triangles together: the light-selection probability between them
+/// (lights.rs env_selection_probability) and the combined pdf in both MIS weights. The hot-texel plane
+/// of the test above, plus an emissive quad above it facing down: light-only, BSDF-only and MIS
+/// sampling must agree in mean, pairwise within 5 standard errors of the difference (pixel spread).
+#[test]
+fn environment_and_emitters_together_agree_across_strategies() {
+    let ctx = common::validated_context();
+    let map = generated_map(32, 16, |i, r| if (i, r) == (20, 5) { [40.0, 20.0, 10.0] } else { [0.05, 0.05, 0.08] });
+    let s = 3.0; // small, so the scene radius (the environment's power estimate) does not starve the lamp
+    let (e, y) = (0.4f32, 1.5f32);
+    let scene = scene_with(
+        vec![
+            Triangle { p: [Vec3::new(-s, 0.0, -s), Vec3::new(-s, 0.0, s), Vec3::new(s, 0.0, s)], n: None, material: 0 },
+            Triangle { p: [Vec3::new(-s, 0.0, -s), Vec3::new(s, 0.0, s), Vec3::new(s, 0.0, -s)], n: None, material: 0 },
+            // Facing down (-Y): counter-clockwise seen from below.
+            Triangle { p: [Vec3::new(-e, y, -e), Vec3::new(e, y, e), Vec3::new(-e, y, e)], n: None, material: 1 },
+            Triangle { p: [Vec3::new(-e, y, -e), Vec3::new(e, y, -e), Vec3::new(e, y, e)], n: None, material: 1 },
+        ],
+        vec![
+            Material::lambertian("plane", Vec3::splat(0.5)),
+            Material { emission: Vec3::new(3.0, 3.0, 2.0), ..Material::lambertian("lamp", Vec3::splat(0.5)) },
+        ],
+        PerspectiveCamera::look_at(Vec3::new(0.0, 1.0, 2.0), Vec3::new(0.0, 0.0, 0.5), Vec3::Y, 0.6, "test".into()),
+    );
+    assert!(scene.triangles[2].normal_scaled().y < 0.0, "the lamp must face down");
+    let mut results = Vec::new();
+    for (strategy, spp) in [(Strategy::Light, 64), (Strategy::Bsdf, 256), (Strategy::Mis, 64)] {
+        let settings = RenderSettings {
+            width: 32,
+            height: 32,
+            spp,
+            max_depth: 3,
+            strategy,
+            env: Some(env_light(map.clone(), 1.0, 0.0)),
+            ..Default::default()
+        };
+        let r = render_scene(&ctx, &scene, &settings).unwrap();
+        assert_eq!(r.counters.nonfinite_samples, 0);
+        let (mean, se) = common::mean_and_standard_error(&r.image);
+        eprintln!("{strategy:?}: mean {mean:.5?} se {se:?}");
+        results.push((strategy, mean, se));
+    }
+    for a in 0..3 {
+        for b in a + 1..3 {
+            for c in 0..3 {
+                let (sa, ma, ea) = results[a];
+                let (sb, mb, eb) = results[b];
+                let tol = 5.0 * (ea[c].powi(2) + eb[c].powi(2)).sqrt();
+                assert!(
+                    (ma[c] - mb[c]).abs() <= tol,
+                    "{sa:?} vs {sb:?} channel {c}: {} vs {} (tol {tol:.2e})",
+                    ma[c],
+                    mb[c]
+                );
+            }
+        }
+    }
     common::assert_no_validation_messages(&ctx);
 }

@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Generate the environment-map orientation test of tests/env_map.rs (assets/envmap/):
+"""Generate the environment-map orientation test of tests/env_map.rs and the env-lit glossy scene of the
+README's `converge` chart (assets/envmap/; env_glossy.gltf is described at GLOSSY below):
 
   env_asym_64x32.exr  a 64 x 32 lat-long map of linear RGB radiance (float32, ZIP), asymmetric on
                       purpose: a smooth colour gradient (red grows with u, blue with v) plus three
@@ -69,11 +70,17 @@ def uv_sphere(centre, r, nu=32, nv=16):
     return pos, nrm, idx
 
 
-def gltf():
+def ground(y=-0.5, s=4.0):
+    pos = [(-s, y, -s), (-s, y, s), (s, y, s), (s, y, -s)]
+    return pos, [(0.0, 1.0, 0.0)] * 4, [(0, 1, 2), (0, 2, 3)]
+
+
+def gltf(materials=None, with_ground=False):
     meshes, accessors, views, blob = [], [], [], b""
-    spheres = [((-0.6, 0.0, 0.0), 0), ((0.6, 0.0, 0.0), 1)]
-    for k, (centre, mat) in enumerate(spheres):
-        pos, nrm, idx = uv_sphere(centre, 0.5)
+    shapes = [(uv_sphere((-0.6, 0.0, 0.0), 0.5), 0), (uv_sphere((0.6, 0.0, 0.0), 0.5), 1)]
+    if with_ground:
+        shapes.append((ground(), 2))
+    for k, ((pos, nrm, idx), mat) in enumerate(shapes):
         for data, fmt, kind, comps, target in ((pos, "3f", "VEC3", 3, 34962), (nrm, "3f", "VEC3", 3, 34962),
                                                (idx, "3I", "SCALAR", 1, 34963)):
             raw = b"".join(struct.pack("<" + fmt, *t) for t in data)
@@ -102,12 +109,12 @@ def gltf():
         "asset": {"version": "2.0", "generator": "assets/envmap/make_env_scene.py"},
         "extensionsUsed": ["KHR_materials_specular"],
         "scene": 0,
-        "scenes": [{"nodes": [0, 1, 2]}],
-        "nodes": [{"mesh": 0}, {"mesh": 1},
-                  {"camera": 0, "translation": eye.tolist(), "rotation": q}],
+        "scenes": [{"nodes": list(range(len(shapes) + 1))}],
+        "nodes": [{"mesh": k} for k in range(len(shapes))]
+        + [{"camera": 0, "translation": eye.tolist(), "rotation": q}],
         "cameras": [{"type": "perspective", "perspective": {"yfov": 0.75, "znear": 0.01, "aspectRatio": 1.0}}],
         "meshes": meshes,
-        "materials": [
+        "materials": materials or [
             {"name": "grey", "pbrMetallicRoughness": {"baseColorFactor": [0.8, 0.8, 0.8, 1], "metallicFactor": 0,
                                                       "roughnessFactor": 1},
              "extensions": {"KHR_materials_specular": {"specularFactor": 0.0}}},
@@ -128,7 +135,23 @@ def main():
         f.write(os.path.join(HERE, "env_asym_64x32.exr"))
     with open(os.path.join(HERE, "env_spheres.gltf"), "w") as fh:
         json.dump(gltf(), fh, indent=1)
-    print("wrote env_asym_64x32.exr and env_spheres.gltf")
+    with open(os.path.join(HERE, "env_glossy.gltf"), "w") as fh:
+        json.dump(gltf(GLOSSY, with_ground=True), fh, indent=1)
+    print("wrote env_asym_64x32.exr, env_spheres.gltf and env_glossy.gltf")
+
+
+# env_glossy.gltf (the `converge` chart of env sampling, README): the same spheres as a rough gold
+# metal (roughness 0.3) and a glossy red plastic (roughness 0.2, glTF's default specular layer), on a
+# grey Lambertian ground plane at y = -0.5.
+GLOSSY = [
+    {"name": "gold", "pbrMetallicRoughness": {"baseColorFactor": [1.0, 0.78, 0.34, 1], "metallicFactor": 1,
+                                              "roughnessFactor": 0.3}},
+    {"name": "red plastic", "pbrMetallicRoughness": {"baseColorFactor": [0.7, 0.08, 0.05, 1], "metallicFactor": 0,
+                                                     "roughnessFactor": 0.2}},
+    {"name": "ground", "pbrMetallicRoughness": {"baseColorFactor": [0.5, 0.5, 0.5, 1], "metallicFactor": 0,
+                                                "roughnessFactor": 1},
+     "extensions": {"KHR_materials_specular": {"specularFactor": 0.0}}},
+]
 
 
 if __name__ == "__main__":
