@@ -283,7 +283,7 @@ mod tests {
         let m = map(10, 5, |i, r| [i as f32, r as f32, 1.0]);
         let (f, reduced) = m.fit_to(16);
         assert!(reduced);
-        assert_eq!((f.width, f.height), (3, 2));
+        assert_eq!((f.width, f.height), (5, 3)); // 10x5 -> 5x3 = 15 texels <= 16
         let (same, reduced) = m.fit_to(50);
         assert!(!reduced && same.width == 10);
         let m = map(8, 4, |i, r| [(i * r) as f32, 1.0, 2.0]);

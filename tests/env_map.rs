@@ -512,19 +512,25 @@ fn bad_environment_maps_are_refused_with_a_clear_error() {
 /// the half-float rounding of the stored reference as a bound); at least 98 % of the pixel-channels
 /// within |z| <= 3 (the peer's README: Mitsuba against its own reference gives 98.5-99.1 % at 256 spp;
 /// measured here 99.5 %), and each channel's image mean within 5 standard errors of the difference
-/// (measured -2.5, -0.9, -2.5: the coarse sphere's shading normals, where the two renderers' conventions
-/// differ, darken ashlight's spheres by < 0.2 %). The same render with the map turned by 90 degrees
-/// must fail both, so the check sees orientation.
+/// (measured -2.2, -0.5, -0.1: the coarse sphere's shading normals, where the two renderers' conventions
+/// differ, darken ashlight's spheres by < 0.2 %). The same with `--env-rotate 90` on both sides (the
+/// rotation's sign; reference at 2048 spp, ashlight 128 spp). The map turned by 90 degrees against
+/// the unturned reference must fail both, so the check sees orientation.
 #[test]
 fn env_lit_spheres_match_mitsuba() {
     use ashlight::output::Image;
     let ctx = common::validated_context();
     let dir = common::repo_root().join("assets/envmap");
-    let reference = Image::read_exr(&dir.join("ref_env_64.exr")).unwrap();
-    let ref_var = Image::read_exr(&dir.join("ref_env_64_var.exr")).unwrap();
+    let refs = |name: &str| {
+        let r = Image::read_exr(&dir.join(format!("ref_env_64{name}.exr"))).unwrap();
+        let v = Image::read_exr(&dir.join(format!("ref_env_64{name}_var.exr"))).unwrap();
+        (r, v)
+    };
+    let (ref0, var0) = refs("");
+    let (ref90, var90) = refs("_rot90");
     let scene = ashlight::scene::load_gltf(&dir.join("env_spheres.gltf"), &Default::default()).unwrap();
     let map = Arc::new(EnvMap::load(&dir.join("env_asym_64x32.exr")).unwrap());
-    let judge = |rotate: f32, spp: u32| -> (f64, [f64; 3]) {
+    let judge = |rotate: f32, spp: u32, reference: &Image, ref_var: &Image| -> (f64, [f64; 3]) {
         let settings = RenderSettings {
             width: 64,
             height: 64,
@@ -554,11 +560,16 @@ fn env_lit_spheres_match_mitsuba() {
         let mean_z = [0, 1, 2].map(|c| (sum_a[c] - sum_r[c]) / sum_v[c].sqrt());
         (within as f64 / total as f64, mean_z)
     };
-    let (fraction, mean_z) = judge(0.0, 256);
-    eprintln!("ashlight vs Mitsuba: {:.2} % of pixel-channels within |z| <= 3, mean z {mean_z:.2?}", 100.0 * fraction);
-    assert!(fraction >= 0.98, "only {:.2} % of pixel-channels agree with Mitsuba", 100.0 * fraction);
-    assert!(mean_z.iter().all(|z| z.abs() <= 5.0), "image means differ from Mitsuba's: z {mean_z:?}");
-    let (fraction, mean_z) = judge(90.0, 32);
+    for (rotate, spp, reference, ref_var) in [(0.0, 256, &ref0, &var0), (90.0, 128, &ref90, &var90)] {
+        let (fraction, mean_z) = judge(rotate, spp, reference, ref_var);
+        eprintln!(
+            "ashlight vs Mitsuba, rotated {rotate} degrees: {:.2} % of pixel-channels within |z| <= 3, mean z {mean_z:.2?}",
+            100.0 * fraction
+        );
+        assert!(fraction >= 0.98, "rotated {rotate}: only {:.2} % of pixel-channels agree", 100.0 * fraction);
+        assert!(mean_z.iter().all(|z| z.abs() <= 5.0), "rotated {rotate}: image means differ: z {mean_z:?}");
+    }
+    let (fraction, mean_z) = judge(90.0, 32, &ref0, &var0);
     eprintln!("turned by 90 degrees: {:.2} % within, mean z {mean_z:.1?}", 100.0 * fraction);
     assert!(fraction < 0.9 && mean_z.iter().any(|z| z.abs() > 5.0), "a turned map still passes");
     common::assert_no_validation_messages(&ctx);
