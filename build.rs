@@ -35,6 +35,7 @@ const FEATURES: &[&str] = &[
     "FEATURE_RAY_QUERY",
     "FEATURE_PUNCTUAL_LIGHTS",
     "FEATURE_MEDIA",
+    "FEATURE_ENV_MAP",
 ];
 
 /// Entry points: (file under shaders/, whether it takes the scene feature defines).

@@ -26,6 +26,8 @@ pub mod binding {
     pub const TLAS: u32 = 31;
     pub const PUNCTUAL_LIGHTS: u32 = 18;
     pub const MEDIA: u32 = 19;
+    pub const ENV_TEXELS: u32 = 20;
+    pub const ENV_ALIAS: u32 = 21;
     pub const TEST_IN: u32 = 8;
     pub const TEST_OUT: u32 = 9;
 }
@@ -81,6 +83,11 @@ pub struct Globals {
     pub scene: [f32; 4],
     /// A copy of the CWBVH root node (node 0), which every ray visits, read at uniform offsets.
     pub bvh_root: [[u32; 4]; 5],
+    /// Environment: radiance scale, cos and sin of the rotation about +Y, probability of choosing it
+    /// over the emitter table (shaders/lights/environment.glsl).
+    pub env: [f32; 4],
+    /// Environment map width, height; 1 if hidden from camera rays; unused.
+    pub env_dims: [u32; 4],
 }
 
 #[repr(C)]
@@ -168,7 +175,7 @@ pub struct TestRay {
 }
 
 const _: () = {
-    assert!(std::mem::size_of::<Globals>() == 208);
+    assert!(std::mem::size_of::<Globals>() == 240);
     assert!(std::mem::size_of::<GpuMaterial>() == 224);
     assert!(std::mem::size_of::<GpuTexture>() == 16);
     assert!(std::mem::size_of::<GpuEmitter>() == 16);

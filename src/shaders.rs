@@ -16,7 +16,7 @@ pub const WORKGROUP_SIZE: [u32; 2] = [8, 8];
 pub enum Feature {
     /// Next-event estimation on emissive triangles (the scene has emitters).
     EmissiveTriangles,
-    /// A constant environment radiance (`--background`).
+    /// A constant environment radiance (`--background`), found by light and BSDF sampling.
     Background,
     /// Interpolated vertex normals (some primitive has NORMAL).
     VertexNormals,
@@ -44,10 +44,12 @@ pub enum Feature {
     /// Participating media (material `extras.medium`): free flights, scattering vertices, media along
     /// shadow rays. Replaces `Volume` (its absorbers become media).
     Media,
+    /// An importance-sampled environment map (`--env`).
+    EnvMap,
 }
 
 impl Feature {
-    pub const ALL: [Feature; 14] = [
+    pub const ALL: [Feature; 15] = [
         Feature::EmissiveTriangles,
         Feature::Background,
         Feature::VertexNormals,
@@ -62,6 +64,7 @@ impl Feature {
         Feature::RayQuery,
         Feature::PunctualLights,
         Feature::Media,
+        Feature::EnvMap,
     ];
 
     pub fn define(self) -> &'static str {
@@ -80,6 +83,7 @@ impl Feature {
             Feature::RayQuery => "FEATURE_RAY_QUERY",
             Feature::PunctualLights => "FEATURE_PUNCTUAL_LIGHTS",
             Feature::Media => "FEATURE_MEDIA",
+            Feature::EnvMap => "FEATURE_ENV_MAP",
         }
     }
 
@@ -99,6 +103,7 @@ impl Feature {
             Feature::RayQuery => "ray-query",
             Feature::PunctualLights => "punctual-lights",
             Feature::Media => "media",
+            Feature::EnvMap => "env-map",
         }
     }
 }

@@ -32,6 +32,8 @@
 #define BINDING_TLAS 31     // the ray-query traversal only (FEATURE_RAY_QUERY)
 #define BINDING_PUNCTUAL_LIGHTS 18
 #define BINDING_MEDIA 19    // FEATURE_MEDIA: the media table (media/tracking.glsl)
+#define BINDING_ENV_TEXELS 20
+#define BINDING_ENV_ALIAS 21
 // Test entry points only.
 #define BINDING_TEST_IN 8
 #define BINDING_TEST_OUT 9
@@ -81,6 +83,9 @@ struct Globals {
     uvec4 params;      // seed, emitter count, triangle count, unused
     vec4 scene;        // x: largest extent of the scene bounds (scales ray offsets), yzw unused
     uvec4 bvh_root[5]; // a copy of the CWBVH root node (node 0), read at uniform offsets
+    vec4 env;          // environment: x radiance scale, y cos(rotation), z sin(rotation),
+                       // w probability of choosing it over the emitter table (lights/environment.glsl)
+    uvec4 env_dims;    // environment map width, height; z: 1 if hidden from camera rays; w unused
 };
 
 struct Material {

@@ -10,6 +10,7 @@
 #include "bsdf/common.glsl"
 #include "lights/emitters.glsl"
 #include "lights/punctual.glsl"
+#include "lights/environment.glsl"
 #include "scene/surface.glsl"
 #include "integrator/profile.glsl"
 #ifdef FEATURE_MEDIA
@@ -23,10 +24,57 @@ float power_heuristic(float a, float b) {
     return (isnan(w) || isinf(w)) ? 0.0 : w;
 }
 
+#if ENV_LIGHT_SAMPLING
+// Direct light from one environment direction (chosen with probability p_env among the lights), with a
+// shadow ray to infinity.
+vec3 estimate_direct_env(SurfaceInteraction si, Frame frame, Material m, Lobes lobes, vec2 u_point, float p_env,
+                         inout Rng rng, inout uint shadow_rays, inout uint capped_rays) {
+    EnvSample es = env_sample(rng, u_point);
+    if (!(es.pdf > 0.0)) {
+        return vec3(0.0);
+    }
+    vec3 wi = es.wi;
+    bool below = dot(si.ng, wi) <= 0.0;
+    if (below && !lobes_rough_transmission(lobes)) {
+        return vec3(0.0);
+    }
+    vec3 wo_local = to_local(frame, si.wo);
+    vec3 wi_local = to_local(frame, wi);
+    if (below != (wi_local.z < 0.0)) {
+        return vec3(0.0);
+    }
+    vec3 f_cos = bsdf_eval(m, wo_local, wi_local, si.front);
+    if (all(equal(f_cos, vec3(0.0))) || all(equal(es.Le, vec3(0.0)))) {
+        return vec3(0.0);
+    }
+    Ray shadow = Ray(spawn_origin(si.p, below ? -si.ng : si.ng), 0.0, wi, FLOAT_INF);
+    Hit blocker;
+    bool capped;
+    shadow_rays += 1u;
+    PROFILE_START(t_shadow);
+    bool occluded = bvh_trace(shadow, true, blocker, capped);
+    PROFILE_STOP(t_shadow, PROFILE_SHADOW);
+    if (capped) {
+        capped_rays += 1u;
+    }
+    if (occluded || capped) {
+        return vec3(0.0);
+    }
+    float pdf = es.pdf * p_env;
+#ifdef USE_MIS
+    float w = power_heuristic(pdf, bsdf_pdf_lobes(m, lobes, wo_local, wi_local, si.front));
+#else
+    float w = 1.0;
+#endif
+    return f_cos * es.Le * (w / pdf);
+}
+#endif
+
 #ifdef FEATURE_EMISSIVE_TRIANGLES
-// Direct light from the point `ls` on an emissive triangle.
+// Direct light from the point `ls` on an emissive triangle; the emitter table was chosen with
+// probability p_table among the lights (1 without a sampled environment).
 vec3 direct_from_triangle(SurfaceInteraction si, Frame frame, Material m, Lobes lobes, EmitterSample ls,
-                          inout uint shadow_rays, inout uint capped_rays) {
+                          float p_table, inout uint shadow_rays, inout uint capped_rays) {
 
     vec3 to_light = ls.p - si.p;
     float dist2 = dot(to_light, to_light);
@@ -83,7 +131,7 @@ vec3 direct_from_triangle(SurfaceInteraction si, Frame frame, Material m, Lobes 
         return vec3(0.0);
     }
 #endif
-    float pdf_solid_angle = ls.pdf_area * dist2 / cos_light;
+    float pdf_solid_angle = ls.pdf_area * dist2 / cos_light * p_table;
 #ifdef USE_MIS
     // Multiple importance sampling: weigh by the power heuristic against the chance that BSDF
     // sampling would have found this direction.
@@ -99,7 +147,7 @@ vec3 direct_from_triangle(SurfaceInteraction si, Frame frame, Material m, Lobes 
 // Direct light from the punctual light of record `e` (chosen with probability e.pmf): one shadow ray,
 // to the light's position (point, spot) or to infinity (directional). A delta light: no MIS weight.
 vec3 direct_from_punctual(SurfaceInteraction si, Frame frame, Material m, Lobes lobes, Emitter e,
-                          inout uint shadow_rays, inout uint capped_rays) {
+                          float p_table, inout uint shadow_rays, inout uint capped_rays) {
     PunctualSample ls = punctual_sample(e, si.p);
     if (!(max(ls.Li.r, max(ls.Li.g, ls.Li.b)) > 0.0) || !(e.pmf > 0.0)) {
         return vec3(0.0);  // outside the cone or the range, or at the light itself
@@ -138,28 +186,40 @@ vec3 direct_from_punctual(SurfaceInteraction si, Frame frame, Material m, Lobes 
     if (occluded || capped) {
         return vec3(0.0);
     }
-    return f_cos * ls.Li / e.pmf;
+    return f_cos * ls.Li / (e.pmf * p_table);
 }
 #endif
 
-#if defined(FEATURE_EMISSIVE_TRIANGLES) || defined(FEATURE_PUNCTUAL_LIGHTS)
-// One light sample: a record of the emitter table by power, then the light of its kind. Always draws
-// three numbers (so the random streams do not depend on which kind was chosen).
+#if defined(FEATURE_EMISSIVE_TRIANGLES) || defined(FEATURE_PUNCTUAL_LIGHTS) || ENV_LIGHT_SAMPLING
+// One light sample: the environment with probability p_env (where it is light-sampled), else a record
+// of the emitter table by power, then the light of its kind. Always draws three numbers (so the random
+// streams do not depend on which kind was chosen).
 vec3 estimate_direct(SurfaceInteraction si, Frame frame, Material m, Lobes lobes, inout Rng rng,
                      inout uint shadow_rays, inout uint capped_rays) {
     float u_select = rng_next(rng);
     vec2 u_point = rng_next2(rng);
+    float p_table = 1.0;
+#if ENV_LIGHT_SAMPLING
+    float p_env = light_select_env_probability();
+    if (u_select < p_env) {
+        return estimate_direct_env(si, frame, m, lobes, u_point, p_env, rng, shadow_rays, capped_rays);
+    }
+    p_table = 1.0 - p_env;
+    u_select = min((u_select - p_env) / p_table, 0.99999994);  // reused for the emitter choice
+#endif
+#if defined(FEATURE_EMISSIVE_TRIANGLES) || defined(FEATURE_PUNCTUAL_LIGHTS)
     Emitter e = select_emitter(u_select);
 #ifdef FEATURE_PUNCTUAL_LIGHTS
     if (emitter_kind(e) != EMITTER_KIND_TRIANGLE) {
-        return direct_from_punctual(si, frame, m, lobes, e, shadow_rays, capped_rays);
+        return direct_from_punctual(si, frame, m, lobes, e, p_table, shadow_rays, capped_rays);
     }
 #endif
 #ifdef FEATURE_EMISSIVE_TRIANGLES
-    return direct_from_triangle(si, frame, m, lobes, sample_triangle_emitter(e, u_point), shadow_rays, capped_rays);
-#else
-    return vec3(0.0);
+    return direct_from_triangle(si, frame, m, lobes, sample_triangle_emitter(e, u_point), p_table, shadow_rays,
+                                capped_rays);
 #endif
+#endif
+    return vec3(0.0);
 }
 #endif
 

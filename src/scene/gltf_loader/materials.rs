@@ -120,8 +120,10 @@ pub(super) fn load_materials(
                 (Some(TextureRef { texture: index, transform: TextureRef::IDENTITY }), nt.scale())
             }
         };
-        let medium =
-            crate::scene::medium::parse_medium_extras(m.extras().as_deref().map(|r| r.get()), &format!("{name}: {mname}"))?;
+        let medium = crate::scene::medium::parse_medium_extras(
+            m.extras().as_deref().map(|r| r.get()),
+            &format!("{name}: {mname}"),
+        )?;
         materials.push(Material {
             medium,
             base_color_texture,
