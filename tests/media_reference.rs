@@ -1,7 +1,8 @@
 //! The fog-sphere Cornell box (assets/media/cornell_fog.gltf: the default box with a floating,
-//! index-matched sphere of Henyey–Greenstein g = 0.7 medium, albedo (0.91, 0.83, 0.75)) against its
-//! Mitsuba 3 `volpath` reference (assets/media/make_media_refs.py: `null` boundary + `homogeneous`
-//! medium, 4096 spp, 64x64, max_depth 100, variance of the mean from 16 passes). Image mean per
+//! index-matched sphere of Henyey–Greenstein g = 0.7 medium, albedo (0.91, 0.83, 0.75)), and the same
+//! medium in a smooth glass container (ior 1.5, cornell_fog_glass.gltf), against their Mitsuba 3
+//! `volpath` references (assets/media/make_media_refs.py: `null` or `dielectric` boundary +
+//! `homogeneous` medium, 4096 spp, 64x64, max_depth 100, variance of the mean from 16 passes). Image mean per
 //! channel within 5 standard errors of the difference, sqrt(se_ashlight^2 + se_mitsuba^2), each from
 //! its per-pixel variance of the mean (ashlight's variance layer; the reference's _var.exr).
 //! Both use max_depth 100, where the depth conventions (ashlight crosses index-matched boundaries
@@ -15,14 +16,23 @@ use ashlight::scene::{load_gltf, LoadOptions};
 
 #[test]
 fn fog_sphere_in_the_cornell_box_matches_mitsuba_volpath() {
+    compare("cornell_fog", &[Strategy::Mis, Strategy::Light]);
+}
+
+#[test]
+fn medium_in_a_glass_container_matches_mitsuba_volpath() {
+    compare("cornell_fog_glass", &[Strategy::Mis]);
+}
+
+fn compare(name: &str, strategies: &[Strategy]) {
     let dir = common::repo_root().join("assets/media");
-    let reference = Image::read_exr(&dir.join("refs/cornell_fog.exr")).unwrap();
-    let reference_var = Image::read_exr(&dir.join("refs/cornell_fog_var.exr")).unwrap();
+    let reference = Image::read_exr(&dir.join(format!("refs/{name}.exr"))).unwrap();
+    let reference_var = Image::read_exr(&dir.join(format!("refs/{name}_var.exr"))).unwrap();
     let (rounding, _) = common::half_float_rounding_bound(&reference);
-    let scene = load_gltf(&dir.join("cornell_fog.gltf"), &LoadOptions::default()).unwrap();
+    let scene = load_gltf(&dir.join(format!("{name}.gltf")), &LoadOptions::default()).unwrap();
     assert_eq!(scene.materials.iter().filter(|m| m.medium.is_some()).count(), 1);
     let ctx = common::validated_context();
-    for strategy in [Strategy::Mis, Strategy::Light] {
+    for &strategy in strategies {
         let s = RenderSettings {
             width: 64,
             height: 64,
@@ -47,14 +57,14 @@ fn fog_sphere_in_the_cornell_box_matches_mitsuba_volpath() {
             let se = se_a.hypot(se_m);
             let z = (mean[c] - ref_mean[c]) / se;
             eprintln!(
-                "{strategy:?} channel {c}: ashlight {:.5} (se {se_a:.1e}) Mitsuba {:.5} (se {se_m:.1e}) z {z:+.2} [{:.1} s]",
+                "{name} {strategy:?} channel {c}: ashlight {:.5} (se {se_a:.1e}) Mitsuba {:.5} (se {se_m:.1e}) z {z:+.2} [{:.1} s]",
                 mean[c],
                 ref_mean[c],
                 t0.elapsed().as_secs_f64()
             );
             // Half floats move the reference mean by at most this much: small against se.
             assert!(rounding * ref_mean[c] < 0.2 * se, "reference precision {rounding} is not << se {se}");
-            assert!(z.abs() < 5.0, "{strategy:?} channel {c}: {z:.2} standard errors from Mitsuba");
+            assert!(z.abs() < 5.0, "{name} {strategy:?} channel {c}: {z:.2} standard errors from Mitsuba");
         }
     }
     common::assert_no_validation_messages(&ctx);

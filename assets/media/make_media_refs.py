@@ -1,17 +1,19 @@
 #!/usr/bin/env python3
-"""The media test scene and its Mitsuba 3 `volpath` reference.
+"""The media test scenes and their Mitsuba 3 `volpath` references.
 
 Writes assets/media/cornell_fog.gltf: the default Cornell box (assets/cornell/cornell.gltf, copied)
 with a floating sphere of scattering medium: an icosphere (level 3, 1280 flat triangles, radius
 RADIUS at CENTRE, clear of both boxes) whose material is an invisible, index-matched boundary
 (KHR_materials_transmission 1, KHR_materials_ior 1, white) with extras.medium = MEDIUM
-(Henyey-Greenstein g = 0.7).
+(Henyey-Greenstein g = 0.7); and assets/media/cornell_fog_glass.gltf, the same sphere as a smooth glass
+container (ior 1.5) of the same medium.
 
 With --render SPP it renders the reference with Mitsuba 3 (the peer's converter for the box, camera
 and light; the sphere's BSDF replaced by `null` with a `homogeneous` interior of the same
-coefficients: sigma_t = sigma_a + sigma_s, albedo = sigma_s / sigma_t, phase hg g) with `volpath`,
-max_depth MAX_DEPTH, rr_depth 5, box filter, in 16 passes, and writes refs/cornell_fog.exr (half
-floats) and refs/cornell_fog_var.exr (the variance of the mean, from the passes) and a JSON record.
+coefficients: sigma_t = sigma_a + sigma_s, albedo = sigma_s / sigma_t, phase hg g; for the glass
+container `dielectric` int_ior 1.5, ext_ior 1 with that interior) with `volpath`,
+max_depth MAX_DEPTH, rr_depth 5, box filter, in 16 passes, and writes refs/NAME.exr (half
+floats) and refs/NAME_var.exr (the variance of the mean, from the passes) and a JSON record.
 MAX_DEPTH is large so that the depth conventions (ashlight crosses index-matched boundaries without
 a vertex) do not matter: the light left after 100 vertices is below 1e-5 of the image.
 
@@ -60,7 +62,7 @@ def icosphere(levels):
     return tris  # counter-clockwise seen from outside
 
 
-def make_scene():
+def make_scene(name, ior):
     g = json.load(open(os.path.join(ROOT, "assets", "cornell", "cornell.gltf")))
     # Clear of the boxes: the sphere's distance to each box's bounds exceeds its radius.
     for mesh_name in ("small-box", "large-box"):
@@ -84,21 +86,21 @@ def make_scene():
         "name": "fog", "pbrMetallicRoughness": {"baseColorFactor": [1, 1, 1, 1], "metallicFactor": 0.0,
                                                 "roughnessFactor": 0.0},
         "extensions": {"KHR_materials_transmission": {"transmissionFactor": 1.0},
-                       "KHR_materials_ior": {"ior": 1.0}},
+                       "KHR_materials_ior": {"ior": ior}},
         "extras": {"medium": MEDIUM}})
     g["meshes"].append({"name": "fog-sphere", "primitives": [{"attributes": {"POSITION": len(g["accessors"]) - 1},
                                                               "material": len(g["materials"]) - 1}]})
     g["nodes"].append({"name": "fog-sphere", "mesh": len(g["meshes"]) - 1})
     g["scenes"][0]["nodes"].append(len(g["nodes"]) - 1)
     g["extensionsUsed"] = sorted(set(g["extensionsUsed"]) | {"KHR_materials_transmission", "KHR_materials_ior"})
-    out = os.path.join(HERE, "cornell_fog.gltf")
+    out = os.path.join(HERE, name + ".gltf")
     with open(out, "w") as f:
         json.dump(g, f, indent=1)
     print(f"wrote {out}: sphere of {len(tris)} triangles, radius {RADIUS} at {CENTRE}, medium {MEDIUM}")
     return out
 
 
-def render(scene_path, spp):
+def render(name, scene_path, spp, ior):
     sys.path.insert(0, PEER)
     import gltf2mitsuba as g2m  # noqa: E402
     g2m.ensure_llvm_env("llvm_ad_rgb")
@@ -118,7 +120,7 @@ def render(scene_path, spp):
     assert len(fog) == 1, fog
     sa, ss = MEDIUM["sigma_a"], MEDIUM["sigma_s"]
     st = [a + s for a, s in zip(sa, ss)]
-    d[fog[0]]["bsdf"] = {"type": "null"}
+    d[fog[0]]["bsdf"] = {"type": "null"} if ior == 1.0 else {"type": "dielectric", "int_ior": ior, "ext_ior": 1.0}
     # (An RGB value must lie in [0, 1]: sigma_t = scale * rgb.)
     d[fog[0]]["interior"] = {"type": "homogeneous", "scale": max(st),
                              "sigma_t": {"type": "rgb", "value": [t / max(st) for t in st]},
@@ -138,14 +140,14 @@ def render(scene_path, spp):
     mean = acc / passes
     var = np.maximum(acc2 / passes - mean * mean, 0) * passes / (passes - 1) / passes
     os.makedirs(os.path.join(HERE, "refs"), exist_ok=True)
-    for name, img in (("cornell_fog.exr", mean), ("cornell_fog_var.exr", var)):
+    for file, img in ((name + ".exr", mean), (name + "_var.exr", var)):
         bmp = mi.Bitmap(img.astype(np.float16), mi.Bitmap.PixelFormat.RGB)
-        bmp.write(os.path.join(HERE, "refs", name))
-    rec = {"scene": "cornell_fog.gltf", "res": RES, "spp": spp, "passes": passes, "integrator": "volpath",
+        bmp.write(os.path.join(HERE, "refs", file))
+    rec = {"scene": name + ".gltf", "boundary": d[fog[0]]["bsdf"], "res": RES, "spp": spp, "passes": passes, "integrator": "volpath",
            "max_depth": MAX_DEPTH, "rr_depth": 5, "variant": "llvm_ad_rgb", "mitsuba": mi.__version__,
            "render_s": round(secs, 2), "mean_rgb": [float(x) for x in mean.reshape(-1, 3).mean(0)],
            "medium": MEDIUM, "note": "times on the shared 2-core machine, busy"}
-    json.dump(rec, open(os.path.join(HERE, "refs", "cornell_fog.json"), "w"), indent=1)
+    json.dump(rec, open(os.path.join(HERE, "refs", name + ".json"), "w"), indent=1)
     print(json.dumps(rec))
     conv.cleanup()
 
@@ -153,7 +155,11 @@ def render(scene_path, spp):
 if __name__ == "__main__":
     ap = argparse.ArgumentParser()
     ap.add_argument("--render", type=int, default=0, metavar="SPP")
+    ap.add_argument("--only", default=None, help="cornell_fog or cornell_fog_glass")
     a = ap.parse_args()
-    path = make_scene()
-    if a.render:
-        render(path, a.render)
+    for name, ior in (("cornell_fog", 1.0), ("cornell_fog_glass", 1.5)):
+        if a.only not in (None, name):
+            continue
+        path = make_scene(name, ior)
+        if a.render:
+            render(name, path, a.render, ior)
