@@ -20,7 +20,7 @@ a vertex) do not matter: the light left after 100 vertices is below 1e-5 of the 
 Usage (repository root):
     python3 assets/media/make_media_refs.py                    # the scene only (standard library)
     . ~/.cache/mitsuba-peer/venv/bin/activate
-    python3 assets/media/make_media_refs.py --render 8192      # + the reference (~minutes)
+    python3 assets/media/make_media_refs.py --render 4096      # + the references (as committed; ~4 min)
 """
 
 import argparse
