@@ -198,7 +198,7 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
 #ifdef HAS_ENVIRONMENT
             if (depth == 1u) {
                 if (globals.env_dims.z == 0u) {
-                    add_contribution(ps, env_radiance(ray.d), 0u);
+                    add_contribution(ps, beta * env_radiance(ray.d), 0u);  // beta: media before the first vertex
                 }
             } else if (USE_LIGHT_SAMPLING == 0 || ENV_LIGHT_SAMPLING == 0 || specular_prev) {
                 add_contribution(ps, beta * env_radiance(ray.d), depth - 1u);
