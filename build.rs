@@ -39,6 +39,7 @@ const ENTRIES: &[(&str, bool)] = &[
     ("pathtrace.comp", true),
     ("tests/bvh_trace.comp", false),
     ("tests/sampling.comp", false),
+    ("tests/light_bvh.comp", false),
     ("profile/loads.comp", false),
 ];
 
@@ -99,9 +100,15 @@ fn main() {
             "INTEGRATOR_RR_MODE=1".to_string(),
             "LOOP_LIMIT_GUARD=1".to_string(),
         ]);
+        // The light BVH, with MIS (its bit-trail pmf) and with plain light sampling.
+        let mut light_bvh = all.clone();
+        light_bvh.push("LIGHT_SAMPLER_BVH=1".to_string());
+        let mut light_bvh_mis = light_bvh.clone();
+        light_bvh_mis.push("INTEGRATOR_STRATEGY=2".to_string());
         let mut whitted = all.clone();
         whitted.extend(["INTEGRATOR_KIND=2".to_string()]);
-        let variants: Vec<Vec<String>> = if *takes_features { vec![vec![], all, other, whitted] } else { vec![vec![]] };
+        let variants: Vec<Vec<String>> =
+            if *takes_features { vec![vec![], all, other, whitted, light_bvh, light_bvh_mis] } else { vec![vec![]] };
         for defines in variants {
             let spv = out.join(format!("{}-{}.spv", entry.replace('/', "_"), define_tag(&defines)));
             let mut cmd = Command::new(&glslc);

@@ -85,6 +85,10 @@ struct RayCounts {
 void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
     vec3 beta = vec3(1.0);  // path throughput: product of f cos / pdf (and 1/q for roulette)
     float pdf_bsdf_prev = 0.0;  // solid-angle pdf of the BSDF sample that started this segment
+#ifdef USE_MIS
+    vec3 ref_p_prev = vec3(0.0);  // the vertex that started this segment and its shading normal: the
+    vec3 ref_n_prev = vec3(0.0);  // light BVH's selection pmf depends on them
+#endif
     bool specular_prev = false; // that sample came from a delta lobe (light sampling cannot find it)
 #ifdef FEATURE_VOLUME
     uint medium = INVALID_INDEX;  // the material whose absorbing interior the current segment crosses
@@ -131,7 +135,7 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
         }
 #ifdef USE_MIS
         else if (si.front && dot(material_emission_factor(si.material), vec3(1.0)) > 0.0) {
-            float w = power_heuristic(pdf_bsdf_prev, emitter_pdf_solid_angle(si.tri, ray.d, hit.t));
+            float w = power_heuristic(pdf_bsdf_prev, emitter_pdf_solid_angle(si.tri, ray.d, hit.t, ref_p_prev, ref_n_prev));
             add_contribution(ps, beta * surface_emission(si) * w, depth - 1u);
         }
 #endif
@@ -189,6 +193,10 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
 #endif
         beta *= weight;
         pdf_bsdf_prev = pdf;
+#ifdef USE_MIS
+        ref_p_prev = si.p;
+        ref_n_prev = si.ns;
+#endif
         specular_prev = delta;
 #if defined(FEATURE_SPECULAR) || defined(FEATURE_ROUGH_GLASS)
         if (refracted && !mat_thin(m)) {

@@ -12,7 +12,7 @@ use std::sync::Arc;
 use anyhow::{anyhow, bail, Context as _, Result};
 
 use crate::gpu_scene::GpuScene;
-use crate::integrator::{Integrator, PathTracer, RenderSettings, RussianRoulette, Strategy};
+use crate::integrator::{Integrator, LightSampler, PathTracer, RenderSettings, RussianRoulette, Strategy};
 use crate::metrics::{rel_mse, rmse_clamped};
 use crate::output::Image;
 use crate::scene::Scene;
@@ -48,6 +48,8 @@ pub const VARIANTS: &[Variant] = &[
     biased("max-depth-16", "at most 16 segments: a longer-path answer than depth 8", |s| s.max_depth = 16),
     variant("bsdf-only", "no light sampling: emitters found by BSDF sampling", |s| s.strategy = Strategy::Bsdf),
     variant("mis", "light and BSDF sampling combined by MIS (power heuristic)", |s| s.strategy = Strategy::Mis),
+    variant("light-power", "emitters chosen in proportion to power (alias table)", |s| s.light_sampler = LightSampler::Power),
+    variant("light-bvh", "emitters chosen by the light BVH (power, distance, orientation)", |s| s.light_sampler = LightSampler::Bvh),
     biased("direct", "direct illumination only (emission + one bounce of direct light)", |s| s.integrator = Integrator::Direct),
     biased("whitted", "Whitted: direct light + mirror/glass recursion, no indirect diffuse", |s| s.integrator = Integrator::Whitted),
 ];

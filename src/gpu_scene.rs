@@ -46,6 +46,10 @@ pub struct GpuScene {
     /// Light-selection probability of each triangle (BVH order), for MIS; kept on the host and
     /// uploaded only by integrators that need it.
     pub light_pmf_per_triangle: Vec<f32>,
+    /// Per emitter (emitter-table order): its LightBounds and its triangle (BVH order), from which
+    /// `--light-sampler bvh` builds the light BVH.
+    pub light_bounds: Vec<crate::light_bvh::LightBounds>,
+    pub emitter_triangles: Vec<u32>,
 }
 
 /// The features the scene needs, and the BVH over it (built once, used for upload and tests).
@@ -251,7 +255,10 @@ impl GpuScene {
         for e in &emitters {
             light_pmf_per_triangle[e.tri as usize] = e.pmf;
         }
+        let light_bounds = crate::light_bvh::emitter_light_bounds(scene, &bvh.order, &emitters);
         Ok(GpuScene {
+            light_bounds,
+            emitter_triangles: emitters.iter().map(|e| e.tri).collect(),
             textures,
             coat_albedo,
             light_pmf_per_triangle,

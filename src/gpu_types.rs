@@ -22,6 +22,8 @@ pub mod binding {
     pub const TRI_TANGENTS: u32 = 15;
     pub const COAT_ALBEDO: u32 = 16;
     pub const PROFILE: u32 = 17;
+    pub const LIGHT_BVH_NODES: u32 = 18;
+    pub const TRI_LIGHT_TRAIL: u32 = 19;
     pub const TEST_IN: u32 = 8;
     pub const TEST_OUT: u32 = 9;
 }
@@ -121,6 +123,21 @@ pub struct GpuEmitter {
     pub pmf: f32,
 }
 
+/// One node of the light BVH (src/light_bvh.rs, shaders/lights/light_bvh.glsl): its LightBounds and
+/// links, four RGBA32UI texels.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+pub struct GpuLightBvhNode {
+    /// xyz bounds min, w power phi
+    pub min_phi: [f32; 4],
+    /// xyz bounds max, w cos theta_o
+    pub max_cos_o: [f32; 4],
+    /// xyz cone axis, w cos theta_e
+    pub w_cos_e: [f32; 4],
+    /// x: second child (interior) or emitter slot (leaf); y: bit 0 leaf, bit 1 two-sided
+    pub child: [u32; 4],
+}
+
 /// Push constants of pathtrace.comp.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
@@ -144,6 +161,7 @@ const _: () = {
     assert!(std::mem::size_of::<GpuMaterial>() == 224);
     assert!(std::mem::size_of::<GpuTexture>() == 16);
     assert!(std::mem::size_of::<GpuEmitter>() == 16);
+    assert!(std::mem::size_of::<GpuLightBvhNode>() == 64);
     assert!(std::mem::size_of::<PathPush>() == 8);
     assert!(std::mem::size_of::<TestRay>() == 32);
     // obvhs's CWBVH node is uploaded byte for byte as 5 uvec4.

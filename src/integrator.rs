@@ -13,6 +13,7 @@ use gpu_allocator::MemoryLocation;
 
 use crate::gpu_scene::GpuScene;
 use crate::gpu_types::{binding, stat, Globals, PathPush, AOV_STRIDE, PROFILE_SECTIONS};
+use crate::light_bvh::LightBvh;
 use crate::output::{AovImages, Image};
 use crate::scene::Scene;
 use crate::shaders::{self, Feature, WORKGROUP_SIZE};
@@ -35,6 +36,25 @@ impl Strategy {
             Strategy::Bsdf => "bsdf",
             Strategy::Light => "light",
             Strategy::Mis => "mis",
+        }
+    }
+}
+
+/// How next-event estimation chooses an emitter.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LightSampler {
+    /// In proportion to emitted power (alias table, O(1)): blind to distance and orientation.
+    Power,
+    /// By a light BVH (src/light_bvh.rs): importance by power, distance and orientation at the
+    /// shading point, O(log n).
+    Bvh,
+}
+
+impl LightSampler {
+    pub fn name(self) -> &'static str {
+        match self {
+            LightSampler::Power => "power",
+            LightSampler::Bvh => "bvh",
         }
     }
 }
@@ -88,6 +108,8 @@ pub struct RenderSettings {
     pub rr: RussianRoulette,
     /// Light sampling, BSDF sampling, or both with MIS.
     pub strategy: Strategy,
+    /// How light sampling chooses an emitter.
+    pub light_sampler: LightSampler,
     pub integrator: Integrator,
     /// Auxiliary layers: per-bounce radiance, albedo, normal, depth, variance.
     pub aov: bool,
@@ -113,6 +135,7 @@ impl Default for RenderSettings {
             rr_depth: 5,
             rr: RussianRoulette::Throughput,
             strategy: Strategy::Light,
+            light_sampler: LightSampler::Bvh,
             integrator: Integrator::Path,
             aov: false,
             background: Vec3::ZERO,
@@ -194,11 +217,14 @@ pub struct DispatchTiming {
 /// at an assumed 32 traversal iterations per ray (the default scene needs 13, large scenes 20–40) and
 /// the most rays a sample can trace (2 per path segment). The shader's guard turns a dispatch that
 /// still overran into an error.
-pub fn max_spp_per_dispatch(info: &crate::vk::DeviceInfo, max_depth: u32) -> u32 {
+/// With the light BVH, each segment also descends it (light sampling) and may re-walk a bit trail (MIS):
+/// `light_bvh_depth` + 1 iterations each.
+pub fn max_spp_per_dispatch(info: &crate::vk::DeviceInfo, max_depth: u32, light_bvh_depth: Option<u32>) -> u32 {
     if !info.has_loop_limiter() {
         return u32::MAX;
     }
-    let iterations_per_sample = 32 * (2 * max_depth as u64 + 1) + max_depth as u64 + 1;
+    let light_bvh = light_bvh_depth.map_or(0, |d| 2 * (d as u64 + 1) * max_depth as u64);
+    let iterations_per_sample = 32 * (2 * max_depth as u64 + 1) + max_depth as u64 + 1 + light_bvh;
     (32768 / iterations_per_sample).max(1) as u32
 }
 
@@ -277,6 +303,10 @@ pub struct PathTracer {
     accum: Buffer,
     aov: Option<Buffer>,
     _tri_light_pmf: Option<Buffer>,
+    /// With the light BVH: its nodes and (for MIS) the bit trail per triangle.
+    _light_bvh: Option<(Buffer, Option<Buffer>)>,
+    /// Deepest leaf of the light BVH, when it is used (bounds the loop budget of a dispatch).
+    light_bvh_depth: Option<u32>,
     stats: Buffer,
     _globals: Buffer,
     /// With `profile_stages`: clock ticks per pixel and stage of the last dispatch.
@@ -348,6 +378,39 @@ impl PathTracer {
         } else {
             None
         };
+        // The light BVH, built here from the emitters' LightBounds (milliseconds for 10^4 emitters).
+        let use_light_bvh = settings.light_sampler == LightSampler::Bvh
+            && gpu.emitters.is_some()
+            && settings.strategy != Strategy::Bsdf;
+        let mut light_bvh_depth = None;
+        let light_bvh = if use_light_bvh {
+            defines.push(("LIGHT_SAMPLER_BVH".into(), "1".into()));
+            let tree = LightBvh::build(&gpu.light_bounds);
+            light_bvh_depth = Some(tree.depth);
+            let nodes = Buffer::texels_with_data(
+                ctx,
+                "light BVH nodes",
+                bytemuck::cast_slice(&tree.gpu_nodes()),
+                vk::Format::R32G32B32A32_UINT,
+            )?;
+            let trails = if settings.strategy == Strategy::Mis {
+                let mut per_tri = vec![0u32; gpu.triangle_count as usize];
+                for (e, &tri) in gpu.emitter_triangles.iter().enumerate() {
+                    per_tri[tri as usize] = tree.trails[e];
+                }
+                Some(Buffer::texels_with_data(
+                    ctx,
+                    "triangle light bit trails",
+                    bytemuck::cast_slice(&per_tri),
+                    vk::Format::R32_UINT,
+                )?)
+            } else {
+                None
+            };
+            Some((nodes, trails))
+        } else {
+            None
+        };
         let compiled = shaders::compile_with_cache("pathtrace.comp", &defines, settings.shader_cache)?;
         let mut bindings: Vec<(u32, &Buffer)> = vec![
             (binding::GLOBALS, &globals_buf),
@@ -371,7 +434,7 @@ impl PathTracer {
         }
         // MIS weighs BSDF-sampled emitter hits by the light-sampling pdf: a per-triangle pmf table,
         // uploaded only for that strategy.
-        let tri_light_pmf = match (settings.strategy, gpu.emitters.is_some()) {
+        let tri_light_pmf = match (settings.strategy, gpu.emitters.is_some() && !use_light_bvh) {
             (Strategy::Mis, true) => Some(Buffer::texels_with_data(
                 ctx,
                 "triangle light pmf",
@@ -382,6 +445,12 @@ impl PathTracer {
         };
         if let Some(p) = &tri_light_pmf {
             bindings.push((binding::TRI_LIGHT_PMF, p));
+        }
+        if let Some((nodes, trails)) = &light_bvh {
+            bindings.push((binding::LIGHT_BVH_NODES, nodes));
+            if let Some(t) = trails {
+                bindings.push((binding::TRI_LIGHT_TRAIL, t));
+            }
         }
         if let Some(c) = &gpu.coat_albedo {
             bindings.push((binding::COAT_ALBEDO, c));
@@ -402,6 +471,8 @@ impl PathTracer {
             accum,
             aov,
             _tri_light_pmf: tri_light_pmf,
+            _light_bvh: light_bvh,
+            light_bvh_depth,
             stats,
             _globals: globals_buf,
             profile,
@@ -551,7 +622,11 @@ impl PathTracer {
             let ideal = (self.settings.dispatch_seconds * n as f64 / dt).floor().max(1.0);
             chunk = (ideal.min(2.0 * n as f64).min(65536.0) as u32).max(1);
             // Lavapipe: keep the SIMD groups' loop iterations below the driver's limit.
-            chunk = chunk.min(max_spp_per_dispatch(&self.ctx.info, self.settings.effective_max_depth()));
+            chunk = chunk.min(max_spp_per_dispatch(
+                &self.ctx.info,
+                self.settings.effective_max_depth(),
+                self.light_bvh_depth,
+            ));
             timings.push(t);
             on_progress(self.samples_done);
         }

@@ -13,6 +13,7 @@ pub mod converge;
 pub mod gpu_scene;
 pub mod gpu_types;
 pub mod integrator;
+pub mod light_bvh;
 pub mod lights;
 pub mod metrics;
 pub mod output;

@@ -15,7 +15,9 @@ use ashlight::checkpoint::Checkpoint;
 use ashlight::compare::{self, Criteria, RenderWithVariance};
 use ashlight::converge::{self, ConvergeOptions, ExtraPoint, Metric, VARIANTS};
 use ashlight::gpu_scene::GpuScene;
-use ashlight::integrator::{check_limits, Counters, Integrator, PathTracer, RenderSettings, RussianRoulette, Strategy};
+use ashlight::integrator::{
+    check_limits, Counters, Integrator, LightSampler, PathTracer, RenderSettings, RussianRoulette, Strategy,
+};
 use ashlight::output::{self, merge, AovImages, Image};
 use ashlight::scene::{self, LoadOptions, Scene};
 use ashlight::shaders::feature_list;
@@ -97,6 +99,10 @@ struct Common {
     /// (both, weighted by the power heuristic).
     #[arg(long, default_value = "light", value_parser = parse_strategy)]
     strategy: Strategy,
+    /// How light sampling chooses an emitter: "bvh" (light BVH: power, distance and orientation) or
+    /// "power" (in proportion to emitted power alone).
+    #[arg(long = "light-sampler", default_value = "bvh", value_parser = parse_light_sampler)]
+    light_sampler: LightSampler,
     /// Light transport: "path" (path tracing), "direct" (direct illumination only) or "whitted"
     /// (direct light + mirror/glass recursion up to --max-depth, no indirect diffuse).
     #[arg(long, default_value = "path", value_parser = parse_integrator)]
@@ -336,6 +342,14 @@ fn parse_strategy(s: &str) -> Result<Strategy, String> {
     }
 }
 
+fn parse_light_sampler(s: &str) -> Result<LightSampler, String> {
+    match s {
+        "power" => Ok(LightSampler::Power),
+        "bvh" => Ok(LightSampler::Bvh),
+        _ => Err(format!("'{s}': expected power or bvh")),
+    }
+}
+
 fn parse_rgb(s: &str) -> Result<Vec3, String> {
     let v: Vec<f32> = s
         .split(',')
@@ -446,6 +460,7 @@ fn prepare(
         rr_depth: c.rr_depth,
         rr: c.rr,
         strategy: c.strategy,
+        light_sampler: c.light_sampler,
         integrator: c.integrator,
         background: c.background.unwrap_or(Vec3::ZERO),
         ..RenderSettings::default()
@@ -482,10 +497,11 @@ fn estimator_record(s: &RenderSettings) -> String {
     };
     let b = s.background;
     format!(
-        "maxDepth={},rrDepth={},rr={rr},strategy={},integrator={},background={}/{}/{}",
+        "maxDepth={},rrDepth={},rr={rr},strategy={},lightSampler={},integrator={},background={}/{}/{}",
         s.effective_max_depth(),
         s.rr_depth,
         s.strategy.name(),
+        s.light_sampler.name(),
         s.integrator.name(),
         b.x,
         b.y,

@@ -21,7 +21,7 @@ pub struct Image {
     /// "NAME:HASH" (`Scene::content_hash`); shards merge only when the hashes agree.
     pub scene: Option<String>,
     /// The estimator settings that change the expected image, e.g.
-    /// "maxDepth=8,rrDepth=5,rr=throughput,strategy=light,integrator=path,background=0/0/0";
+    /// "maxDepth=8,rrDepth=5,rr=throughput,strategy=light,lightSampler=bvh,integrator=path,background=0/0/0";
     /// shards merge only when these agree.
     pub estimator: Option<String>,
 }

@@ -139,3 +139,58 @@ pub fn draw_samples_with(
     let bytes = output.read_back(count as u64 * 16)?;
     Ok(bytemuck::cast_slice(&bytes).to_vec())
 }
+
+/// What `tests/light_bvh.comp` computes at a shading point.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LightBvhRoutine {
+    /// `count` selections: (emitter slot as f32 bits or u32::MAX, pmf, pmf re-walked from the slot's bit
+    /// trail, 0).
+    Select = 0,
+    /// The bit-trail pmf of every emitter (`count` = emitters): (pmf, 0, 0, 0).
+    PmfOfEmitter = 1,
+}
+
+/// Run the GLSL light BVH (shaders/lights/light_bvh.glsl) over `tree` at point `p` with normal `n`.
+pub fn light_bvh_samples(
+    ctx: &Arc<Context>,
+    tree: &crate::light_bvh::LightBvh,
+    routine: LightBvhRoutine,
+    count: u32,
+    seed: u32,
+    p: glam::Vec3,
+    n: glam::Vec3,
+) -> Result<Vec<[f32; 4]>> {
+    const GROUP: u32 = 64; // local_size_x of tests/light_bvh.comp
+    if tree.nodes.is_empty() {
+        bail!("the light BVH is empty");
+    }
+    let groups = count.div_ceil(GROUP);
+    if groups > ctx.limits.max_compute_work_group_count[0] {
+        bail!("too many samples for one dispatch");
+    }
+    let nodes = Buffer::texels_with_data(
+        ctx,
+        "light BVH nodes",
+        bytemuck::cast_slice(&tree.gpu_nodes()),
+        ash::vk::Format::R32G32B32A32_UINT,
+    )?;
+    let trails = Buffer::storage_with_data(ctx, "light bit trails", bytemuck::cast_slice(&tree.trails))?;
+    let output = Buffer::storage_zeroed(ctx, "test samples", count as u64 * 16)?;
+    let compiled = shaders::compile("tests/light_bvh.comp", &[])?;
+    let pipeline = ComputePipeline::new(
+        ctx,
+        "light_bvh",
+        &compiled.spirv,
+        &[(binding::LIGHT_BVH_NODES, &nodes), (binding::TEST_IN, &trails), (binding::TEST_OUT, &output)],
+        48,
+    )?;
+    let mut push = [0u32; 12];
+    push[..3].copy_from_slice(&[count, routine as u32, seed]);
+    for k in 0..3 {
+        push[4 + k] = p[k].to_bits();
+        push[8 + k] = n[k].to_bits();
+    }
+    ctx.one_shot(|cmd| pipeline.record_dispatch(cmd, bytemuck::cast_slice(&push), [groups, 1, 1]))?;
+    let bytes = output.read_back(count as u64 * 16)?;
+    Ok(bytemuck::cast_slice(&bytes).to_vec())
+}

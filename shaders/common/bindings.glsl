@@ -47,8 +47,10 @@ Emitter emitter_load(uint slot) {
 // MIS needs the light-sampling pdf of any emitter a BSDF-sampled ray hits: the selection probability
 // per triangle (BVH order; 0 for triangles that do not emit).
 #define USE_MIS 1
+#ifndef LIGHT_SAMPLER_BVH  // the light BVH re-walks a per-triangle bit trail instead (lights/light_bvh.glsl)
 layout(set = 0, binding = BINDING_TRI_LIGHT_PMF) uniform utextureBuffer tri_light_pmf_texels;
 float tri_light_pmf(uint tri) { return uintBitsToFloat(texelFetch(tri_light_pmf_texels, int(tri)).x); }
+#endif
 #endif
 #endif
 layout(std430, set = 0, binding = BINDING_ACCUM) buffer Accum { vec4 accum[]; };

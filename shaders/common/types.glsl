@@ -29,6 +29,8 @@
 #define BINDING_TRI_TANGENTS 15
 #define BINDING_COAT_ALBEDO 16
 #define BINDING_PROFILE 17  // `ashlight profile` only (PROFILE_STAGES)
+#define BINDING_LIGHT_BVH_NODES 18  // --light-sampler bvh only (LIGHT_SAMPLER_BVH)
+#define BINDING_TRI_LIGHT_TRAIL 19  // --light-sampler bvh with MIS
 // Test entry points only.
 #define BINDING_TEST_IN 8
 #define BINDING_TEST_OUT 9

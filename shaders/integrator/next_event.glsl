@@ -24,7 +24,7 @@ vec3 estimate_direct(SurfaceInteraction si, Frame frame, Material m, Lobes lobes
                      inout uint shadow_rays, inout uint capped_rays) {
     float u_select = rng_next(rng);
     vec2 u_point = rng_next2(rng);
-    EmitterSample ls = sample_emitter(u_select, u_point);
+    EmitterSample ls = sample_emitter(u_select, u_point, si.p, si.ns);
 
     vec3 to_light = ls.p - si.p;
     float dist2 = dot(to_light, to_light);

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
 // Role: sampling a point on the emissive triangles, by area, with the triangle chosen in proportion to
-// its emitted power (an alias table built on the host, O(1) per sample).
+// its emitted power (an alias table built on the host, O(1) per sample), or with --light-sampler bvh
+// by the light BVH (lights/light_bvh.glsl), which also weighs distance and orientation.
 //
 // The pdf is with respect to AREA on the emitter: p_A(y) = pmf(triangle) / area(triangle). The caller
 // converts it to solid angle at the shading point x: p_w = p_A * |x - y|^2 / cos(theta_y).
@@ -20,7 +21,20 @@ struct EmitterSample {
 };
 
 #ifdef FEATURE_EMISSIVE_TRIANGLES
-EmitterSample sample_emitter(float u_select, vec2 u_point) {
+#ifdef LIGHT_SAMPLER_BVH
+#include "lights/light_bvh.glsl"
+#endif
+
+// A point on an emitter for shading point ref_p with normal ref_n (the light BVH weighs emitters by
+// distance and orientation; the power sampler ignores both).
+EmitterSample sample_emitter(float u_select, vec2 u_point, vec3 ref_p, vec3 ref_n) {
+#ifdef LIGHT_SAMPLER_BVH
+    uint slot;
+    float pmf;
+    bool found = light_bvh_select(ref_p, ref_n, u_select, slot, pmf);
+    Emitter e = emitter_load(slot);
+    e.pmf = found ? pmf : 0.0;  // pdf 0: the caller adds nothing
+#else
     uint count = globals.params.y;
     // Alias table: a uniform slot, then keep it with probability q or take its alias.
     float scaled = u_select * float(count);
@@ -30,6 +44,7 @@ EmitterSample sample_emitter(float u_select, vec2 u_point) {
     if (!(frac < e.q)) {
         e = emitter_load(e.alias);
     }
+#endif
 
     vec3 v0 = tri_vertex(e.tri, 0u);
     vec3 v1 = tri_vertex(e.tri, 1u);
@@ -52,13 +67,18 @@ EmitterSample sample_emitter(float u_select, vec2 u_point) {
 }
 
 #ifdef USE_MIS
-// The solid-angle density with which sample_emitter would have produced the point at distance `dist`
-// along unit direction `d` on triangle `tri`: pmf / area * dist^2 / |cos theta_y|.
-float emitter_pdf_solid_angle(uint tri, vec3 d, float dist) {
+// The solid-angle density with which sample_emitter(.., ref_p, ref_n) would have produced the point at
+// distance `dist` along unit direction `d` on triangle `tri`: pmf / area * dist^2 / |cos theta_y|.
+float emitter_pdf_solid_angle(uint tri, vec3 d, float dist, vec3 ref_p, vec3 ref_n) {
     vec3 ng = tri_geometric_normal_scaled(tri);
     float area = 0.5 * length(ng);
     float cos_y = abs(dot(ng, d)) / (2.0 * area);
-    return cos_y > 0.0 ? tri_light_pmf(tri) / area * dist * dist / cos_y : 0.0;
+#ifdef LIGHT_SAMPLER_BVH
+    float pmf = light_bvh_pmf(ref_p, ref_n, tri_light_trail(tri));
+#else
+    float pmf = tri_light_pmf(tri);
+#endif
+    return cos_y > 0.0 ? pmf / area * dist * dist / cos_y : 0.0;
 }
 #endif
 #endif
