@@ -295,7 +295,7 @@ impl LightBvh {
             let c = [node + 1, nd.child_or_emitter as usize];
             let ci = [self.nodes[c[0]].bounds.importance(p, n), self.nodes[c[1]].bounds.importance(p, n)];
             let k = (trail & 1) as usize;
-            if !(ci[0] + ci[1] > 0.0) {
+            if ci[0] + ci[1] <= 0.0 {
                 return 0.0;
             }
             pmf *= ci[k] / (ci[0] + ci[1]);
@@ -357,7 +357,7 @@ fn split(items: &mut [(u32, LightBounds)], depth: u32) -> usize {
         |c: Vec3, dim: usize| (((c[dim] - cmin[dim]) / cext[dim] * BUCKETS as f32) as usize).min(BUCKETS - 1);
     let mut best: Option<(f32, usize, usize)> = None;
     for dim in 0..3 {
-        if !(cext[dim] > 0.0) {
+        if cext[dim] <= 0.0 {
             continue;
         }
         let mut buckets: [Option<LightBounds>; BUCKETS] = [None; BUCKETS];
