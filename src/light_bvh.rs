@@ -405,9 +405,9 @@ mod tests {
         (0..count)
             .map(|_| {
                 let c = Vec3::new(lcg(&mut s), lcg(&mut s), lcg(&mut s)) * 10.0;
-                let a = Vec3::new(lcg(&mut s), lcg(&mut s), lcg(&mut s)) - 0.5;
-                let b = Vec3::new(lcg(&mut s), lcg(&mut s), lcg(&mut s)) - 0.5;
-                triangle_bounds([c, c + a * 0.2, c + b * 0.2], 0.1 + 10.0 * lcg(&mut s), false).unwrap()
+                // Facing +y, of random size: above them all, nothing is pruned and the pmf sums to 1.
+                let size = 0.05 + 0.2 * lcg(&mut s);
+                triangle_bounds([c, c + Vec3::X * size, c - Vec3::Z * size], 0.1 + 10.0 * lcg(&mut s), false).unwrap()
             })
             .collect()
     }
@@ -421,7 +421,7 @@ mod tests {
         let mut leaves: Vec<u32> = bvh.nodes.iter().filter(|n| n.leaf).map(|n| n.child_or_emitter).collect();
         leaves.sort();
         assert_eq!(leaves, (0..500).collect::<Vec<_>>());
-        for (p, n) in [(Vec3::new(5.0, 5.0, 5.0), Vec3::Y), (Vec3::new(-3.0, 12.0, 1.0), Vec3::ZERO)] {
+        for (p, n) in [(Vec3::new(5.0, 15.0, 5.0), -Vec3::Y), (Vec3::new(-3.0, 12.0, 1.0), Vec3::ZERO)] {
             let sum: f64 = (0..500).map(|e| bvh.pmf(e, p, n) as f64).sum();
             // Each leaf's pmf is a product of <= depth factors, each rounded once: 1e-4 is generous.
             assert!((sum - 1.0).abs() < 1e-4, "pmf sums to {sum}");
