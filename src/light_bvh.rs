@@ -13,7 +13,8 @@
 //!
 //! LightBounds per emitter kind (one function per kind; triangles are the only kind today):
 //! - emissive triangle ([`triangle_bounds`], pbrt-v4 `Triangle::Bounds`): box of the vertices, phi =
-//!   pi x area x luminance(Le) (x 2 if two-sided), w = the face normal, cos theta_o = 1 (one normal),
+//!   pi x area x luminance(Le) (x 2 if two-sided; stored as a fraction of the total power of the
+//!   table, which keeps importance ratios and cannot overflow), w = the face normal, cos theta_o = 1 (one normal),
 //!   cos theta_e = cos(pi/2) = 0 (Lambertian: light leaves over the whole front hemisphere).
 //! - point light (to plug in with KHR_lights_punctual): box = the point, phi = 4 pi x luminance(I),
 //!   w = any axis, cos theta_o = cos(pi) = -1, cos theta_e = cos(pi/2) = 0.
@@ -48,13 +49,11 @@ pub struct LightBounds {
 /// The deepest tree the GPU's 32-bit bit trail can describe.
 pub const MAX_DEPTH: u32 = 32;
 
-/// pbrt-v4's Triangle::Bounds for an emissive triangle with radiance luminance `le_luminance`. None for
-/// a degenerate or non-emitting triangle (the emitter table leaves those out too).
-pub fn triangle_bounds(p: [Vec3; 3], le_luminance: f32, two_sided: bool) -> Option<LightBounds> {
+/// pbrt-v4's Triangle::Bounds for an emissive triangle of power `phi` (see [`emitter_light_bounds`]).
+/// None for a degenerate triangle or one without power (the emitter table leaves those out too).
+pub fn triangle_bounds(p: [Vec3; 3], phi: f32, two_sided: bool) -> Option<LightBounds> {
     let n = (p[1] - p[0]).cross(p[2] - p[0]);
-    let area = 0.5 * n.length();
-    let phi = std::f32::consts::PI * area * le_luminance * if two_sided { 2.0 } else { 1.0 };
-    if !(phi > 0.0 && phi.is_finite()) {
+    if !(phi > 0.0 && phi.is_finite() && n.length_squared() > 0.0) {
         return None;
     }
     Some(LightBounds {
@@ -73,14 +72,25 @@ pub fn triangle_bounds(p: [Vec3; 3], le_luminance: f32, two_sided: bool) -> Opti
 /// material's doubleSided, see shaders/lights/emitters.glsl). A new finite kind (point, spot) adds its
 /// arm here; infinite lights stay out of the table and the tree (see the module documentation).
 pub fn emitter_light_bounds(scene: &Scene, bvh_order: &[u32], emitters: &[GpuEmitter]) -> Vec<LightBounds> {
-    emitters
+    // Power pi x area x luminance(Le) in f64, as the power sampler weighs (src/lights.rs), then as a
+    // fraction of the total: only ratios of importance matter, and fractions cannot overflow f32 where
+    // radiances near the float maximum would (tests/nonfinite_guard.rs has one of 3e38).
+    let tris: Vec<&crate::scene::Triangle> =
+        emitters.iter().map(|e| &scene.triangles[bvh_order[e.tri as usize] as usize]).collect();
+    let power: Vec<f64> = tris
         .iter()
-        .map(|e| {
-            let t = &scene.triangles[bvh_order[e.tri as usize] as usize];
-            let le = crate::lights::luminance(scene.materials[t.material as usize].emission);
-            // build_emitters keeps only triangles of positive finite power, which have bounds; a
-            // triangle whose f32 power underflows still gets a (zero-power) box rather than none.
-            triangle_bounds(t.p, le, false).unwrap_or(LightBounds {
+        .map(|t| {
+            std::f64::consts::PI
+                * t.area() as f64
+                * crate::lights::luminance(scene.materials[t.material as usize].emission) as f64
+        })
+        .collect();
+    let total: f64 = power.iter().sum();
+    tris.iter()
+        .zip(&power)
+        .map(|(t, &w)| {
+            triangle_bounds(t.p, (w / total) as f32, false).unwrap_or(LightBounds {
+                // A power that underflows f32 as a fraction: a box that is never chosen.
                 min: t.p[0].min(t.p[1]).min(t.p[2]),
                 max: t.p[0].max(t.p[1]).max(t.p[2]),
                 phi: 0.0,
