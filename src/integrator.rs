@@ -379,9 +379,10 @@ impl PathTracer {
             None
         };
         // The light BVH, built here from the emitters' LightBounds (milliseconds for 10^4 emitters).
-        let use_light_bvh = settings.light_sampler == LightSampler::Bvh
-            && gpu.emitters.is_some()
-            && settings.strategy != Strategy::Bsdf;
+        // (Whitted always samples lights, see integrator_defines.)
+        let strategy = if settings.integrator == Integrator::Whitted { Strategy::Light } else { settings.strategy };
+        let use_light_bvh =
+            settings.light_sampler == LightSampler::Bvh && gpu.emitters.is_some() && strategy != Strategy::Bsdf;
         let mut light_bvh_depth = None;
         let light_bvh = if use_light_bvh {
             defines.push(("LIGHT_SAMPLER_BVH".into(), "1".into()));
@@ -393,7 +394,7 @@ impl PathTracer {
                 bytemuck::cast_slice(&tree.gpu_nodes()),
                 vk::Format::R32G32B32A32_UINT,
             )?;
-            let trails = if settings.strategy == Strategy::Mis {
+            let trails = if strategy == Strategy::Mis {
                 let mut per_tri = vec![0u32; gpu.triangle_count as usize];
                 for (e, &tri) in gpu.emitter_triangles.iter().enumerate() {
                     per_tri[tri as usize] = tree.trails[e];
