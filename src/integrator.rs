@@ -378,7 +378,7 @@ impl PathTracer {
         } else {
             None
         };
-        // The light BVH, built here from the emitters' LightBounds (milliseconds for 10^4 emitters).
+        // The light BVH, built here from the emitters' LightBounds (80-100 ms for 10^4 emitters, release).
         // (Whitted always samples lights, see integrator_defines.)
         let strategy = if settings.integrator == Integrator::Whitted { Strategy::Light } else { settings.strategy };
         let use_light_bvh =

@@ -375,10 +375,21 @@ fn split(items: &mut [(u32, LightBounds)], depth: u32) -> usize {
             let k = bucket_of(b.centroid(), dim);
             buckets[k] = union(buckets[k], Some(*b));
         }
+        // Prefix and suffix unions: below[i] = buckets 0..=i, above[i] = buckets i+1.. .
+        let mut below = [None; BUCKETS];
+        let mut above = [None; BUCKETS];
+        let mut acc = None;
+        for i in 0..BUCKETS {
+            acc = union(acc, buckets[i]);
+            below[i] = acc;
+        }
+        acc = None;
+        for i in (1..BUCKETS).rev() {
+            acc = union(acc, buckets[i]);
+            above[i - 1] = acc;
+        }
         for i in 0..BUCKETS - 1 {
-            let b0 = buckets[..=i].iter().fold(None, |acc, b| union(acc, *b));
-            let b1 = buckets[i + 1..].iter().fold(None, |acc, b| union(acc, *b));
-            let (Some(b0), Some(b1)) = (b0, b1) else { continue };
+            let (Some(b0), Some(b1)) = (below[i], above[i]) else { continue };
             let cost = evaluate_cost(&b0, diag, dim) + evaluate_cost(&b1, diag, dim);
             if cost > 0.0 && best.is_none_or(|(c, _, _)| cost < c) {
                 best = Some((cost, dim, i));
