@@ -43,6 +43,7 @@ const ENTRIES: &[(&str, bool)] = &[
     ("pathtrace.comp", true),
     ("tests/bvh_trace.comp", false),
     ("tests/sampling.comp", false),
+    ("tests/light_bvh.comp", false),
     ("profile/loads.comp", false),
 ];
 
@@ -107,10 +108,15 @@ fn main() {
             "INTEGRATOR_RR_MODE=1".to_string(),
             "LOOP_LIMIT_GUARD=1".to_string(),
         ]);
+        // The light BVH, with MIS (its bit-trail pmf) and with plain light sampling.
+        let mut light_bvh = all.clone();
+        light_bvh.push("LIGHT_SAMPLER_BVH=1".to_string());
+        let mut light_bvh_mis = light_bvh.clone();
+        light_bvh_mis.push("INTEGRATOR_STRATEGY=2".to_string());
         let mut whitted = all.clone();
         whitted.extend(["INTEGRATOR_KIND=2".to_string()]);
         let variants: Vec<Vec<String>> = if *takes_features {
-            vec![vec![], all, other, whitted, ray_query]
+            vec![vec![], all, other, whitted, ray_query, light_bvh, light_bvh_mis]
         } else if *entry == "tests/bvh_trace.comp" {
             vec![vec![], vec!["FEATURE_RAY_QUERY=1".to_string()]]
         } else {

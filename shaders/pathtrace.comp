@@ -117,6 +117,10 @@ bool survive_roulette(inout vec3 beta, float eta_scale, uint depth, uint rr_dept
 void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
     vec3 beta = vec3(1.0);  // path throughput: product of f cos / pdf (and 1/q for roulette)
     float pdf_bsdf_prev = 0.0;  // solid-angle pdf of the BSDF sample that started this segment
+#ifdef USE_MIS
+    vec3 ref_p_prev = vec3(0.0);  // the vertex that started this segment and its shading normal: the
+    vec3 ref_n_prev = vec3(0.0);  // light BVH's selection pmf depends on them
+#endif
     bool specular_prev = false; // that sample came from a delta lobe (light sampling cannot find it)
 #ifdef FEATURE_VOLUME
     uint medium = INVALID_INDEX;  // the material whose absorbing interior the current segment crosses
@@ -179,6 +183,10 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
                 float pdf;
                 vec3 wi = phase_sample(md.phase, md.g, ray.d, rng_next2(rng), pdf);  // weight 1: exact
                 pdf_bsdf_prev = pdf;
+#ifdef USE_MIS
+                ref_p_prev = p;  // a medium vertex has no normal
+                ref_n_prev = vec3(0.0);
+#endif
                 specular_prev = false;
                 if (!survive_roulette(beta, eta_scale, depth, rr_depth, rng)) {
                     break;
@@ -250,7 +258,7 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
         }
 #if defined(USE_MIS) && defined(FEATURE_EMISSIVE_TRIANGLES)
         else if (si.front && dot(material_emission_factor(si.material), vec3(1.0)) > 0.0) {
-            float pdf_light = emitter_pdf_solid_angle(si.tri, ray.d, dist_prev);
+            float pdf_light = emitter_pdf_solid_angle(si.tri, ray.d, dist_prev, ref_p_prev, ref_n_prev);
 #if ENV_LIGHT_SAMPLING
             pdf_light *= 1.0 - light_select_env_probability();  // the combined light-sampling pdf
 #endif
@@ -312,6 +320,10 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
 #endif
         beta *= weight;
         pdf_bsdf_prev = pdf;
+#ifdef USE_MIS
+        ref_p_prev = si.p;
+        ref_n_prev = si.ns;
+#endif
         specular_prev = delta;
 #if defined(FEATURE_SPECULAR) || defined(FEATURE_ROUGH_GLASS)
         if (refracted && !mat_thin(m)) {

@@ -82,6 +82,10 @@ pub struct GpuScene {
     /// Globals.env: radiance scale, cos and sin of the rotation, probability of choosing the
     /// environment over the emitter table.
     pub env_params: [f32; 4],
+    /// Per emitter (emitter-table order): its LightBounds and its triangle (BVH order), from which
+    /// `--light-sampler bvh` builds the light BVH.
+    pub light_bounds: Vec<crate::light_bvh::LightBounds>,
+    pub emitter_triangles: Vec<u32>,
 }
 
 /// The features the scene needs, and the BVH over it (built once, used for upload and tests).
@@ -379,9 +383,12 @@ impl GpuScene {
         for e in emitters.iter().filter(|e| is_triangle_record(e)) {
             light_pmf_per_triangle[e.tri as usize] = e.pmf;
         }
+        let light_bounds = crate::light_bvh::emitter_light_bounds(scene, &bvh.order, &emitters);
         Ok(GpuScene {
             env_map,
             env_params,
+            light_bounds,
+            emitter_triangles: emitters.iter().map(|e| e.tri).collect(),
             textures,
             coat_albedo,
             light_pmf_per_triangle,

@@ -28,6 +28,8 @@ pub mod binding {
     pub const MEDIA: u32 = 19;
     pub const ENV_TEXELS: u32 = 20;
     pub const ENV_ALIAS: u32 = 21;
+    pub const LIGHT_BVH_NODES: u32 = 22;
+    pub const TRI_LIGHT_TRAIL: u32 = 23;
     pub const TEST_IN: u32 = 8;
     pub const TEST_OUT: u32 = 9;
 }
@@ -156,6 +158,21 @@ pub struct GpuPunctualLight {
     pub intensity_cos_outer: [f32; 4],
 }
 
+/// One node of the light BVH (src/light_bvh.rs, shaders/lights/light_bvh.glsl): its LightBounds and
+/// links, four RGBA32UI texels.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+pub struct GpuLightBvhNode {
+    /// xyz bounds min, w power phi
+    pub min_phi: [f32; 4],
+    /// xyz bounds max, w cos theta_o
+    pub max_cos_o: [f32; 4],
+    /// xyz cone axis, w cos theta_e
+    pub w_cos_e: [f32; 4],
+    /// x: second child (interior) or emitter slot (leaf); y: bit 0 leaf, bit 1 two-sided
+    pub child: [u32; 4],
+}
+
 /// Push constants of pathtrace.comp.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
@@ -179,6 +196,7 @@ const _: () = {
     assert!(std::mem::size_of::<GpuMaterial>() == 224);
     assert!(std::mem::size_of::<GpuTexture>() == 16);
     assert!(std::mem::size_of::<GpuEmitter>() == 16);
+    assert!(std::mem::size_of::<GpuLightBvhNode>() == 64);
     assert!(std::mem::size_of::<GpuPunctualLight>() == 48);
     assert!(std::mem::size_of::<PathPush>() == 8);
     assert!(std::mem::size_of::<TestRay>() == 32);

@@ -14,6 +14,7 @@ pub mod env_map;
 pub mod gpu_scene;
 pub mod gpu_types;
 pub mod integrator;
+pub mod light_bvh;
 pub mod lights;
 pub mod metrics;
 pub mod output;

@@ -34,6 +34,8 @@
 #define BINDING_MEDIA 19    // FEATURE_MEDIA: the media table (media/tracking.glsl)
 #define BINDING_ENV_TEXELS 20
 #define BINDING_ENV_ALIAS 21
+#define BINDING_LIGHT_BVH_NODES 22  // --light-sampler bvh only (LIGHT_SAMPLER_BVH)
+#define BINDING_TRI_LIGHT_TRAIL 23  // --light-sampler bvh with MIS
 // Test entry points only.
 #define BINDING_TEST_IN 8
 #define BINDING_TEST_OUT 9

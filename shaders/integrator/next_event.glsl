@@ -208,7 +208,7 @@ vec3 estimate_direct(SurfaceInteraction si, Frame frame, Material m, Lobes lobes
     u_select = min((u_select - p_env) / p_table, 0.99999994);  // reused for the emitter choice
 #endif
 #if defined(FEATURE_EMISSIVE_TRIANGLES) || defined(FEATURE_PUNCTUAL_LIGHTS)
-    Emitter e = select_emitter(u_select);
+    Emitter e = select_emitter(u_select, si.p, si.ns);
 #ifdef FEATURE_PUNCTUAL_LIGHTS
     if (emitter_kind(e) != EMITTER_KIND_TRIANGLE) {
         return direct_from_punctual(si, frame, m, lobes, e, p_table, shadow_rays, capped_rays);

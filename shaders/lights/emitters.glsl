@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
 // Role: sampling a point on the emissive triangles, by area, with the triangle chosen in proportion to
-// its emitted power (an alias table built on the host, O(1) per sample). With punctual lights the
-// table holds them too (lights/punctual.glsl); select_emitter picks a record of either kind.
+// its emitted power (an alias table built on the host, O(1) per sample), or with --light-sampler bvh
+// by the light BVH (lights/light_bvh.glsl), which also weighs distance and orientation. With punctual
+// lights the table holds them too (lights/punctual.glsl); select_emitter picks a record of either kind.
 //
 // The pdf is with respect to AREA on the emitter: p_A(y) = pmf(triangle) / area(triangle). The caller
 // converts it to solid angle at the shading point x: p_w = p_A * |x - y|^2 / cos(theta_y).
@@ -20,9 +21,22 @@ struct EmitterSample {
     float pdf_area;
 };
 
+#ifdef LIGHT_SAMPLER_BVH
+#include "lights/light_bvh.glsl"
+#endif
+
 #if defined(FEATURE_EMISSIVE_TRIANGLES) || defined(FEATURE_PUNCTUAL_LIGHTS)
-// One record of the table, chosen in proportion to power (pmf e.pmf).
-Emitter select_emitter(float u_select) {
+// One record of the table for shading point ref_p with normal ref_n (pmf e.pmf): in proportion to power
+// (the alias table ignores ref_p and ref_n), or by the light BVH's importance at the point.
+Emitter select_emitter(float u_select, vec3 ref_p, vec3 ref_n) {
+#ifdef LIGHT_SAMPLER_BVH
+    uint slot;
+    float pmf;
+    bool found = light_bvh_select(ref_p, ref_n, u_select, slot, pmf);
+    Emitter e = emitter_load(slot);
+    e.pmf = found ? pmf : 0.0;  // pdf 0: the caller adds nothing
+    return e;
+#else
     uint count = globals.params.y;
     // Alias table: a uniform slot, then keep it with probability q or take its alias.
     float scaled = u_select * float(count);
@@ -33,6 +47,7 @@ Emitter select_emitter(float u_select) {
         e = emitter_load(e.alias);
     }
     return e;
+#endif
 }
 #endif
 
@@ -59,19 +74,24 @@ EmitterSample sample_triangle_emitter(Emitter e, vec2 u_point) {
     return s;
 }
 
-// A triangle chosen by power, a point uniformly on it (for scenes whose table holds triangles only).
-EmitterSample sample_emitter(float u_select, vec2 u_point) {
-    return sample_triangle_emitter(select_emitter(u_select), u_point);
+// A triangle chosen for ref_p, a point uniformly on it (for scenes whose table holds triangles only).
+EmitterSample sample_emitter(float u_select, vec2 u_point, vec3 ref_p, vec3 ref_n) {
+    return sample_triangle_emitter(select_emitter(u_select, ref_p, ref_n), u_point);
 }
 
 #ifdef USE_MIS
-// The solid-angle density with which sample_emitter would have produced the point at distance `dist`
-// along unit direction `d` on triangle `tri`: pmf / area * dist^2 / |cos theta_y|.
-float emitter_pdf_solid_angle(uint tri, vec3 d, float dist) {
+// The solid-angle density with which sample_emitter(.., ref_p, ref_n) would have produced the point at
+// distance `dist` along unit direction `d` on triangle `tri`: pmf / area * dist^2 / |cos theta_y|.
+float emitter_pdf_solid_angle(uint tri, vec3 d, float dist, vec3 ref_p, vec3 ref_n) {
     vec3 ng = tri_geometric_normal_scaled(tri);
     float area = 0.5 * length(ng);
     float cos_y = abs(dot(ng, d)) / (2.0 * area);
-    return cos_y > 0.0 ? tri_light_pmf(tri) / area * dist * dist / cos_y : 0.0;
+#ifdef LIGHT_SAMPLER_BVH
+    float pmf = light_bvh_pmf(ref_p, ref_n, tri_light_trail(tri));
+#else
+    float pmf = tri_light_pmf(tri);
+#endif
+    return cos_y > 0.0 ? pmf / area * dist * dist / cos_y : 0.0;
 }
 #endif
 #endif

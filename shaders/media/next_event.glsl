@@ -15,7 +15,7 @@ vec3 medium_direct(vec3 p, vec3 d, Medium md, MediumStack stack, inout Rng rng, 
                    inout uint capped_rays) {
     float u_select = rng_next(rng);
     vec2 u_point = rng_next2(rng);
-    EmitterSample ls = sample_emitter(u_select, u_point);
+    EmitterSample ls = sample_emitter(u_select, u_point, p, vec3(0.0));  // no surface normal here
     vec3 to_light = ls.p - p;
     float dist2 = dot(to_light, to_light);
     if (!(dist2 > 0.0) || !(ls.pdf_area > 0.0)) {
