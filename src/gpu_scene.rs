@@ -383,7 +383,12 @@ impl GpuScene {
         for e in emitters.iter().filter(|e| is_triangle_record(e)) {
             light_pmf_per_triangle[e.tri as usize] = e.pmf;
         }
-        let light_bounds = crate::light_bvh::emitter_light_bounds(scene, &bvh.order, &emitters);
+        // LightBounds of triangle records only: the light BVH is not used with punctual lights yet.
+        let light_bounds = if emitters.iter().all(is_triangle_record) {
+            crate::light_bvh::emitter_light_bounds(scene, &bvh.order, &emitters)
+        } else {
+            Vec::new()
+        };
         Ok(GpuScene {
             env_map,
             env_params,
