@@ -516,14 +516,14 @@ impl PathTracer {
         // uploaded only for that strategy.
         let tri_light_pmf =
             match (settings.strategy, gpu.features.contains(&Feature::EmissiveTriangles) && !use_light_bvh) {
-            (Strategy::Mis, true) => Some(Buffer::texels_with_data(
-                ctx,
-                "triangle light pmf",
-                bytemuck::cast_slice(&gpu.light_pmf_per_triangle),
-                vk::Format::R32_UINT,
-            )?),
-            _ => None,
-        };
+                (Strategy::Mis, true) => Some(Buffer::texels_with_data(
+                    ctx,
+                    "triangle light pmf",
+                    bytemuck::cast_slice(&gpu.light_pmf_per_triangle),
+                    vk::Format::R32_UINT,
+                )?),
+                _ => None,
+            };
         if let Some(p) = &tri_light_pmf {
             bindings.push((binding::TRI_LIGHT_PMF, p));
         }
