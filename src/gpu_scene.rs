@@ -82,8 +82,9 @@ pub struct GpuScene {
     /// Globals.env: radiance scale, cos and sin of the rotation, probability of choosing the
     /// environment over the emitter table.
     pub env_params: [f32; 4],
-    /// Per emitter (emitter-table order): its LightBounds and its triangle (BVH order), from which
-    /// `--light-sampler bvh` builds the light BVH.
+    /// Per emitter (emitter-table order): its LightBounds and its record's `tri` (a triangle in BVH
+    /// order, or a kind-tagged punctual light), from which `--light-sampler bvh` builds the light BVH.
+    /// Empty when the scene has a light the tree cannot hold (a directional light).
     pub light_bounds: Vec<crate::light_bvh::LightBounds>,
     pub emitter_triangles: Vec<u32>,
 }
@@ -383,12 +384,8 @@ impl GpuScene {
         for e in emitters.iter().filter(|e| is_triangle_record(e)) {
             light_pmf_per_triangle[e.tri as usize] = e.pmf;
         }
-        // LightBounds of triangle records only: the light BVH is not used with punctual lights yet.
-        let light_bounds = if emitters.iter().all(is_triangle_record) {
-            crate::light_bvh::emitter_light_bounds(scene, &bvh.order, &emitters)
-        } else {
-            Vec::new()
-        };
+        // Empty when some light has no place in the light BVH (a directional light).
+        let light_bounds = crate::light_bvh::emitter_light_bounds(scene, &bvh.order, &emitters).unwrap_or_default();
         Ok(GpuScene {
             env_map,
             env_params,

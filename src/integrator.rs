@@ -439,10 +439,10 @@ impl PathTracer {
         // The light BVH, built here from the emitters' LightBounds (80-100 ms for 10^4 emitters, release).
         // (Whitted always samples lights, see integrator_defines.)
         let strategy = if settings.integrator == Integrator::Whitted { Strategy::Light } else { settings.strategy };
-        // Not combined yet with punctual lights (no LightBounds for their records) or media (a medium
-        // vertex has no normal to weigh by): there the power sampler is used.
-        let bvh_possible = gpu.features.contains(&Feature::EmissiveTriangles)
-            && !gpu.features.contains(&Feature::PunctualLights)
+        // Not combined yet with directional lights (infinite: no LightBounds; gpu.light_bounds is then
+        // empty) or media (a medium vertex has no normal to weigh by): there the power sampler is used.
+        let bvh_possible = gpu.emitters.is_some()
+            && !gpu.light_bounds.is_empty()
             && !gpu.features.contains(&Feature::Media)
             && strategy != Strategy::Bsdf;
         let use_light_bvh = bvh_possible
@@ -452,11 +452,12 @@ impl PathTracer {
                 LightSampler::Auto => gpu.emitter_count >= LightSampler::AUTO_BVH_EMITTERS,
             };
         if settings.light_sampler == LightSampler::Bvh
+            && gpu.emitters.is_some()
             && strategy != Strategy::Bsdf
-            && (gpu.features.contains(&Feature::PunctualLights) || gpu.features.contains(&Feature::Media))
+            && !bvh_possible
         {
             anyhow::bail!(
-                "--light-sampler bvh: scenes with punctual lights or participating media are not supported by the light BVH yet (use --light-sampler power or auto)"
+                "--light-sampler bvh: scenes with directional lights or participating media are not supported by the light BVH yet (use --light-sampler power or auto)"
             );
         }
         let mut light_bvh_depth = None;
@@ -472,8 +473,11 @@ impl PathTracer {
             )?;
             let trails = if strategy == Strategy::Mis {
                 let mut per_tri = vec![0u32; gpu.triangle_count as usize];
+                // (Punctual records have no triangle and no MIS: delta lights.)
                 for (e, &tri) in gpu.emitter_triangles.iter().enumerate() {
-                    per_tri[tri as usize] = tree.trails[e];
+                    if tri >> crate::gpu_types::EMITTER_KIND_SHIFT == crate::gpu_types::EMITTER_KIND_TRIANGLE {
+                        per_tri[tri as usize] = tree.trails[e];
+                    }
                 }
                 Some(Buffer::texels_with_data(
                     ctx,

@@ -11,16 +11,18 @@
 //! does, each emitter keeps the bit trail of its path from the root (bit d: child taken at depth d,
 //! 1 = second child), stored per triangle in a side buffer, and the GPU re-walks it.
 //!
-//! LightBounds per emitter kind (one function per kind; triangles are the only kind today):
+//! LightBounds per emitter kind (one function per kind):
 //! - emissive triangle ([`triangle_bounds`], pbrt-v4 `Triangle::Bounds`): box of the vertices, phi =
 //!   pi x area x luminance(Le) (x 2 if two-sided; stored as a fraction of the total power of the
 //!   table, which keeps importance ratios and cannot overflow), w = the face normal, cos theta_o = 1 (one normal),
 //!   cos theta_e = cos(pi/2) = 0 (Lambertian: light leaves over the whole front hemisphere).
-//! - point light (to plug in with KHR_lights_punctual): box = the point, phi = 4 pi x luminance(I),
+//! - point light ([`punctual_bounds`]): box = the point, phi = 4 pi x luminance(I),
 //!   w = any axis, cos theta_o = cos(pi) = -1, cos theta_e = cos(pi/2) = 0.
-//! - spot light: box = the point, phi = 4 pi x luminance(I) (pbrt-v4 uses this upper bound too),
+//! - spot light: box = the point, phi = its power as the power sampler weighs it,
 //!   w = the spot axis, cos theta_o = 1, cos theta_e = cos(outer cone angle).
-//! - infinite lights (environment map, directional): not in the tree. With k of them, pbrt-v4 picks
+//! - infinite lights (environment map, directional): not in the tree. The environment is chosen
+//!   before the tree with its own probability (src/lights.rs env_selection_probability); a scene with
+//!   a directional light does not use the tree yet. With k of them, pbrt-v4 picks
 //!   each with probability 1 / (k + 1) and the tree with 1 / (k + 1) (pInfinite in its Sample/PMF);
 //!   the tree's pmf is then scaled by 1 - pInfinite.
 //!
@@ -29,8 +31,8 @@
 
 use glam::Vec3;
 
-use crate::gpu_types::{GpuEmitter, GpuLightBvhNode};
-use crate::scene::Scene;
+use crate::gpu_types::{GpuEmitter, GpuLightBvhNode, EMITTER_KIND_SHIFT, EMITTER_KIND_TRIANGLE};
+use crate::scene::{LightKind, PunctualLight, Scene};
 
 /// pbrt-v4's `LightBounds`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -67,29 +69,57 @@ pub fn triangle_bounds(p: [Vec3; 3], phi: f32, two_sided: bool) -> Option<LightB
     })
 }
 
-/// The LightBounds of every entry of the emitter table (src/lights.rs), by the entry's kind. All
-/// emitters are emissive triangles today, one-sided (only the front face radiates, whatever the
-/// material's doubleSided, see shaders/lights/emitters.glsl). A new finite kind (point, spot) adds its
-/// arm here; infinite lights stay out of the table and the tree (see the module documentation).
-pub fn emitter_light_bounds(scene: &Scene, bvh_order: &[u32], emitters: &[GpuEmitter]) -> Vec<LightBounds> {
-    // Power pi x area x luminance(Le) in f64, as the power sampler weighs (src/lights.rs), then as a
-    // fraction of the total: only ratios of importance matter, and fractions cannot overflow f32 where
-    // radiances near the float maximum would (tests/nonfinite_guard.rs has one of 3e38).
-    let tris: Vec<&crate::scene::Triangle> =
-        emitters.iter().map(|e| &scene.triangles[bvh_order[e.tri as usize] as usize]).collect();
-    let power: Vec<f64> = tris
+/// pbrt-v4's PointLight::Bounds / SpotLight::Bounds for a punctual light of power `phi`: a box that is
+/// the point; a point light emits over the whole sphere (cos theta_o = cos pi, cos theta_e = cos pi/2),
+/// a spot light within its outer cone around its axis (cos theta_o = 1, cos theta_e = cos outer). A
+/// directional light is an infinite light: None (it belongs outside the tree).
+pub fn punctual_bounds(light: &PunctualLight, phi: f32) -> Option<LightBounds> {
+    let (w, cos_theta_o, cos_theta_e) = match light.kind {
+        LightKind::Point => (Vec3::Z, -1.0, 0.0),
+        LightKind::Spot { cos_outer, .. } => (light.direction.normalize(), 1.0, cos_outer),
+        LightKind::Directional => return None,
+    };
+    Some(LightBounds { min: light.position, max: light.position, phi, w, cos_theta_o, cos_theta_e, two_sided: false })
+}
+
+/// The LightBounds of every entry of the emitter table (src/lights.rs), by the entry's kind: emissive
+/// triangles, one-sided (only the front face radiates, whatever the material's doubleSided, see
+/// shaders/lights/emitters.glsl), and point and spot lights. None when some entry has no place in a
+/// tree (a directional light: infinite lights stay outside it, see the module documentation); the
+/// light BVH is then not used.
+pub fn emitter_light_bounds(scene: &Scene, bvh_order: &[u32], emitters: &[GpuEmitter]) -> Option<Vec<LightBounds>> {
+    // Power in f64, as the power sampler weighs (src/lights.rs: pi x area x luminance(Le) for a
+    // triangle, the punctual formulas for the others), then as a fraction of the total: only ratios of
+    // importance matter, and fractions cannot overflow f32 where radiances near the float maximum
+    // would (tests/nonfinite_guard.rs has one of 3e38).
+    let radius = scene.bounding_radius() as f64;
+    let kind = |e: &GpuEmitter| e.tri >> EMITTER_KIND_SHIFT;
+    let index = |e: &GpuEmitter| (e.tri & ((1 << EMITTER_KIND_SHIFT) - 1)) as usize;
+    let power: Vec<f64> = emitters
         .iter()
-        .map(|t| {
-            std::f64::consts::PI
-                * t.area() as f64
-                * crate::lights::luminance(scene.materials[t.material as usize].emission) as f64
+        .map(|e| {
+            if kind(e) == EMITTER_KIND_TRIANGLE {
+                let t = &scene.triangles[bvh_order[e.tri as usize] as usize];
+                std::f64::consts::PI
+                    * t.area() as f64
+                    * crate::lights::luminance(scene.materials[t.material as usize].emission) as f64
+            } else {
+                crate::lights::punctual_power(&scene.lights[index(e)], radius)
+            }
         })
         .collect();
     let total: f64 = power.iter().sum();
-    tris.iter()
+    emitters
+        .iter()
         .zip(&power)
-        .map(|(t, &w)| {
-            triangle_bounds(t.p, (w / total) as f32, false).unwrap_or(LightBounds {
+        .map(|(e, &w)| {
+            let phi = (w / total) as f32;
+            if kind(e) != EMITTER_KIND_TRIANGLE {
+                let light = &scene.lights[index(e)];
+                return punctual_bounds(light, phi);
+            }
+            let t = &scene.triangles[bvh_order[e.tri as usize] as usize];
+            Some(triangle_bounds(t.p, phi, false).unwrap_or(LightBounds {
                 // A power that underflows f32 as a fraction: a box that is never chosen.
                 min: t.p[0].min(t.p[1]).min(t.p[2]),
                 max: t.p[0].max(t.p[1]).max(t.p[2]),
@@ -98,7 +128,7 @@ pub fn emitter_light_bounds(scene: &Scene, bvh_order: &[u32], emitters: &[GpuEmi
                 cos_theta_o: -1.0,
                 cos_theta_e: 0.0,
                 two_sided: false,
-            })
+            }))
         })
         .collect()
 }

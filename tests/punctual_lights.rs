@@ -393,3 +393,11 @@ fn cornell_with_point_and_spot_matches_mitsuba() {
     let dir = common::repo_root().join("assets/punctual");
     common::manifest::check(&dir, "cornell_punctual", 512);
 }
+
+/// The same scene with its point and spot light chosen by the light BVH (their LightBounds:
+/// src/light_bvh.rs punctual_bounds) against the same Mitsuba reference and tolerance.
+#[test]
+fn cornell_with_point_and_spot_through_the_light_bvh_matches_mitsuba() {
+    let dir = common::repo_root().join("assets/punctual");
+    common::manifest::check(&dir, "cornell_punctual_light_bvh", 512);
+}

@@ -64,6 +64,14 @@ pub fn settings_from_args(args: &[String], spp: u32) -> RenderSettings {
                 let c: Vec<f32> = v.split(',').map(|x| x.parse().unwrap()).collect();
                 s.background = Vec3::new(c[0], c[1], c[2]);
             }
+            "--light-sampler" => {
+                s.light_sampler = match v.as_str() {
+                    "power" => ashlight::integrator::LightSampler::Power,
+                    "bvh" => ashlight::integrator::LightSampler::Bvh,
+                    "auto" => ashlight::integrator::LightSampler::Auto,
+                    other => panic!("--light-sampler {other}"),
+                }
+            }
             other => panic!("manifest argument {other} is not understood by the test"),
         }
     }
