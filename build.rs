@@ -113,6 +113,12 @@ fn main() {
         light_bvh.push("LIGHT_SAMPLER_BVH=1".to_string());
         let mut light_bvh_mis = light_bvh.clone();
         light_bvh_mis.push("INTEGRATOR_STRATEGY=2".to_string());
+        // With two infinite (directional) lights beside the tree.
+        light_bvh_mis.extend([
+            "LIGHT_BVH_INFINITE_COUNT=2".to_string(),
+            "LIGHT_BVH_HAS_TREE=1".to_string(),
+            "LIGHT_BVH_INFINITE_SLOTS=3u,5u".to_string(),
+        ]);
         let mut whitted = all.clone();
         whitted.extend(["INTEGRATOR_KIND=2".to_string()]);
         let variants: Vec<Vec<String>> = if *takes_features {

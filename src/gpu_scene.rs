@@ -84,8 +84,8 @@ pub struct GpuScene {
     pub env_params: [f32; 4],
     /// Per emitter (emitter-table order): its LightBounds and its record's `tri` (a triangle in BVH
     /// order, or a kind-tagged punctual light), from which `--light-sampler bvh` builds the light BVH.
-    /// Empty when the scene has a light the tree cannot hold (a directional light).
-    pub light_bounds: Vec<crate::light_bvh::LightBounds>,
+    /// None for an infinite (directional) light, which is chosen beside the tree.
+    pub light_bounds: Vec<Option<crate::light_bvh::LightBounds>>,
     pub emitter_triangles: Vec<u32>,
 }
 
@@ -384,8 +384,8 @@ impl GpuScene {
         for e in emitters.iter().filter(|e| is_triangle_record(e)) {
             light_pmf_per_triangle[e.tri as usize] = e.pmf;
         }
-        // Empty when some light has no place in the light BVH (a directional light).
-        let light_bounds = crate::light_bvh::emitter_light_bounds(scene, &bvh.order, &emitters).unwrap_or_default();
+        // None for the lights outside the light BVH's tree (directional).
+        let light_bounds = crate::light_bvh::emitter_light_bounds(scene, &bvh.order, &emitters);
         Ok(GpuScene {
             env_map,
             env_params,

@@ -439,12 +439,10 @@ impl PathTracer {
         // The light BVH, built here from the emitters' LightBounds (80-100 ms for 10^4 emitters, release).
         // (Whitted always samples lights, see integrator_defines.)
         let strategy = if settings.integrator == Integrator::Whitted { Strategy::Light } else { settings.strategy };
-        // Not combined yet with directional lights (infinite: no LightBounds; gpu.light_bounds is then
-        // empty) or media (a medium vertex has no normal to weigh by): there the power sampler is used.
-        let bvh_possible = gpu.emitters.is_some()
-            && !gpu.light_bounds.is_empty()
-            && !gpu.features.contains(&Feature::Media)
-            && strategy != Strategy::Bsdf;
+        // Not combined yet with media (a medium vertex has no normal to weigh by): there the power
+        // sampler is used.
+        let bvh_possible =
+            gpu.emitters.is_some() && !gpu.features.contains(&Feature::Media) && strategy != Strategy::Bsdf;
         let use_light_bvh = bvh_possible
             && match settings.light_sampler {
                 LightSampler::Power => false,
@@ -457,13 +455,14 @@ impl PathTracer {
             && !bvh_possible
         {
             anyhow::bail!(
-                "--light-sampler bvh: scenes with directional lights or participating media are not supported by the light BVH yet (use --light-sampler power or auto)"
+                "--light-sampler bvh: scenes with participating media are not supported by the light BVH yet (use --light-sampler power or auto)"
             );
         }
         let mut light_bvh_depth = None;
         let light_bvh = if use_light_bvh {
             defines.push(("LIGHT_SAMPLER_BVH".into(), "1".into()));
-            let tree = LightBvh::build(&gpu.light_bounds);
+            let tree = LightBvh::build_with_infinite(&gpu.light_bounds);
+            defines.extend(tree.infinite_defines());
             light_bvh_depth = Some(tree.depth);
             let nodes = Buffer::texels_with_data(
                 ctx,

@@ -84,10 +84,9 @@ pub fn punctual_bounds(light: &PunctualLight, phi: f32) -> Option<LightBounds> {
 
 /// The LightBounds of every entry of the emitter table (src/lights.rs), by the entry's kind: emissive
 /// triangles, one-sided (only the front face radiates, whatever the material's doubleSided, see
-/// shaders/lights/emitters.glsl), and point and spot lights. None when some entry has no place in a
-/// tree (a directional light: infinite lights stay outside it, see the module documentation); the
-/// light BVH is then not used.
-pub fn emitter_light_bounds(scene: &Scene, bvh_order: &[u32], emitters: &[GpuEmitter]) -> Option<Vec<LightBounds>> {
+/// shaders/lights/emitters.glsl), and point and spot lights; None for a directional light (an infinite
+/// light: outside the tree, chosen beside it as pbrt-v4 does, see [`LightBvh::build_with_infinite`]).
+pub fn emitter_light_bounds(scene: &Scene, bvh_order: &[u32], emitters: &[GpuEmitter]) -> Vec<Option<LightBounds>> {
     // Power in f64, as the power sampler weighs (src/lights.rs: pi x area x luminance(Le) for a
     // triangle, the punctual formulas for the others), then as a fraction of the total: only ratios of
     // importance matter, and fractions cannot overflow f32 where radiances near the float maximum
@@ -279,6 +278,8 @@ pub struct LightBvh {
     pub trails: Vec<u32>,
     /// Deepest leaf (root = 0).
     pub depth: u32,
+    /// Emitter-table slots of the infinite lights (directional), chosen beside the tree.
+    pub infinite: Vec<u32>,
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -292,14 +293,51 @@ pub struct Node {
 impl LightBvh {
     /// Build over `lights` (emitter table index i has bounds lights[i]). Empty input gives no nodes.
     pub fn build(lights: &[LightBounds]) -> LightBvh {
-        let mut bvh = LightBvh { nodes: Vec::new(), trails: vec![0; lights.len()], depth: 0 };
-        if lights.is_empty() {
-            return bvh;
+        let all: Vec<Option<LightBounds>> = lights.iter().copied().map(Some).collect();
+        LightBvh::build_with_infinite(&all)
+    }
+
+    /// Build over the entries with bounds; the others (None: directional lights) are infinite lights,
+    /// outside the tree: as in pbrt-v4's BVHLightSampler, with k of them each is chosen with
+    /// probability 1 / (k + 1) and the tree with 1 / (k + 1) (1 / k each and no tree without finite
+    /// lights).
+    pub fn build_with_infinite(lights: &[Option<LightBounds>]) -> LightBvh {
+        let mut bvh = LightBvh { nodes: Vec::new(), trails: vec![0; lights.len()], depth: 0, infinite: Vec::new() };
+        let mut items: Vec<(u32, LightBounds)> = Vec::new();
+        for (i, b) in lights.iter().enumerate() {
+            match b {
+                Some(b) => items.push((i as u32, *b)),
+                None => bvh.infinite.push(i as u32),
+            }
         }
-        let mut items: Vec<(u32, LightBounds)> =
-            lights.iter().copied().enumerate().map(|(i, b)| (i as u32, b)).collect();
-        bvh.build_range(&mut items, 0, 0);
+        if !items.is_empty() {
+            bvh.build_range(&mut items, 0, 0);
+        }
         bvh
+    }
+
+    /// The probability of descending the tree rather than taking an infinite light.
+    pub fn tree_probability(&self) -> f32 {
+        let k = self.infinite.len() as f32;
+        let tree = if self.nodes.is_empty() { 0.0 } else { 1.0 };
+        if tree == 0.0 {
+            0.0
+        } else {
+            tree / (k + tree)
+        }
+    }
+
+    /// GLSL defines for the infinite lights (none: no defines, the tree alone as before).
+    pub fn infinite_defines(&self) -> Vec<(String, String)> {
+        if self.infinite.is_empty() {
+            return Vec::new();
+        }
+        let slots: Vec<String> = self.infinite.iter().map(|s| format!("{s}u")).collect();
+        vec![
+            ("LIGHT_BVH_INFINITE_COUNT".into(), self.infinite.len().to_string()),
+            ("LIGHT_BVH_HAS_TREE".into(), (!self.nodes.is_empty() as u32).to_string()),
+            ("LIGHT_BVH_INFINITE_SLOTS".into(), slots.join(",")),
+        ]
     }
 
     fn build_range(&mut self, items: &mut [(u32, LightBounds)], trail: u32, depth: u32) -> (u32, LightBounds) {
@@ -326,7 +364,7 @@ impl LightBvh {
     pub fn pmf(&self, e: u32, p: Vec3, n: Vec3) -> f32 {
         let mut trail = self.trails[e as usize];
         let mut node = 0usize;
-        let mut pmf = 1.0f32;
+        let mut pmf = if self.infinite.is_empty() { 1.0f32 } else { self.tree_probability() };
         loop {
             let nd = &self.nodes[node];
             if nd.leaf {

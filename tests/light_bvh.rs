@@ -80,7 +80,7 @@ fn glsl_selection_matches_host_pmf_and_bit_trails_chi_square() {
     let ctx = common::validated_context();
     let scene = many_emitters();
     let gpu = GpuScene::upload(&ctx, &scene, Vec3::ZERO).unwrap();
-    let tree = LightBvh::build(&gpu.light_bounds);
+    let tree = LightBvh::build_with_infinite(&gpu.light_bounds);
     let bvh_order = ashlight::bvh::SceneBvh::build(&scene.triangles).order;
     let emitters = gpu.light_bounds.len();
     assert_eq!(emitters, 400);

@@ -28,9 +28,9 @@
 
 mod common;
 
-use ashlight::integrator::{render_scene, Integrator, RenderSettings, Strategy};
+use ashlight::integrator::{render_scene, Integrator, LightSampler, RenderSettings, Strategy};
 use ashlight::scene::{
-    load_gltf_bytes, LightKind, LoadOptions, Material, PerspectiveCamera, PunctualLight, Scene, Triangle,
+    load_gltf, load_gltf_bytes, LightKind, LoadOptions, Material, PerspectiveCamera, PunctualLight, Scene, Triangle,
 };
 use glam::{DVec3, Vec3};
 
@@ -233,6 +233,12 @@ fn directional_light_is_constant_irradiance() {
     };
     let scene = plane_scene(Vec3::new(0.5, 0.4, 0.9), vec![light], Vec3::new(0.0, 2.0, 0.0), 0.6);
     check(&scene, &direct(RenderSettings::default()), "directional");
+    // The light BVH takes it as an infinite light beside an empty tree (probability 1): the same image.
+    check(
+        &scene,
+        &direct(RenderSettings { light_sampler: LightSampler::Bvh, ..Default::default() }),
+        "directional through the light BVH",
+    );
     // BSDF sampling alone cannot find a delta light.
     let ctx = common::validated_context();
     let r =
@@ -400,4 +406,57 @@ fn cornell_with_point_and_spot_matches_mitsuba() {
 fn cornell_with_point_and_spot_through_the_light_bvh_matches_mitsuba() {
     let dir = common::repo_root().join("assets/punctual");
     common::manifest::check(&dir, "cornell_punctual_light_bvh", 512);
+}
+
+/// Emissive triangles, a point, a spot and a directional light (shining in through the box's open
+/// side) together: the light BVH (tree for the first three, the directional light beside it with
+/// probability 1/2) and the power sampler agree in image mean within 5 standard errors (from the
+/// variance layers of both), and the directional light adds light (more than 5 standard errors).
+#[test]
+fn light_bvh_with_a_directional_light_beside_the_tree_agrees_with_power_sampling() {
+    let mut scene =
+        load_gltf(&common::repo_root().join("assets/punctual/cornell_punctual.gltf"), &LoadOptions::default()).unwrap();
+    let forward = scene.camera.as_ref().expect("the scene has a camera").forward;
+    let without = scene.clone();
+    scene.lights.push(PunctualLight {
+        kind: LightKind::Directional,
+        position: Vec3::ZERO,
+        direction: (forward + Vec3::new(0.1, -0.3, 0.0)).normalize(),
+        intensity: Vec3::new(2.0, 1.8, 1.5),
+        range: None,
+        source: "test directional".into(),
+    });
+    let ctx = common::validated_context();
+    let run = |scene: &Scene, sampler: LightSampler| {
+        let s = RenderSettings {
+            width: 64,
+            height: 64,
+            spp: 256,
+            seed: 3,
+            aov: true,
+            light_sampler: sampler,
+            ..Default::default()
+        };
+        let r = render_scene(&ctx, scene, &s).unwrap();
+        assert_eq!(r.counters.nonfinite_samples, 0);
+        let var = r.aov.unwrap().variance;
+        let n = r.image.pixels.len() as f64;
+        let mean: Vec<f64> = (0..3).map(|c| r.image.pixels.iter().map(|p| p[c] as f64).sum::<f64>() / n).collect();
+        let se: Vec<f64> = (0..3).map(|c| var.iter().map(|v| v[c] as f64).sum::<f64>().sqrt() / n).collect();
+        (mean, se)
+    };
+    let (power, se_p) = run(&scene, LightSampler::Power);
+    let (bvh, se_b) = run(&scene, LightSampler::Bvh);
+    let (dark, se_d) = run(&without, LightSampler::Power);
+    for c in 0..3 {
+        let z = (bvh[c] - power[c]) / (se_p[c].powi(2) + se_b[c].powi(2)).sqrt();
+        let gain = (power[c] - dark[c]) / (se_p[c].powi(2) + se_d[c].powi(2)).sqrt();
+        eprintln!(
+            "channel {c}: power {:.6} bvh {:.6} (z {z:+.2}); without the directional light {:.6} ({gain:.1} se less)",
+            power[c], bvh[c], dark[c]
+        );
+        assert!(z.abs() <= 5.0, "channel {c}: the light BVH and power sampling disagree (z {z:+.2})");
+        assert!(gain > 5.0, "channel {c}: the directional light adds no light that the test can see");
+    }
+    common::assert_no_validation_messages(&ctx);
 }

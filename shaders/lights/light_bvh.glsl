@@ -97,12 +97,33 @@ float light_bvh_importance(LightBvhNode b, vec3 p, vec3 n) {
     return importance > 0.0 ? importance : 0.0;  // also 0 for NaN (p at the box centre)
 }
 
+// Infinite lights (directional) are outside the tree (LIGHT_BVH_INFINITE_COUNT of them, their emitter
+// slots in LIGHT_BVH_INFINITE_SLOTS): as pbrt-v4's BVHLightSampler, each is chosen with probability
+// 1 / (k + 1) and the tree with 1 / (k + 1), or each with 1 / k without a tree (LIGHT_BVH_HAS_TREE 0).
+#ifdef LIGHT_BVH_INFINITE_COUNT
+const uint light_bvh_infinite_slots[LIGHT_BVH_INFINITE_COUNT] = uint[](LIGHT_BVH_INFINITE_SLOTS);
+#define LIGHT_BVH_TREE_PROBABILITY (float(LIGHT_BVH_HAS_TREE) / float(LIGHT_BVH_INFINITE_COUNT + LIGHT_BVH_HAS_TREE))
+#else
+#define LIGHT_BVH_TREE_PROBABILITY 1.0
+#endif
+
 // Choose an emitter slot for shading point p with normal n (zero: none) from one uniform number.
 // Returns false (pmf 0) where no emitter can reach p.
 bool light_bvh_select(vec3 p, vec3 n, float u, out uint slot, out float pmf) {
     uint node = 0u;
     pmf = 1.0;
     slot = 0u;
+#ifdef LIGHT_BVH_INFINITE_COUNT
+    float p_infinite = 1.0 - LIGHT_BVH_TREE_PROBABILITY;
+    if (u < p_infinite) {
+        uint i = min(uint(u / p_infinite * float(LIGHT_BVH_INFINITE_COUNT)), LIGHT_BVH_INFINITE_COUNT - 1u);
+        slot = light_bvh_infinite_slots[i];
+        pmf = p_infinite / float(LIGHT_BVH_INFINITE_COUNT);
+        return true;
+    }
+    u = min((u - p_infinite) / LIGHT_BVH_TREE_PROBABILITY, ONE_MINUS_EPSILON_F);
+    pmf = LIGHT_BVH_TREE_PROBABILITY;
+#endif
     for (uint depth = 0u; depth <= LIGHT_BVH_MAX_DEPTH; ++depth) {
         LightBvhNode nd = light_bvh_node(node);
         if ((nd.flags & LIGHT_BVH_LEAF) != 0u) {
@@ -135,7 +156,7 @@ bool light_bvh_select(vec3 p, vec3 n, float u, out uint slot, out float pmf) {
 // (pbrt-v4's BVHLightSampler::PMF).
 float light_bvh_pmf(vec3 p, vec3 n, uint trail) {
     uint node = 0u;
-    float pmf = 1.0;
+    float pmf = LIGHT_BVH_TREE_PROBABILITY;
     for (uint depth = 0u; depth <= LIGHT_BVH_MAX_DEPTH; ++depth) {
         LightBvhNode nd = light_bvh_node(node);
         if ((nd.flags & LIGHT_BVH_LEAF) != 0u) {
