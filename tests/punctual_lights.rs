@@ -373,7 +373,9 @@ fn lights_punctual_lamp_is_lit() {
     let scene = ashlight::scene::load_gltf(&path, &LoadOptions::default()).unwrap();
     assert_eq!(scene.lights.len(), 5, "five point lights");
     assert!(scene.lights.iter().all(|l| l.kind == LightKind::Point));
-    assert!(!scene.warnings.iter().any(|w| w.contains("light")), "{:?}", scene.warnings);
+    // (The message after the file name: a clone's path may contain "light", e.g. ".../ashlight/...".)
+    let about_lights = |w: &String| w.split_once(".gltf: ").map_or(w.as_str(), |(_, m)| m).contains("light");
+    assert!(!scene.warnings.iter().any(about_lights), "{:?}", scene.warnings);
     let ctx = common::validated_context();
     let settings = RenderSettings { width: 48, height: 48, spp: 8, ..Default::default() };
     let lit = render_scene(&ctx, &scene, &settings).unwrap();
