@@ -221,14 +221,6 @@ impl GpuScene {
         let bvh = SceneBvh::build(&scene.triangles);
         let emitters = build_emitters(scene, &bvh.order);
         let mut features = scene_features(scene, &emitters, &lighting);
-        // Not combined yet: punctual lights' shadow rays carry no medium transmittance and medium
-        // vertices sample emissive triangles only, so such a render would be biased. Refused instead.
-        if features.contains(&Feature::Media) && features.contains(&Feature::PunctualLights) {
-            anyhow::bail!(
-                "{}: participating media (extras.medium) together with KHR_lights_punctual lights are not supported yet",
-                scene.name
-            );
-        }
         let (env_map, env_params) = upload_environment(ctx, scene, &lighting)?;
 
         // Triangle i in BVH order: three vec4 (xyz vertex; w of the first = material index bits).

@@ -24,6 +24,13 @@ fn medium_in_a_glass_container_matches_mitsuba_volpath() {
     compare("cornell_fog_glass", &[Strategy::Mis]);
 }
 
+/// The fog box with a point light beside the sphere as well (cornell_fog_point.gltf): the delta light
+/// reached from surfaces and from medium vertices, through the medium's transmittance.
+#[test]
+fn fog_sphere_with_a_point_light_matches_mitsuba_volpath() {
+    compare("cornell_fog_point", &[Strategy::Mis, Strategy::Light]);
+}
+
 fn compare(name: &str, strategies: &[Strategy]) {
     let dir = common::repo_root().join("assets/media");
     let reference = Image::read_exr(&dir.join(format!("refs/{name}.exr"))).unwrap();

@@ -62,7 +62,12 @@ def icosphere(levels):
     return tris  # counter-clockwise seen from outside
 
 
-def make_scene(name, ior):
+# cornell_fog_point: the fog box with a point light (KHR_lights_punctual) beside the sphere as well.
+POINT_LIGHT = {"name": "point", "type": "point", "color": [1.0, 0.9, 0.8], "intensity": 0.4}
+POINT_AT = [-0.3, 0.55, 0.25]
+
+
+def make_scene(name, ior, point=False):
     g = json.load(open(os.path.join(ROOT, "assets", "cornell", "cornell.gltf")))
     # Clear of the boxes: the sphere's distance to each box's bounds exceeds its radius.
     for mesh_name in ("small-box", "large-box"):
@@ -93,6 +98,12 @@ def make_scene(name, ior):
     g["nodes"].append({"name": "fog-sphere", "mesh": len(g["meshes"]) - 1})
     g["scenes"][0]["nodes"].append(len(g["nodes"]) - 1)
     g["extensionsUsed"] = sorted(set(g["extensionsUsed"]) | {"KHR_materials_transmission", "KHR_materials_ior"})
+    if point:
+        g["extensionsUsed"] = sorted(set(g["extensionsUsed"]) | {"KHR_lights_punctual"})
+        g.setdefault("extensions", {})["KHR_lights_punctual"] = {"lights": [POINT_LIGHT]}
+        g["nodes"].append({"name": "point-light", "translation": POINT_AT,
+                           "extensions": {"KHR_lights_punctual": {"light": 0}}})
+        g["scenes"][0]["nodes"].append(len(g["nodes"]) - 1)
     out = os.path.join(HERE, name + ".gltf")
     with open(out, "w") as f:
         json.dump(g, f, indent=1)
@@ -155,11 +166,12 @@ def render(name, scene_path, spp, ior):
 if __name__ == "__main__":
     ap = argparse.ArgumentParser()
     ap.add_argument("--render", type=int, default=0, metavar="SPP")
-    ap.add_argument("--only", default=None, help="cornell_fog or cornell_fog_glass")
+    ap.add_argument("--only", default=None, help="cornell_fog, cornell_fog_glass or cornell_fog_point")
     a = ap.parse_args()
-    for name, ior in (("cornell_fog", 1.0), ("cornell_fog_glass", 1.5)):
+    for name, ior, point in (("cornell_fog", 1.0, False), ("cornell_fog_glass", 1.5, False),
+                             ("cornell_fog_point", 1.0, True)):
         if a.only not in (None, name):
             continue
-        path = make_scene(name, ior)
+        path = make_scene(name, ior, point)
         if a.render:
             render(name, path, a.render, ior)

@@ -144,6 +144,8 @@ vec3 direct_from_triangle(SurfaceInteraction si, Frame frame, Material m, Lobes 
 #endif
 
 #ifdef FEATURE_PUNCTUAL_LIGHTS
+// Where a shadow ray towards a directional light ends in media scenes: beyond any scene in float range.
+#define PUNCTUAL_FAR 1e30
 // Direct light from the punctual light of record `e` (chosen with probability e.pmf): one shadow ray,
 // to the light's position (point, spot) or to infinity (directional). A delta light: no MIS weight.
 vec3 direct_from_punctual(SurfaceInteraction si, Frame frame, Material m, Lobes lobes, Emitter e,
@@ -166,6 +168,20 @@ vec3 direct_from_punctual(SurfaceInteraction si, Frame frame, Material m, Lobes 
         return vec3(0.0);
     }
     vec3 o = spawn_origin(si.p, below ? -si.ng : si.ng);
+#ifdef FEATURE_MEDIA
+    // Through media and index-matched boundaries, as for emissive triangles (direct_from_triangle): to
+    // the light's position, or far beyond the scene for a directional light.
+    MediumStack stack = path_media;
+    if (below) {
+        medium_cross(stack, si.material, si.front);
+    }
+    vec3 target = isinf(ls.dist) ? o + ls.wi * PUNCTUAL_FAR : si.p + ls.wi * ls.dist;
+    vec3 tr = media_transmittance(o, target, stack, shadow_rays, capped_rays);
+    if (all(equal(tr, vec3(0.0)))) {
+        return vec3(0.0);
+    }
+    return tr * f_cos * ls.Li / (e.pmf * p_table);
+#else
     Ray shadow;
     if (isinf(ls.dist)) {
         shadow = Ray(o, 0.0, ls.wi, FLOAT_INF);
@@ -187,6 +203,7 @@ vec3 direct_from_punctual(SurfaceInteraction si, Frame frame, Material m, Lobes 
         return vec3(0.0);
     }
     return f_cos * ls.Li / (e.pmf * p_table);
+#endif
 }
 #endif
 

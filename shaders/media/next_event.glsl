@@ -8,14 +8,30 @@
 #include "integrator/next_event.glsl"
 #include "media/tracking.glsl"
 
-#ifdef FEATURE_EMISSIVE_TRIANGLES
+#if defined(FEATURE_EMISSIVE_TRIANGLES) || defined(FEATURE_PUNCTUAL_LIGHTS)
 // Next-event estimation at a scattering vertex p in medium `med`, reached along direction d: one
 // emitter sample, its transmittance, the phase function; MIS against phase sampling with USE_MIS.
 vec3 medium_direct(vec3 p, vec3 d, Medium md, MediumStack stack, inout Rng rng, inout uint shadow_rays,
                    inout uint capped_rays) {
     float u_select = rng_next(rng);
     vec2 u_point = rng_next2(rng);
-    EmitterSample ls = sample_emitter(u_select, u_point, p, vec3(0.0));  // no surface normal here
+    Emitter e = select_emitter(u_select, p, vec3(0.0));  // no surface normal here
+#ifdef FEATURE_PUNCTUAL_LIGHTS
+    if (emitter_kind(e) != EMITTER_KIND_TRIANGLE) {
+        // A delta light: the phase function towards it, its transmittance, no MIS.
+        PunctualSample ps = punctual_sample(e, p);
+        if (!(max3(ps.Li) > 0.0) || !(e.pmf > 0.0)) {
+            return vec3(0.0);
+        }
+        vec3 target = isinf(ps.dist) ? p + ps.wi * PUNCTUAL_FAR : p + ps.wi * ps.dist;
+        vec3 tr = media_transmittance(p, target, stack, shadow_rays, capped_rays);
+        return tr * ps.Li * (phase_eval(md.phase, md.g, dot(d, ps.wi)) / e.pmf);
+    }
+#endif
+#ifndef FEATURE_EMISSIVE_TRIANGLES
+    return vec3(0.0);
+#else
+    EmitterSample ls = sample_triangle_emitter(e, u_point);
     vec3 to_light = ls.p - p;
     float dist2 = dot(to_light, to_light);
     if (!(dist2 > 0.0) || !(ls.pdf_area > 0.0)) {
@@ -38,6 +54,7 @@ vec3 medium_direct(vec3 p, vec3 d, Medium md, MediumStack stack, inout Rng rng, 
     float w = 1.0;
 #endif
     return tr * ls.Le * (ph * w / pdf_solid_angle);
+#endif
 }
 #endif
 
