@@ -24,169 +24,50 @@ float power_heuristic(float a, float b) {
     return (isnan(w) || isinf(w)) ? 0.0 : w;
 }
 
-#if ENV_LIGHT_SAMPLING
-// Direct light from one environment direction (chosen with probability p_env among the lights), with a
-// shadow ray to infinity.
-vec3 estimate_direct_env(SurfaceInteraction si, Frame frame, Material m, Lobes lobes, vec2 u_point, float p_env,
-                         inout Rng rng, inout uint shadow_rays, inout uint capped_rays) {
-    EnvSample es = env_sample(rng, u_point);
-    if (!(es.pdf > 0.0)) {
-        return vec3(0.0);
-    }
-    vec3 wi = es.wi;
-    bool below = dot(si.ng, wi) <= 0.0;
+// The BSDF side of a light sample arriving from unit direction wi: f cos at x, or false when no light
+// can arrive from there (light below an opaque surface reaches x only through a rough transmission
+// lobe; shading and geometric normals that disagree about the side pass none; f cos zero).
+bool light_sample_bsdf(SurfaceInteraction si, Frame frame, Material m, Lobes lobes, vec3 wi, out bool below,
+                       out vec3 wo_local, out vec3 wi_local, out vec3 f_cos) {
+    below = dot(si.ng, wi) <= 0.0;
+    wo_local = vec3(0.0);
+    wi_local = vec3(0.0);
+    f_cos = vec3(0.0);
     if (below && !lobes_rough_transmission(lobes)) {
-        return vec3(0.0);
+        return false;
     }
-    vec3 wo_local = to_local(frame, si.wo);
-    vec3 wi_local = to_local(frame, wi);
+    wo_local = to_local(frame, si.wo);
+    wi_local = to_local(frame, wi);
     if (below != (wi_local.z < 0.0)) {
-        return vec3(0.0);
+        return false;
     }
-    vec3 f_cos = bsdf_eval(m, wo_local, wi_local, si.front);
-    if (all(equal(f_cos, vec3(0.0))) || all(equal(es.Le, vec3(0.0)))) {
-        return vec3(0.0);
-    }
-    Ray shadow = Ray(spawn_origin(si.p, below ? -si.ng : si.ng), 0.0, wi, FLOAT_INF);
-    Hit blocker;
-    bool capped;
-    shadow_rays += 1u;
-    PROFILE_START(t_shadow);
-    bool occluded = bvh_trace(shadow, true, blocker, capped);
-    PROFILE_STOP(t_shadow, PROFILE_SHADOW);
-    if (capped) {
-        capped_rays += 1u;
-    }
-    if (occluded || capped) {
-        return vec3(0.0);
-    }
-    float pdf = es.pdf * p_env;
-#ifdef USE_MIS
-    float w = power_heuristic(pdf, bsdf_pdf_lobes(m, lobes, wo_local, wi_local, si.front));
-#else
-    float w = 1.0;
-#endif
-    return f_cos * es.Le * (w / pdf);
+    f_cos = bsdf_eval(m, wo_local, wi_local, si.front);
+    return !all(equal(f_cos, vec3(0.0)));
 }
-#endif
 
-#ifdef FEATURE_EMISSIVE_TRIANGLES
-// Direct light from the point `ls` on an emissive triangle; the emitter table was chosen with
-// probability p_table among the lights (1 without a sampled environment).
-vec3 direct_from_triangle(SurfaceInteraction si, Frame frame, Material m, Lobes lobes, EmitterSample ls,
-                          float p_table, inout uint shadow_rays, inout uint capped_rays) {
+// Where a shadow ray towards an infinitely distant light ends in media scenes: beyond any scene in
+// float range.
+#define SHADOW_FAR 1e30
 
-    vec3 to_light = ls.p - si.p;
-    float dist2 = dot(to_light, to_light);
-    if (!(dist2 > 0.0) || !(ls.pdf_area > 0.0)) {
-        return vec3(0.0);
-    }
-    float dist = sqrt(dist2);
-    vec3 wi = to_light / dist;
-    float cos_light = dot(ls.n, -wi);
-    // Light below the surface reaches x only through a rough transmission lobe.
-    bool below = dot(si.ng, wi) <= 0.0;
-    if (cos_light <= 0.0 || (below && !lobes_rough_transmission(lobes))) {
-        return vec3(0.0);  // back of a one-sided emitter, or light below an opaque surface
-    }
-    vec3 wo_local = to_local(frame, si.wo);
-    vec3 wi_local = to_local(frame, wi);
-    if (below != (wi_local.z < 0.0)) {
-        return vec3(0.0);  // the shading and geometric normals disagree about the side: no light
-    }
-    vec3 f_cos = bsdf_eval(m, wo_local, wi_local, si.front);
-    if (all(equal(f_cos, vec3(0.0)))) {
-        return vec3(0.0);
-    }
-
-    // Shadow ray between the two offset end points, so neither surface occludes itself.
-    vec3 o = spawn_origin(si.p, below ? -si.ng : si.ng);
-    vec3 target = spawn_origin(ls.p, ls.n);
-    vec3 seg = target - o;
-    float seg_len = length(seg);
+// The shadow ray of a light sample at x, from its offset origin o (on the side `below` says) to
+// `target` (finite: a point; infinite: a direction, the light at infinity): 1 if nothing blocks it,
+// 0 if something does or a loop bound cut it. With media, the transmittance through every medium
+// and index-matched boundary on the way (media/tracking.glsl); light from below the surface starts on
+// its other side (in the interior it bounds, or outside it).
+vec3 shadow_transmittance(SurfaceInteraction si, bool below, vec3 o, vec3 target, bool infinite,
+                          inout uint shadow_rays, inout uint capped_rays) {
 #ifdef FEATURE_MEDIA
-    // Through media and index-matched boundaries: the transmittance along the way. Light from below
-    // the surface starts on its other side (in the interior it bounds, or outside it).
     MediumStack stack = path_media;
     if (below) {
         medium_cross(stack, si.material, si.front);
     }
-    vec3 tr = media_transmittance(o, target, stack, shadow_rays, capped_rays);
-    if (all(equal(tr, vec3(0.0)))) {
-        return vec3(0.0);
-    }
-    f_cos *= tr;
-#else
-    Ray shadow = Ray(o, 0.0, seg / seg_len, seg_len);
-    Hit blocker;
-    bool capped;
-    shadow_rays += 1u;
-    PROFILE_START(t_shadow);
-    bool occluded = bvh_trace(shadow, true, blocker, capped);
-    PROFILE_STOP(t_shadow, PROFILE_SHADOW);
-    if (capped) {
-        capped_rays += 1u;
-    }
-    if (occluded || capped) {
-        return vec3(0.0);
-    }
-#endif
-    float pdf_solid_angle = ls.pdf_area * dist2 / cos_light * p_table;
-#ifdef USE_MIS
-    // Multiple importance sampling: weigh by the power heuristic against the chance that BSDF
-    // sampling would have found this direction.
-    float w = power_heuristic(pdf_solid_angle, bsdf_pdf_lobes(m, lobes, wo_local, wi_local, si.front));
-#else
-    float w = 1.0;
-#endif
-    return f_cos * ls.Le * (w / pdf_solid_angle);
-}
-#endif
-
-#ifdef FEATURE_PUNCTUAL_LIGHTS
-// Where a shadow ray towards a directional light ends in media scenes: beyond any scene in float range.
-#define PUNCTUAL_FAR 1e30
-// Direct light from the punctual light of record `e` (chosen with probability e.pmf): one shadow ray,
-// to the light's position (point, spot) or to infinity (directional). A delta light: no MIS weight.
-vec3 direct_from_punctual(SurfaceInteraction si, Frame frame, Material m, Lobes lobes, Emitter e,
-                          float p_table, inout uint shadow_rays, inout uint capped_rays) {
-    PunctualSample ls = punctual_sample(e, si.p);
-    if (!(max(ls.Li.r, max(ls.Li.g, ls.Li.b)) > 0.0) || !(e.pmf > 0.0)) {
-        return vec3(0.0);  // outside the cone or the range, or at the light itself
-    }
-    bool below = dot(si.ng, ls.wi) <= 0.0;
-    if (below && !lobes_rough_transmission(lobes)) {
-        return vec3(0.0);
-    }
-    vec3 wo_local = to_local(frame, si.wo);
-    vec3 wi_local = to_local(frame, ls.wi);
-    if (below != (wi_local.z < 0.0)) {
-        return vec3(0.0);
-    }
-    vec3 f_cos = bsdf_eval(m, wo_local, wi_local, si.front);
-    if (all(equal(f_cos, vec3(0.0)))) {
-        return vec3(0.0);
-    }
-    vec3 o = spawn_origin(si.p, below ? -si.ng : si.ng);
-#ifdef FEATURE_MEDIA
-    // Through media and index-matched boundaries, as for emissive triangles (direct_from_triangle): to
-    // the light's position, or far beyond the scene for a directional light.
-    MediumStack stack = path_media;
-    if (below) {
-        medium_cross(stack, si.material, si.front);
-    }
-    vec3 target = isinf(ls.dist) ? o + ls.wi * PUNCTUAL_FAR : si.p + ls.wi * ls.dist;
-    vec3 tr = media_transmittance(o, target, stack, shadow_rays, capped_rays);
-    if (all(equal(tr, vec3(0.0)))) {
-        return vec3(0.0);
-    }
-    return tr * f_cos * ls.Li / (e.pmf * p_table);
+    return media_transmittance(o, infinite ? o + target * SHADOW_FAR : target, stack, shadow_rays, capped_rays);
 #else
     Ray shadow;
-    if (isinf(ls.dist)) {
-        shadow = Ray(o, 0.0, ls.wi, FLOAT_INF);
+    if (infinite) {
+        shadow = Ray(o, 0.0, target, FLOAT_INF);
     } else {
-        vec3 seg = (si.p + ls.wi * ls.dist) - o;
+        vec3 seg = target - o;
         float seg_len = length(seg);
         shadow = Ray(o, 0.0, seg / seg_len, seg_len);
     }
@@ -199,11 +80,101 @@ vec3 direct_from_punctual(SurfaceInteraction si, Frame frame, Material m, Lobes 
     if (capped) {
         capped_rays += 1u;
     }
-    if (occluded || capped) {
+    return (occluded || capped) ? vec3(0.0) : vec3(1.0);
+#endif
+}
+
+#if ENV_LIGHT_SAMPLING
+// Direct light from one environment direction (chosen with probability p_env among the lights), with a
+// shadow ray to infinity.
+vec3 estimate_direct_env(SurfaceInteraction si, Frame frame, Material m, Lobes lobes, vec2 u_point, float p_env,
+                         inout Rng rng, inout uint shadow_rays, inout uint capped_rays) {
+    EnvSample es = env_sample(rng, u_point);
+    if (!(es.pdf > 0.0)) {
         return vec3(0.0);
     }
-    return f_cos * ls.Li / (e.pmf * p_table);
+    bool below;
+    vec3 wo_local, wi_local, f_cos;
+    if (!light_sample_bsdf(si, frame, m, lobes, es.wi, below, wo_local, wi_local, f_cos) ||
+        all(equal(es.Le, vec3(0.0)))) {
+        return vec3(0.0);
+    }
+    vec3 o = spawn_origin(si.p, below ? -si.ng : si.ng);
+    vec3 tr = shadow_transmittance(si, below, o, es.wi, true, shadow_rays, capped_rays);
+    if (all(equal(tr, vec3(0.0)))) {
+        return vec3(0.0);
+    }
+    float pdf = es.pdf * p_env;
+#ifdef USE_MIS
+    float w = power_heuristic(pdf, bsdf_pdf_lobes(m, lobes, wo_local, wi_local, si.front));
+#else
+    float w = 1.0;
 #endif
+    return tr * f_cos * es.Le * (w / pdf);
+}
+#endif
+
+#ifdef FEATURE_EMISSIVE_TRIANGLES
+// Direct light from the point `ls` on an emissive triangle; the emitter table was chosen with
+// probability p_table among the lights (1 without a sampled environment).
+vec3 direct_from_triangle(SurfaceInteraction si, Frame frame, Material m, Lobes lobes, EmitterSample ls,
+                          float p_table, inout uint shadow_rays, inout uint capped_rays) {
+    vec3 to_light = ls.p - si.p;
+    float dist2 = dot(to_light, to_light);
+    if (!(dist2 > 0.0) || !(ls.pdf_area > 0.0)) {
+        return vec3(0.0);
+    }
+    float dist = sqrt(dist2);
+    vec3 wi = to_light / dist;
+    float cos_light = dot(ls.n, -wi);
+    if (cos_light <= 0.0) {
+        return vec3(0.0);  // back of a one-sided emitter
+    }
+    bool below;
+    vec3 wo_local, wi_local, f_cos;
+    if (!light_sample_bsdf(si, frame, m, lobes, wi, below, wo_local, wi_local, f_cos)) {
+        return vec3(0.0);
+    }
+    // Shadow ray between the two offset end points, so neither surface occludes itself.
+    vec3 o = spawn_origin(si.p, below ? -si.ng : si.ng);
+    vec3 tr = shadow_transmittance(si, below, o, spawn_origin(ls.p, ls.n), false, shadow_rays, capped_rays);
+    if (all(equal(tr, vec3(0.0)))) {
+        return vec3(0.0);
+    }
+    float pdf_solid_angle = ls.pdf_area * dist2 / cos_light * p_table;
+#ifdef USE_MIS
+    // Multiple importance sampling: weigh by the power heuristic against the chance that BSDF
+    // sampling would have found this direction.
+    float w = power_heuristic(pdf_solid_angle, bsdf_pdf_lobes(m, lobes, wo_local, wi_local, si.front));
+#else
+    float w = 1.0;
+#endif
+    return tr * f_cos * ls.Le * (w / pdf_solid_angle);
+}
+#endif
+
+#ifdef FEATURE_PUNCTUAL_LIGHTS
+// Direct light from the punctual light of record `e` (chosen with probability e.pmf): one shadow ray,
+// to the light's position (point, spot) or to infinity (directional). A delta light: no MIS weight.
+vec3 direct_from_punctual(SurfaceInteraction si, Frame frame, Material m, Lobes lobes, Emitter e,
+                          float p_table, inout uint shadow_rays, inout uint capped_rays) {
+    PunctualSample ls = punctual_sample(e, si.p);
+    if (!(max(ls.Li.r, max(ls.Li.g, ls.Li.b)) > 0.0) || !(e.pmf > 0.0)) {
+        return vec3(0.0);  // outside the cone or the range, or at the light itself
+    }
+    bool below;
+    vec3 wo_local, wi_local, f_cos;
+    if (!light_sample_bsdf(si, frame, m, lobes, ls.wi, below, wo_local, wi_local, f_cos)) {
+        return vec3(0.0);
+    }
+    vec3 o = spawn_origin(si.p, below ? -si.ng : si.ng);
+    bool infinite = isinf(ls.dist);
+    vec3 target = infinite ? ls.wi : si.p + ls.wi * ls.dist;
+    vec3 tr = shadow_transmittance(si, below, o, target, infinite, shadow_rays, capped_rays);
+    if (all(equal(tr, vec3(0.0)))) {
+        return vec3(0.0);
+    }
+    return tr * f_cos * ls.Li / (e.pmf * p_table);
 }
 #endif
 

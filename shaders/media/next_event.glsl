@@ -23,7 +23,7 @@ vec3 medium_direct(vec3 p, vec3 d, Medium md, MediumStack stack, inout Rng rng, 
         if (!(max3(ps.Li) > 0.0) || !(e.pmf > 0.0)) {
             return vec3(0.0);
         }
-        vec3 target = isinf(ps.dist) ? p + ps.wi * PUNCTUAL_FAR : p + ps.wi * ps.dist;
+        vec3 target = isinf(ps.dist) ? p + ps.wi * SHADOW_FAR : p + ps.wi * ps.dist;
         vec3 tr = media_transmittance(p, target, stack, shadow_rays, capped_rays);
         return tr * ps.Li * (phase_eval(md.phase, md.g, dot(d, ps.wi)) / e.pmf);
     }
