@@ -68,26 +68,7 @@ fn displaced_sphere(rings: usize, segments: usize, seed: u64) -> Scene {
             }
         }
     }
-    let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
-    for t in &triangles {
-        for p in t.p {
-            lo = lo.min(p);
-            hi = hi.max(p);
-        }
-    }
-    Scene {
-        name: "displaced sphere".into(),
-        triangles,
-        materials: vec![Material::lambertian("grey", Vec3::splat(0.5))],
-        camera: None,
-        warnings: vec![],
-        uvs: vec![],
-        textures: vec![],
-        tangents: vec![],
-        lights: vec![],
-        bounds_min: lo,
-        bounds_max: hi,
-    }
+    Scene::from_triangles("displaced sphere", triangles, vec![Material::lambertian("grey", Vec3::splat(0.5))], None)
 }
 
 fn random_unit(rng: &mut impl Rng) -> Vec3 {

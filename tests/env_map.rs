@@ -40,27 +40,7 @@ fn generated_map(w: u32, h: u32, f: impl Fn(u32, u32) -> [f32; 3]) -> EnvMap {
 }
 
 fn scene_with(triangles: Vec<Triangle>, materials: Vec<Material>, camera: PerspectiveCamera) -> Scene {
-    let mut lo = Vec3::splat(f32::INFINITY);
-    let mut hi = Vec3::splat(f32::NEG_INFINITY);
-    for t in &triangles {
-        for p in t.p {
-            lo = lo.min(p);
-            hi = hi.max(p);
-        }
-    }
-    Scene {
-        name: "env test".into(),
-        triangles,
-        materials,
-        camera: Some(camera),
-        warnings: vec![],
-        uvs: vec![],
-        textures: vec![],
-        tangents: vec![],
-        lights: vec![],
-        bounds_min: lo,
-        bounds_max: hi,
-    }
+    Scene::from_triangles("env test", triangles, materials, Some(camera))
 }
 
 /// A tiny scene for the sampling kernel (it reads only the environment).

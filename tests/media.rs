@@ -38,26 +38,7 @@ fn null_boundary(name: &str, medium: Medium) -> Material {
 }
 
 fn scene(name: &str, triangles: Vec<Triangle>, materials: Vec<Material>, camera: PerspectiveCamera) -> Scene {
-    let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
-    for t in &triangles {
-        for p in t.p {
-            lo = lo.min(p);
-            hi = hi.max(p);
-        }
-    }
-    Scene {
-        name: name.into(),
-        triangles,
-        materials,
-        camera: Some(camera),
-        warnings: vec![],
-        uvs: vec![],
-        textures: vec![],
-        tangents: vec![],
-        lights: vec![],
-        bounds_min: lo,
-        bounds_max: hi,
-    }
+    Scene::from_triangles(name, triangles, materials, Some(camera))
 }
 
 /// The medium furnace: an inward-facing black emitter of radiance 1 (radius 2) around an

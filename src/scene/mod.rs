@@ -216,7 +216,44 @@ pub struct Scene {
     pub bounds_max: Vec3,
 }
 
+/// The axis-aligned bounds (min, max) of the triangles' vertices (infinite, inverted for none).
+pub fn triangle_bounds(triangles: &[Triangle]) -> (Vec3, Vec3) {
+    let mut lo = Vec3::splat(f32::INFINITY);
+    let mut hi = Vec3::splat(f32::NEG_INFINITY);
+    for t in triangles {
+        for p in t.p {
+            lo = lo.min(p);
+            hi = hi.max(p);
+        }
+    }
+    (lo, hi)
+}
+
 impl Scene {
+    /// A scene of `triangles` alone (no textures, UVs, tangents, lights or warnings), bounded by them:
+    /// what tests and generators build in code.
+    pub fn from_triangles(
+        name: &str,
+        triangles: Vec<Triangle>,
+        materials: Vec<Material>,
+        camera: Option<PerspectiveCamera>,
+    ) -> Scene {
+        let (bounds_min, bounds_max) = triangle_bounds(&triangles);
+        Scene {
+            name: name.to_string(),
+            triangles,
+            materials,
+            camera,
+            warnings: vec![],
+            uvs: vec![],
+            tangents: vec![],
+            textures: vec![],
+            lights: vec![],
+            bounds_min,
+            bounds_max,
+        }
+    }
+
     pub fn has_vertex_normals(&self) -> bool {
         self.triangles.iter().any(|t| t.n.is_some())
     }

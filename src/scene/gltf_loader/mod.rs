@@ -22,7 +22,6 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use anyhow::{anyhow, bail, Result};
-use glam::Vec3;
 
 use super::{Material, Scene};
 
@@ -246,14 +245,7 @@ fn load_inner(bytes: &[u8], name: &str, base_dir: Option<&Path>, opts: &LoadOpti
     if triangles.is_empty() {
         bail!("{name}: the scene has no triangles to render");
     }
-    let mut bounds_min = Vec3::splat(f32::INFINITY);
-    let mut bounds_max = Vec3::splat(f32::NEG_INFINITY);
-    for t in &triangles {
-        for p in t.p {
-            bounds_min = bounds_min.min(p);
-            bounds_max = bounds_max.max(p);
-        }
-    }
+    let (bounds_min, bounds_max) = super::triangle_bounds(&triangles);
 
     let camera = cameras.choose(name, opts)?;
 
