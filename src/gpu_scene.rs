@@ -10,8 +10,7 @@ use glam::Vec3;
 use crate::bvh::SceneBvh;
 use crate::env_map::EnvLight;
 use crate::gpu_types::{
-    GpuEmitter, GpuMaterial, GpuTexture, EMITTER_KIND_SHIFT, EMITTER_KIND_TRIANGLE, MATERIAL_FLAG_DOUBLE_SIDED,
-    MATERIAL_FLAG_THIN_WALLED,
+    GpuEmitter, GpuMaterial, GpuTexture, EMITTER_KIND_TRIANGLE, MATERIAL_FLAG_DOUBLE_SIDED, MATERIAL_FLAG_THIN_WALLED,
 };
 use crate::lights::{build_emitters, punctual_lights};
 use crate::scene::Scene;
@@ -141,7 +140,7 @@ pub fn scene_features(scene: &Scene, emitters: &[GpuEmitter], lighting: &Lightin
 
 /// An emitter-table record of an emissive triangle (not a punctual light).
 fn is_triangle_record(e: &GpuEmitter) -> bool {
-    e.tri >> EMITTER_KIND_SHIFT == EMITTER_KIND_TRIANGLE
+    e.kind() == EMITTER_KIND_TRIANGLE
 }
 
 /// The coat albedo tables as a storage buffer.

@@ -140,6 +140,18 @@ pub struct GpuEmitter {
 /// EMITTER_KIND_*) and the rest its index: a triangle (BVH order; < MAX_TRIANGLES = 2^26) or a
 /// punctual light (GpuPunctualLight buffer). Triangle records have kind 0, so they read as before.
 pub const EMITTER_KIND_SHIFT: u32 = 30;
+
+impl GpuEmitter {
+    /// The record's kind (EMITTER_KIND_*).
+    pub fn kind(&self) -> u32 {
+        self.tri >> EMITTER_KIND_SHIFT
+    }
+
+    /// Its triangle (BVH order) or punctual light (index in `Scene::lights`).
+    pub fn index(&self) -> u32 {
+        self.tri & ((1 << EMITTER_KIND_SHIFT) - 1)
+    }
+}
 pub const EMITTER_KIND_TRIANGLE: u32 = 0;
 pub const EMITTER_KIND_POINT: u32 = 1;
 pub const EMITTER_KIND_SPOT: u32 = 2;

@@ -31,7 +31,7 @@
 
 use glam::Vec3;
 
-use crate::gpu_types::{GpuEmitter, GpuLightBvhNode, EMITTER_KIND_SHIFT, EMITTER_KIND_TRIANGLE};
+use crate::gpu_types::{GpuEmitter, GpuLightBvhNode, EMITTER_KIND_TRIANGLE};
 use crate::scene::{LightKind, PunctualLight, Scene};
 
 /// pbrt-v4's `LightBounds`.
@@ -92,18 +92,13 @@ pub fn emitter_light_bounds(scene: &Scene, bvh_order: &[u32], emitters: &[GpuEmi
     // importance matter, and fractions cannot overflow f32 where radiances near the float maximum
     // would (tests/nonfinite_guard.rs has one of 3e38).
     let radius = scene.bounding_radius() as f64;
-    let kind = |e: &GpuEmitter| e.tri >> EMITTER_KIND_SHIFT;
-    let index = |e: &GpuEmitter| (e.tri & ((1 << EMITTER_KIND_SHIFT) - 1)) as usize;
     let power: Vec<f64> = emitters
         .iter()
         .map(|e| {
-            if kind(e) == EMITTER_KIND_TRIANGLE {
-                let t = &scene.triangles[bvh_order[e.tri as usize] as usize];
-                std::f64::consts::PI
-                    * t.area() as f64
-                    * crate::lights::luminance(scene.materials[t.material as usize].emission) as f64
+            if e.kind() == EMITTER_KIND_TRIANGLE {
+                crate::lights::triangle_power(scene, &scene.triangles[bvh_order[e.tri as usize] as usize])
             } else {
-                crate::lights::punctual_power(&scene.lights[index(e)], radius)
+                crate::lights::punctual_power(&scene.lights[e.index() as usize], radius)
             }
         })
         .collect();
@@ -113,8 +108,8 @@ pub fn emitter_light_bounds(scene: &Scene, bvh_order: &[u32], emitters: &[GpuEmi
         .zip(&power)
         .map(|(e, &w)| {
             let phi = (w / total) as f32;
-            if kind(e) != EMITTER_KIND_TRIANGLE {
-                let light = &scene.lights[index(e)];
+            if e.kind() != EMITTER_KIND_TRIANGLE {
+                let light = &scene.lights[e.index() as usize];
                 return punctual_bounds(light, phi);
             }
             let t = &scene.triangles[bvh_order[e.tri as usize] as usize];

@@ -44,6 +44,11 @@ pub fn alias_table(weights: &[f64]) -> Vec<(f32, u32, f32)> {
     (0..n).map(|i| (q[i] as f32, alias[i], pmf[i] as f32)).collect()
 }
 
+/// Emitted power of a one-sided Lambertian emissive triangle (luminance): pi x area x Le.
+pub fn triangle_power(scene: &Scene, t: &crate::scene::Triangle) -> f64 {
+    std::f64::consts::PI * t.area() as f64 * luminance(scene.materials[t.material as usize].emission) as f64
+}
+
 /// The emitter table for the scene, with triangles given by their BVH slot and punctual lights by
 /// their index in `scene.lights` (tagged with their kind). Empty when nothing emits.
 pub fn build_emitters(scene: &Scene, bvh_order: &[u32]) -> Vec<GpuEmitter> {
@@ -55,7 +60,7 @@ pub fn build_emitters(scene: &Scene, bvh_order: &[u32]) -> Vec<GpuEmitter> {
         if !m.is_emissive() {
             continue;
         }
-        let power = std::f64::consts::PI * t.area() as f64 * luminance(m.emission) as f64;
+        let power = triangle_power(scene, t);
         if power > 0.0 && power.is_finite() {
             slots.push(slot as u32);
             weights.push(power);
@@ -144,14 +149,8 @@ pub fn punctual_lights(scene: &Scene) -> Vec<GpuPunctualLight> {
 /// Total power of the emitter table: emissive triangles and punctual lights (the weights of
 /// [`build_emitters`], summed).
 pub fn total_emitted_power(scene: &Scene) -> f64 {
-    let triangles: f64 = scene
-        .triangles
-        .iter()
-        .map(|t| {
-            std::f64::consts::PI * t.area() as f64 * luminance(scene.materials[t.material as usize].emission) as f64
-        })
-        .filter(|p| *p > 0.0 && p.is_finite())
-        .sum();
+    let triangles: f64 =
+        scene.triangles.iter().map(|t| triangle_power(scene, t)).filter(|p| *p > 0.0 && p.is_finite()).sum();
     let radius = scene.bounding_radius() as f64;
     let punctual: f64 =
         scene.lights.iter().map(|l| punctual_power(l, radius)).filter(|p| *p > 0.0 && p.is_finite()).sum();
