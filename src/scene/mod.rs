@@ -4,6 +4,7 @@
 pub mod camera;
 pub mod gltf_loader;
 pub mod medium;
+pub mod volume_scatter;
 
 use glam::{Vec2, Vec3, Vec4};
 
@@ -93,7 +94,8 @@ pub struct Material {
     pub specular: f32,
     /// KHR_materials_specular specularColorFactor: scales F0 of that layer.
     pub specular_color: Vec3,
-    /// The participating medium inside (material `extras.medium`, src/scene/medium.rs).
+    /// The participating medium inside (material `extras.medium`, src/scene/medium.rs, or
+    /// `KHR_materials_volume_scatter`, src/scene/volume_scatter.rs).
     pub medium: Option<Medium>,
 }
 

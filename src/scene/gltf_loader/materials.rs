@@ -3,12 +3,13 @@
 
 use std::path::Path;
 
-use anyhow::{bail, Result};
+use anyhow::{anyhow, bail, Result};
 use glam::Vec3;
 
 use super::textures::TextureCache;
 use super::Warnings;
-use crate::scene::{Material, TextureRef};
+use crate::scene::volume_scatter::{VolumeScatter, EXTENSION as VOLUME_SCATTER};
+use crate::scene::{Material, Medium, TextureRef};
 
 /// The document's materials in glTF order (the default material is appended later, when used).
 pub(super) fn load_materials(
@@ -120,10 +121,11 @@ pub(super) fn load_materials(
                 (Some(TextureRef { texture: index, transform: TextureRef::IDENTITY }), nt.scale())
             }
         };
-        let medium = crate::scene::medium::parse_medium_extras(
+        let explicit = crate::scene::medium::parse_medium_extras(
             m.extras().as_deref().map(|r| r.get()),
             &format!("{name}: {mname}"),
         )?;
+        let medium = volume_scatter_medium(name, &mname, &m, explicit, attenuation, thin_walled, warnings)?;
         materials.push(Material {
             medium,
             base_color_texture,
@@ -146,4 +148,44 @@ pub(super) fn load_materials(
         });
     }
     Ok(materials)
+}
+
+/// The material's medium: explicit `extras.medium` (which takes precedence), else the scattering
+/// medium of `KHR_materials_volume_scatter` on its `KHR_materials_volume` (src/scene/volume_scatter.rs;
+/// `sigma_t` is that volume's -ln(c)/d), else none. The extension is validated even when overridden.
+fn volume_scatter_medium(
+    name: &str,
+    mname: &str,
+    m: &gltf::Material,
+    explicit: Option<Medium>,
+    sigma_t: Vec3,
+    thin_walled: bool,
+    warnings: &mut Warnings,
+) -> Result<Option<Medium>> {
+    let Some(v) = m.extension_value(VOLUME_SCATTER) else { return Ok(explicit) };
+    let vs = VolumeScatter::parse(v).map_err(|e| anyhow!("{name}: {mname}: {VOLUME_SCATTER}: {e}"))?;
+    for key in &vs.unknown_keys {
+        warnings.add(&format!("{VOLUME_SCATTER}: unknown key '{key}' is ignored"), mname);
+    }
+    if explicit.is_some() {
+        warnings.add(&format!("{VOLUME_SCATTER} is overridden by extras.medium"), mname);
+        return Ok(explicit);
+    }
+    if vs.has_texture {
+        warnings.add(
+            &format!("{VOLUME_SCATTER} multiscatterColorTexture is not supported yet: the factor alone is used"),
+            mname,
+        );
+    }
+    if m.volume().is_none() || thin_walled {
+        warnings.add(
+            &format!(
+                "{VOLUME_SCATTER} needs a KHR_materials_volume with thicknessFactor > 0 (a thin-walled material has no volume): ignored"
+            ),
+            mname,
+        );
+        return Ok(None);
+    }
+    // No extinction (attenuationDistance infinite, or attenuationColor 1): a clear interior, as without it.
+    Ok((sigma_t.max_element() > 0.0).then(|| vs.medium(sigma_t)))
 }
