@@ -4,7 +4,8 @@
 //! smoke.vdb: procedural fBm smoke with empty holes, 40275 active voxels) against its Mitsuba 3
 //! `volpath` reference (assets/media/smoke/make_smoke.py + render_smoke_ref.py: `null` boundary +
 //! `heterogeneous` medium whose `gridvolume` holds the same density, placed by the shared grid
-//! convention, which the script checks against openvdb's BoxSampler rule at 4000 points to 1.5e-6;
+//! convention, which the script checks against openvdb's BoxSampler rule at 4000 points to 1.5e-6,
+//! and whose coefficients it checks with a constant grid against Mitsuba's `homogeneous` medium;
 //! 16384 spp, 64x64, max_depth 100, variance of the mean from 16 passes).
 //!
 //! Tolerances: the image mean per channel within 5 standard errors of the difference,

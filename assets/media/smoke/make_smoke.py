@@ -25,7 +25,9 @@ gridvolume's to_world and probe points with their BoxSampler values from the VDB
 
 Usage (repository root):
     /usr/bin/python3 assets/media/smoke/make_smoke.py                 # the .vdb and the glTF
-    /usr/bin/python3 assets/media/smoke/make_smoke.py --render 8192   # + refs/cornell_smoke* (as committed)
+    /usr/bin/python3 assets/media/smoke/make_smoke.py --render 16384 --constant-check 512
+                                                  # + refs/cornell_smoke* (as committed; ~6 min)
+(Each run writes a new file UUID into smoke.vdb's header: the bytes change, the grid does not.)
 """
 
 import argparse
@@ -240,7 +242,7 @@ def export_for_mitsuba(grid, out_dir):
     values = np.array(values)
     print(f"probes: {len(values)} points, {np.count_nonzero(values)} with density > 0, max {values.max():.3f}")
     np.save(os.path.join(out_dir, "dense_ijk.npy"), dense)
-    json.dump({"to_world": to_world.tolist(), "bbox": [lo.tolist(), hi.tolist()], "probes_world": world.tolist(),
+    json.dump({"to_world": to_world.tolist(), "node_matrix": node_matrix().tolist(), "bbox": [lo.tolist(), hi.tolist()], "probes_world": world.tolist(),
                "probes_density": values.tolist()}, open(os.path.join(out_dir, "grid.json"), "w"))
 
 
@@ -249,6 +251,8 @@ if __name__ == "__main__":
     ap.add_argument("--render", type=int, default=0, metavar="SPP")
     ap.add_argument("--out", default=None, help="the reference's path without extension (default refs/cornell_smoke)")
     ap.add_argument("--seed", type=int, default=1000)
+    ap.add_argument("--constant-check", type=int, default=0, metavar="SPP",
+                    help="also compare a constant grid with the homogeneous medium (render_smoke_ref.py)")
     a = ap.parse_args()
     grid = write_vdb(os.path.join(HERE, "smoke.vdb"))
     gltf = os.path.join(HERE, "cornell_smoke.gltf")
@@ -257,5 +261,6 @@ if __name__ == "__main__":
         with tempfile.TemporaryDirectory() as tmp:
             export_for_mitsuba(grid, tmp)
             subprocess.run([MITSUBA_PYTHON, os.path.join(HERE, "render_smoke_ref.py"), "--scene", gltf,
-                            "--grid-dir", tmp, "--spp", str(a.render), "--medium", json.dumps(MEDIUM), "--seed", str(a.seed)]
+                            "--grid-dir", tmp, "--spp", str(a.render), "--medium", json.dumps(MEDIUM), "--seed", str(a.seed),
+                            "--constant-check", str(a.constant_check)]
                            + (["--out", a.out] if a.out else []), check=True)

@@ -24,7 +24,10 @@ So the array copied from OpenVDB as [i][j][k] is transposed to [k][j][i] for Mit
 Before rendering, the convention is checked independently of this derivation: the density Mitsuba's
 own gridvolume evaluates at 4000 random scene points inside the boundary must match openvdb's
 BoxSampler rule applied to the VDB's voxels at N^-1 x mapped by the VDB transform (make_smoke.py, with
-pyopenvdb's accessor and worldToIndex), to 1e-5.
+pyopenvdb's accessor and worldToIndex), to 1e-5. With --constant-check SPP the coefficient side is
+checked too: a constant grid filling the boundary against the `homogeneous` medium of the same
+coefficients (what the other media references use), image mean and 16x16 blocks within 5 standard
+errors; the result goes into the JSON record.
 """
 
 import argparse
@@ -51,6 +54,8 @@ def main():
     ap.add_argument("--out", default=os.path.join(REFS, "cornell_smoke"),
                     help="writes OUT.exr, OUT_var.exr, OUT.json (default refs/cornell_smoke)")
     ap.add_argument("--seed", type=int, default=1000, help="pass i uses seed + i (default 1000)")
+    ap.add_argument("--constant-check", type=int, default=0, metavar="SPP",
+                    help="first compare a constant grid with the homogeneous medium at SPP (see below)")
     a = ap.parse_args()
     medium = json.loads(a.medium)
 
@@ -102,22 +107,56 @@ def main():
              and isinstance(v.get("bsdf"), dict) and v["bsdf"].get("id") == f"mat-{smoke_mat}"]
     assert len(smoke) == 1, smoke
     d[smoke[0]]["bsdf"] = {"type": "null"}
-    d[smoke[0]]["interior"] = {"type": "heterogeneous", "scale": smax, "sigma_t": sigma_t_grid,
-                               "albedo": {"type": "constvolume", "value": {"type": "rgb", "value": (ss / st).tolist()}},
-                               "phase": {"type": "hg", "g": medium["phase"]["g"]}}
     d["integrator"] = {"type": "volpath", "max_depth": MAX_DEPTH, "rr_depth": 5}
-    scene = mi.load_dict(d)
-    acc = np.zeros((RES, RES, 3))
-    acc2 = np.zeros((RES, RES, 3))
-    t0 = time.perf_counter()
-    for i in range(PASSES):
-        m = np.asarray(mi.render(scene, spp=a.spp // PASSES, seed=a.seed + i), dtype=np.float64)[..., :3]
-        acc += m
-        acc2 += m * m
-        print(f"  pass {i + 1}/{PASSES}: {time.perf_counter() - t0:.1f} s", flush=True)
-    secs = time.perf_counter() - t0
-    mean = acc / PASSES
-    var = np.maximum(acc2 / PASSES - mean * mean, 0) * PASSES / (PASSES - 1) / PASSES
+    albedo = {"type": "rgb", "value": (ss / st).tolist()}
+    phase = {"type": "hg", "g": medium["phase"]["g"]}
+
+    def render(interior, spp, seed):
+        """Mean and variance of the mean over PASSES passes, and the seconds."""
+        scene = mi.load_dict(dict(d, **{smoke[0]: dict(d[smoke[0]], interior=interior)}))
+        acc = np.zeros((RES, RES, 3))
+        acc2 = np.zeros((RES, RES, 3))
+        t0 = time.perf_counter()
+        for i in range(PASSES):
+            m = np.asarray(mi.render(scene, spp=spp // PASSES, seed=seed + i), dtype=np.float64)[..., :3]
+            acc += m
+            acc2 += m * m
+            print(f"  pass {i + 1}/{PASSES}: {time.perf_counter() - t0:.1f} s", flush=True)
+        mean = acc / PASSES
+        return mean, np.maximum(acc2 / PASSES - mean * mean, 0) * PASSES / (PASSES - 1) / PASSES, time.perf_counter() - t0
+
+    constant_check = None
+    if a.constant_check:
+        # The coefficient side of the mapping (scale x normalised 3-channel sigma_t, constant albedo):
+        # a constant gridvolume (density 1 over the whole boundary cube, to_world = N translate(-0.5))
+        # against the `homogeneous` medium of the same coefficients, as the other media references use;
+        # image mean and each 16x16 block within 5 standard errors.
+        n_mat = np.array(info["node_matrix"])
+        cube = n_mat @ np.array([[1, 0, 0, -0.5], [0, 1, 0, -0.5], [0, 0, 1, -0.5], [0, 0, 0, 1.0]])
+        const = {"type": "heterogeneous", "scale": smax, "albedo": {"type": "constvolume", "value": albedo},
+                 "phase": phase,
+                 "sigma_t": {"type": "gridvolume", "to_world": mi.ScalarTransform4f(cube.tolist()),
+                             "grid": mi.VolumeGrid(np.ones((4, 4, 4, 1), np.float32) * (st / smax).astype(np.float32)),
+                             "filter_type": "trilinear", "wrap_mode": "clamp"}}
+        homog = {"type": "homogeneous", "scale": smax, "sigma_t": {"type": "rgb", "value": (st / smax).tolist()},
+                 "albedo": albedo, "phase": phase}
+        (m1, v1, _), (m2, v2, _) = render(const, a.constant_check, 7000), render(homog, a.constant_check, 9000)
+        zs = []
+        for x0, y0, size in [(0, 0, RES)] + [(16 * bx, 16 * by, 16) for by in range(4) for bx in range(4)]:
+            sl = (slice(y0, y0 + size), slice(x0, x0 + size))
+            k = size * size
+            se = np.hypot(np.sqrt(v1[sl].reshape(-1, 3).sum(0)) / k, np.sqrt(v2[sl].reshape(-1, 3).sum(0)) / k)
+            zs.append((m1[sl].reshape(-1, 3).mean(0) - m2[sl].reshape(-1, 3).mean(0)) / se)
+        zs = np.array(zs)
+        constant_check = {"spp": a.constant_check, "image_mean_heterogeneous": m1.reshape(-1, 3).mean(0).tolist(),
+                          "image_mean_homogeneous": m2.reshape(-1, 3).mean(0).tolist(), "image_z": zs[0].tolist(),
+                          "max_abs_block_z": float(np.abs(zs[1:]).max())}
+        print(f"constant-grid check: {constant_check}")
+        assert np.abs(zs).max() < 5.0, zs
+
+    interior = {"type": "heterogeneous", "scale": smax, "sigma_t": sigma_t_grid,
+                "albedo": {"type": "constvolume", "value": albedo}, "phase": phase}
+    mean, var, secs = render(interior, a.spp, a.seed)
     os.makedirs(os.path.dirname(os.path.abspath(a.out)), exist_ok=True)
     for file, img in ((a.out + ".exr", mean), (a.out + "_var.exr", var)):
         mi.Bitmap(img.astype(np.float16), mi.Bitmap.PixelFormat.RGB).write(file)
@@ -129,6 +168,7 @@ def main():
            "se_of_mean_rgb": [float(x) for x in np.sqrt(var.reshape(-1, 3).sum(0)) / n],
            "medium": medium, "grid": {"active_bbox": info["bbox"], "to_world": info["to_world"],
                                       "convention_check_max_error": float(err)},
+           "constant_grid_check": constant_check,
            "note": "times on the shared 2-core machine, busy"}
     json.dump(rec, open(a.out + ".json", "w"), indent=1)
     print(json.dumps(rec))
