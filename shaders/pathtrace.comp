@@ -52,8 +52,8 @@
 #ifndef INTEGRATOR_RR_Q
 #define INTEGRATOR_RR_Q 0.5
 #endif
-#if (defined(FEATURE_EMISSIVE_TRIANGLES) || defined(FEATURE_PUNCTUAL_LIGHTS) || \
-     ((defined(FEATURE_BACKGROUND) || defined(FEATURE_ENV_MAP)) && !defined(FEATURE_MEDIA))) && \
+#if (defined(FEATURE_EMISSIVE_TRIANGLES) || defined(FEATURE_PUNCTUAL_LIGHTS) || defined(FEATURE_BACKGROUND) || \
+     defined(FEATURE_ENV_MAP)) && \
     INTEGRATOR_STRATEGY != 0
 #define USE_LIGHT_SAMPLING 1
 #else

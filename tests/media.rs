@@ -16,7 +16,7 @@
 mod common;
 
 use ashlight::integrator::{render_scene, RenderResult, RenderSettings, Strategy};
-use ashlight::scene::{Material, Medium, PerspectiveCamera, Phase, Scene, Triangle};
+use ashlight::scene::{LightKind, Material, Medium, PerspectiveCamera, Phase, PunctualLight, Scene, Triangle};
 use glam::Vec3;
 
 fn outward_icosphere(levels: u32, radius: f32, material: u32) -> Vec<Triangle> {
@@ -529,4 +529,130 @@ fn max_scatter_is_an_estimator_setting_of_the_render_record() {
         common::run_ashlight(&["merge", one.to_str().unwrap(), all.to_str().unwrap(), "-o", merged.to_str().unwrap()]);
     assert!(!o.status.success(), "shards with different --max-scatter merged");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn scattering_sphere_under_a_sky_is_invisible_with_every_strategy() {
+    // An index-matched sphere of albedo-1 medium (HG 0.6, optical radius 1.5) under a uniform sky of
+    // radiance 1, seen from outside: L = 1 solves the transport equation everywhere, so every pixel's
+    // expectation is 1 whichever way the sky is found: light sampling at the medium vertices (the
+    // environment is light-sampled in media scenes, its shadow rays through the medium), phase sampling,
+    // or both by MIS. Tolerance 5 standard errors of the image mean + 1e-6 (roulette at depth 200).
+    let m = Medium {
+        sigma_a: Vec3::ZERO,
+        sigma_s: Vec3::new(1.5, 1.0, 0.5),
+        emission: Vec3::ZERO,
+        phase: Phase::HenyeyGreenstein(0.6),
+    };
+    let cam = PerspectiveCamera::look_at(Vec3::new(0.0, 0.0, 3.0), Vec3::ZERO, Vec3::Y, 0.8, "test".into());
+    let s = scene("sky furnace", outward_icosphere(3, 1.0, 0), vec![null_boundary("medium", m)], cam);
+    for strategy in [Strategy::Light, Strategy::Bsdf, Strategy::Mis] {
+        let settings = RenderSettings {
+            width: 24,
+            height: 24,
+            spp: 64,
+            max_depth: 200,
+            strategy,
+            background: Vec3::ONE,
+            ..Default::default()
+        };
+        let r = render(&format!("sky furnace {strategy:?}"), &s, &settings);
+        check_mean(&format!("sky furnace {strategy:?}"), &r, [1.0; 3], 1e-6);
+    }
+}
+
+#[test]
+fn single_scattering_of_a_directional_light_in_a_thin_slab_matches_its_closed_form() {
+    // The thin slab of the sky test (100 x 1 x 100, isotropic, albedo w, optical thickness tau, seen
+    // straight down), lit instead by a directional light of irradiance E travelling straight down,
+    // with --max-scatter 1 and no sky. The camera ray collides at optical depth t (density e^-t),
+    // keeps w, and its light sample reaches the light through optical depth t:
+    //   L = w E / (4 pi) integral_0^tau e^-2t dt = w E (1 - e^(-2 tau)) / (8 pi).
+    // Shadow rays towards a light at infinity end SHADOW_FAR away; before that constant was made
+    // small enough for the segment's length to stay finite, this light lit no medium vertex.
+    let (w, tau, e) = (0.8f64, 0.3f64, 5.0f64);
+    let sigma_t = Vec3::splat(tau as f32);
+    let m = medium(sigma_t * (1.0 - w as f32), sigma_t * w as f32);
+    let cam = PerspectiveCamera::look_at(Vec3::new(0.0, 3.0, 0.0), Vec3::ZERO, Vec3::Z, 0.002, "test".into());
+    let mut s = scene(
+        "thin slab, directional light",
+        boxed(Vec3::new(-50.0, -0.5, -50.0), Vec3::new(50.0, 0.5, 50.0), 0),
+        vec![null_boundary("slab", m)],
+        cam,
+    );
+    s.lights.push(PunctualLight {
+        kind: LightKind::Directional,
+        position: Vec3::ZERO,
+        direction: Vec3::NEG_Y,
+        intensity: Vec3::splat(e as f32),
+        range: None,
+        source: "test".into(),
+    });
+    let expected = w * e * (1.0 - (-2.0 * tau).exp()) / (8.0 * std::f64::consts::PI);
+    let settings =
+        RenderSettings { width: 16, height: 16, spp: 256, max_depth: 64, max_scatter: 1, ..Default::default() };
+    let r = render("directional slab", &s, &settings);
+    // Slack 1e-5 relative: the camera's 5e-7 obliquity and float rounding.
+    check_mean("directional slab", &r, [expected; 3], 1e-5 * expected);
+}
+
+#[test]
+fn environment_map_light_sampling_in_a_medium_agrees_with_phase_sampling() {
+    // A sphere of scattering, absorbing medium (HG 0.5) under a procedural environment map with a
+    // bright sun (9 x 5 texels, 40x the sky) and a dim gradient sky. Phase (and BSDF) sampling alone finds the map only by
+    // escaping rays, which makes it an estimator independent of the environment's light sampling at
+    // medium vertices (its alias table, pdf and shadow rays through the medium); light sampling and
+    // MIS use both. The three image means must agree within 5 combined standard errors per channel.
+    use ashlight::env_map::{EnvLight, EnvMap};
+    let (w, h) = (64u32, 32u32);
+    let mut texels = Vec::with_capacity((w * h) as usize);
+    for r in 0..h {
+        for i in 0..w {
+            let sky = 0.2 + 0.3 * (1.0 - r as f32 / h as f32);
+            let sun = if (i as i32 - 40).abs() <= 4 && (r as i32 - 9).abs() <= 2 { 20.0 } else { 0.0 };
+            texels.push([sky + sun, sky + 0.5 * sun, sky + 0.2 * sun]);
+        }
+    }
+    let map = EnvMap { path: "procedural sun and sky".into(), width: w, height: h, texels };
+    let env = EnvLight { map: std::sync::Arc::new(map), scale: 1.0, rotate_deg: 0.0 };
+    let m = Medium {
+        sigma_a: Vec3::new(0.1, 0.3, 0.6),
+        sigma_s: Vec3::new(2.0, 1.5, 1.0),
+        emission: Vec3::ZERO,
+        phase: Phase::HenyeyGreenstein(0.5),
+    };
+    let cam = PerspectiveCamera::look_at(Vec3::new(0.0, 0.0, 3.0), Vec3::ZERO, Vec3::Y, 0.7, "test".into());
+    let s = scene("medium under a map", outward_icosphere(3, 1.0, 0), vec![null_boundary("medium", m)], cam);
+    let mut images = Vec::new();
+    for (strategy, spp) in [(Strategy::Bsdf, 1024), (Strategy::Light, 256), (Strategy::Mis, 256)] {
+        let settings = RenderSettings {
+            width: 16,
+            height: 16,
+            spp,
+            max_depth: 64,
+            strategy,
+            env: Some(env.clone()),
+            hide_env: true,
+            ..Default::default()
+        };
+        images.push((strategy, render(&format!("map {strategy:?}"), &s, &settings).image));
+    }
+    // The per-pixel differences are independent across pixels with mean 0 if both estimators are
+    // unbiased: their mean against 5 of its standard errors (from the differences' own spread, so the
+    // image's spatial structure does not widen the tolerance).
+    let base = &images[0].1;
+    for (strategy, img) in &images[1..] {
+        let n = img.pixels.len() as f64;
+        for c in 0..3 {
+            let d: Vec<f64> = img.pixels.iter().zip(&base.pixels).map(|(a, b)| a[c] as f64 - b[c] as f64).collect();
+            let mean = d.iter().sum::<f64>() / n;
+            let se = (d.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0) / n).sqrt();
+            eprintln!(
+                "map {strategy:?}: channel {c} image mean {:.5} - phase sampling {:.5} = {mean:+.5} (se {se:.1e})",
+                img.mean()[c],
+                base.mean()[c]
+            );
+            assert!(mean.abs() <= 5.0 * se, "map {strategy:?}: channel {c} differs by {mean} (se {se})");
+        }
+    }
 }

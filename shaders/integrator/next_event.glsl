@@ -45,9 +45,11 @@ bool light_sample_bsdf(SurfaceInteraction si, Frame frame, Material m, Lobes lob
     return !all(equal(f_cos, vec3(0.0)));
 }
 
-// Where a shadow ray towards an infinitely distant light ends in media scenes: beyond any scene in
-// float range.
-#define SHADOW_FAR 1e30
+// Where a shadow ray towards an infinitely distant light ends in media scenes: beyond any scene, and
+// small enough that the segment's squared length stays finite in float (1e30 overflowed there:
+// length() of the segment was inf and its direction 0, so directional lights and the environment
+// lit no medium vertex).
+#define SHADOW_FAR 1e18
 
 // The shadow ray of a light sample at x, from its offset origin o (on the side `below` says) to
 // `target` (finite: a point; infinite: a direction, the light at infinity): 1 if nothing blocks it,

@@ -18,9 +18,9 @@
 #if defined(FEATURE_ENV_MAP) || defined(FEATURE_BACKGROUND)
 #define HAS_ENVIRONMENT 1
 #endif
-// The environment is light-sampled except in scenes with participating media, whose shadow rays and
-// medium vertices do not sample it yet: there it is found by BSDF and phase sampling alone (weight 1).
-#if defined(HAS_ENVIRONMENT) && !defined(FEATURE_MEDIA)
+// The environment is light-sampled (at surfaces and, with media, at medium vertices; shadow rays
+// towards it carry the transmittance of the media they cross).
+#ifdef HAS_ENVIRONMENT
 #define ENV_LIGHT_SAMPLING 1
 #else
 #define ENV_LIGHT_SAMPLING 0

@@ -8,13 +8,44 @@
 #include "integrator/next_event.glsl"
 #include "media/tracking.glsl"
 
-#if defined(FEATURE_EMISSIVE_TRIANGLES) || defined(FEATURE_PUNCTUAL_LIGHTS)
+#if defined(FEATURE_EMISSIVE_TRIANGLES) || defined(FEATURE_PUNCTUAL_LIGHTS) || ENV_LIGHT_SAMPLING
 // Next-event estimation at a scattering vertex p in medium `med`, reached along direction d: one
-// emitter sample, its transmittance, the phase function; MIS against phase sampling with USE_MIS.
+// light sample (the environment with probability p_env, as at surfaces, else an emitter), its
+// transmittance, the phase function; MIS against phase sampling with USE_MIS.
 vec3 medium_direct(vec3 p, vec3 d, Medium md, MediumStack stack, inout Rng rng, inout uint shadow_rays,
                    inout uint capped_rays) {
     float u_select = rng_next(rng);
     vec2 u_point = rng_next2(rng);
+#if ENV_LIGHT_SAMPLING
+    float p_env = light_select_env_probability();
+    if (u_select < p_env) {
+        EnvSample es = env_sample(rng, u_point);
+        if (!(es.pdf > 0.0) || all(equal(es.Le, vec3(0.0)))) {
+            return vec3(0.0);
+        }
+        vec3 tr = media_transmittance(p, p + es.wi * SHADOW_FAR, stack, shadow_rays, capped_rays);
+        if (all(equal(tr, vec3(0.0)))) {
+            return vec3(0.0);
+        }
+        float ph = phase_eval(md.phase, md.g, dot(d, es.wi));
+        float pdf = es.pdf * p_env;
+#ifdef USE_MIS
+        float w = power_heuristic(pdf, ph);
+#else
+        float w = 1.0;
+#endif
+        return tr * es.Le * (ph * w / pdf);
+    }
+#if defined(FEATURE_EMISSIVE_TRIANGLES) || defined(FEATURE_PUNCTUAL_LIGHTS)
+    float p_table = 1.0 - p_env;
+    u_select = min((u_select - p_env) / p_table, 0.99999994);  // reused for the emitter choice
+#endif
+#else
+    float p_table = 1.0;
+#endif
+#if !defined(FEATURE_EMISSIVE_TRIANGLES) && !defined(FEATURE_PUNCTUAL_LIGHTS)
+    return vec3(0.0);
+#else
     Emitter e = select_emitter(u_select, p, vec3(0.0));  // no surface normal here
 #ifdef FEATURE_PUNCTUAL_LIGHTS
     if (emitter_kind(e) != EMITTER_KIND_TRIANGLE) {
@@ -25,7 +56,7 @@ vec3 medium_direct(vec3 p, vec3 d, Medium md, MediumStack stack, inout Rng rng, 
         }
         vec3 target = isinf(ps.dist) ? p + ps.wi * SHADOW_FAR : p + ps.wi * ps.dist;
         vec3 tr = media_transmittance(p, target, stack, shadow_rays, capped_rays);
-        return tr * ps.Li * (phase_eval(md.phase, md.g, dot(d, ps.wi)) / e.pmf);
+        return tr * ps.Li * (phase_eval(md.phase, md.g, dot(d, ps.wi)) / (e.pmf * p_table));
     }
 #endif
 #ifndef FEATURE_EMISSIVE_TRIANGLES
@@ -47,13 +78,14 @@ vec3 medium_direct(vec3 p, vec3 d, Medium md, MediumStack stack, inout Rng rng, 
     if (all(equal(tr, vec3(0.0)))) {
         return vec3(0.0);
     }
-    float pdf_solid_angle = ls.pdf_area * dist2 / cos_light;
+    float pdf_solid_angle = ls.pdf_area * dist2 / cos_light * p_table;
 #ifdef USE_MIS
     float w = power_heuristic(pdf_solid_angle, ph);
 #else
     float w = 1.0;
 #endif
     return tr * ls.Le * (ph * w / pdf_solid_angle);
+#endif
 #endif
 }
 #endif
