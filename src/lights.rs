@@ -232,6 +232,7 @@ mod tests {
                 light(LightKind::Directional, 0.0), // no power: not in the table
                 light(LightKind::Directional, 2.0),
             ],
+            density_grids: vec![],
             bounds_min: Vec3::splat(-1.0),
             bounds_max: Vec3::splat(1.0),
         };

@@ -4,7 +4,7 @@
 //! ```json
 //! "extras": { "medium": { "sigma_a": [r, g, b], "sigma_s": [r, g, b], "emission": [r, g, b],
 //!                         "phase": { "type": "isotropic" } | { "type": "hg", "g": G } | { "type": "rayleigh" },
-//!                         "scale": S } }
+//!                         "density": { "uri": "FILE.vdb", "grid": "density" }, "scale": S } }
 //! ```
 //!
 //! Coefficients are per unit length of the scene (inverse scene units); `scale` (default 1) multiplies
@@ -15,6 +15,10 @@
 //! vertex), ior 1.5 a glass container. A material with a medium is never thin-walled.
 //! `KHR_materials_volume` alone stays absorption only (FEATURE_VOLUME) unless the scene has media, in
 //! which case its σa becomes a medium too, so that one tracker follows every interior.
+//!
+//! `density` (optional) names an OpenVDB float grid (`uri` relative to the glTF file, `grid` its name,
+//! default "density") whose value multiplies all three coefficients, placed by the node of the mesh
+//! that carries the material (src/scene/density_grid.rs); the loader reads it ([`DensitySpec`]).
 
 use anyhow::{anyhow, bail, Result};
 use glam::Vec3;
@@ -79,6 +83,43 @@ pub fn parse_medium_extras(extras: Option<&str>, what: &str) -> Result<Option<Me
     }
 }
 
+/// `extras.medium.density`: the OpenVDB file (relative to the glTF file) and the float grid in it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DensitySpec {
+    pub uri: String,
+    pub grid: String,
+}
+
+/// The density grid a material's `extras.medium` names, if any (errors as [`parse_medium_extras`]).
+pub fn parse_density_extras(extras: Option<&str>, what: &str) -> Result<Option<DensitySpec>> {
+    let Some(raw) = extras else { return Ok(None) };
+    let v: serde_json::Value =
+        serde_json::from_str(raw).map_err(|e| anyhow!("{what}: extras are not valid JSON: {e}"))?;
+    match v.get("medium").and_then(|m| m.get("density")) {
+        None => Ok(None),
+        Some(d) => parse_density(d).map(Some).map_err(|e| anyhow!("{what}: extras.medium: {e}")),
+    }
+}
+
+fn parse_density(d: &serde_json::Value) -> Result<DensitySpec> {
+    let o = d.as_object().ok_or_else(|| anyhow!("density must be an object {{\"uri\": FILE, \"grid\": NAME}}"))?;
+    for key in o.keys() {
+        if !["uri", "grid"].contains(&key.as_str()) {
+            bail!("density: unknown key '{key}' (known: uri, grid)");
+        }
+    }
+    let uri = o
+        .get("uri")
+        .and_then(|u| u.as_str())
+        .filter(|u| !u.is_empty())
+        .ok_or_else(|| anyhow!("density needs a file name \"uri\""))?;
+    let grid = match o.get("grid") {
+        None => "density",
+        Some(g) => g.as_str().ok_or_else(|| anyhow!("density: \"grid\" must be a string"))?,
+    };
+    Ok(DensitySpec { uri: uri.to_string(), grid: grid.to_string() })
+}
+
 fn rgb(m: &serde_json::Map<String, serde_json::Value>, key: &str) -> Result<Vec3> {
     let Some(v) = m.get(key) else { return Ok(Vec3::ZERO) };
     let a = v.as_array().filter(|a| a.len() == 3).ok_or_else(|| anyhow!("{key} must be an array of 3 numbers"))?;
@@ -97,11 +138,11 @@ fn parse_medium(v: &serde_json::Value) -> Result<Medium> {
     let m = v.as_object().ok_or_else(|| anyhow!("must be an object"))?;
     for key in m.keys() {
         if !["sigma_a", "sigma_s", "emission", "phase", "scale", "density"].contains(&key.as_str()) {
-            bail!("unknown key '{key}' (known: sigma_a, sigma_s, emission, phase, scale)");
+            bail!("unknown key '{key}' (known: sigma_a, sigma_s, emission, phase, scale, density)");
         }
     }
-    if m.contains_key("density") {
-        bail!("density grids are not supported yet (homogeneous media only)");
+    if let Some(d) = m.get("density") {
+        parse_density(d)?;
     }
     let scale = match m.get("scale") {
         None => 1.0,
@@ -249,6 +290,8 @@ mod tests {
         assert_eq!(m.phase, Phase::HenyeyGreenstein(0.7));
         assert_eq!(parse(r#"{"other": 1}"#).unwrap(), None);
         assert_eq!(parse_medium_extras(None, "x").unwrap(), None);
+        let d = parse_density_extras(Some(r#"{"medium": {"density": {"uri": "s.vdb"}}}"#), "x").unwrap();
+        assert_eq!(d, Some(DensitySpec { uri: "s.vdb".into(), grid: "density".into() }));
     }
 
     #[test]
@@ -262,6 +305,10 @@ mod tests {
             (r#"{"medium": {"scale": -2}}"#, "scale"),
             (r#"{"medium": {"sigma_t": [1, 1, 1]}}"#, "unknown key 'sigma_t'"),
             (r#"{"medium": 3}"#, "object"),
+            (r#"{"medium": {"density": "smoke.vdb"}}"#, "density must be an object"),
+            (r#"{"medium": {"density": {"grid": "density"}}}"#, "\"uri\""),
+            (r#"{"medium": {"density": {"uri": "a.vdb", "grid": 3}}}"#, "must be a string"),
+            (r#"{"medium": {"density": {"uri": "a.vdb", "file": "b"}}}"#, "unknown key 'file'"),
         ] {
             let e = parse(json).unwrap_err().to_string();
             assert!(e.contains("f.gltf: material 'm'") && e.contains(needle), "{json}: {e}");

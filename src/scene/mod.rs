@@ -2,6 +2,7 @@
 //! Built from glTF by [`gltf_loader`]; independent of Vulkan.
 
 pub mod camera;
+pub mod density_grid;
 pub mod gltf_loader;
 pub mod medium;
 
@@ -214,6 +215,16 @@ pub struct Scene {
     pub lights: Vec<PunctualLight>,
     pub bounds_min: Vec3,
     pub bounds_max: Vec3,
+    /// Density grids of heterogeneous media: the material whose medium each one multiplies
+    /// (src/scene/density_grid.rs). Empty in scenes without them.
+    pub density_grids: Vec<MaterialGrid>,
+}
+
+/// A material's density grid (`extras.medium.density`), placed in the scene.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MaterialGrid {
+    pub material: u32,
+    pub grid: density_grid::DensityGrid,
 }
 
 /// The axis-aligned bounds (min, max) of the triangles' vertices (infinite, inverted for none).
@@ -251,6 +262,7 @@ impl Scene {
             lights: vec![],
             bounds_min,
             bounds_max,
+            density_grids: vec![],
         }
     }
 
@@ -314,6 +326,13 @@ impl Scene {
         }
         for m in self.materials.iter().filter_map(|m| m.medium.as_ref()) {
             h.update(format!("{m:?}").as_bytes());
+        }
+        // Only scenes with density grids hash them.
+        for g in &self.density_grids {
+            h.update(
+                format!("{} {} {:?} {:?}", g.material, g.grid.dims, g.grid.grid_from_world, g.grid.name).as_bytes(),
+            );
+            h.update(bytemuck::cast_slice(&g.grid.data));
         }
         if let Some(c) = &self.camera {
             h.update(format!("{:?} {:?} {:?} {:?}", c.eye, c.forward, c.up, c.yfov).as_bytes());

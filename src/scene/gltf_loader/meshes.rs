@@ -42,6 +42,9 @@ pub(super) struct Meshes {
     pub(super) triangles: Vec<Triangle>,
     pub(super) uvs: Vec<[Vec2; 3]>,
     pub(super) tangents: Vec<[Vec4; 3]>,
+    /// Per material, the world matrices of the nodes whose meshes use it (density grids are placed
+    /// by them).
+    pub(super) material_nodes: Vec<Vec<DMat4>>,
 }
 
 impl Meshes {
@@ -52,6 +55,7 @@ impl Meshes {
             triangles: Vec::new(),
             uvs: Vec::new(),
             tangents: Vec::new(),
+            material_nodes: vec![Vec::new(); default_material as usize + 1],
         }
     }
 
@@ -86,6 +90,10 @@ impl Meshes {
                     self.default_material
                 }
             };
+            let nodes = &mut self.material_nodes[material as usize];
+            if !nodes.contains(world) {
+                nodes.push(*world);
+            }
             let first = self.triangles.len();
             let needs_tangents = prim.material().normal_texture().is_some();
             let authored_tangents = load_primitive(

@@ -12,6 +12,7 @@
 
 mod buffers;
 mod cameras;
+mod density;
 mod lights;
 mod materials;
 mod meshes;
@@ -237,7 +238,8 @@ fn load_inner(bytes: &[u8], name: &str, base_dir: Option<&Path>, opts: &LoadOpti
         meshes.visit_node(name, node, world, &buffers, &mut warnings)?;
         lights.visit_node(name, doc, node, world)
     })?;
-    let meshes::Meshes { triangles, mut uvs, mut tangents, uses_default_material, .. } = meshes;
+    let meshes::Meshes { triangles, mut uvs, mut tangents, uses_default_material, material_nodes, .. } = meshes;
+    let density_grids = density::load_density_grids(name, doc, base_dir, &material_nodes)?;
     if uses_default_material {
         materials.push(Material::default_material());
     }
@@ -268,5 +270,6 @@ fn load_inner(bytes: &[u8], name: &str, base_dir: Option<&Path>, opts: &LoadOpti
         warnings: warnings.lines(name),
         bounds_min,
         bounds_max,
+        density_grids,
     })
 }
