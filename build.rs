@@ -36,6 +36,7 @@ const FEATURES: &[&str] = &[
     "FEATURE_PUNCTUAL_LIGHTS",
     "FEATURE_MEDIA",
     "FEATURE_ENV_MAP",
+    "FEATURE_MEDIA_GRID",
 ];
 
 /// Entry points: (file under shaders/, whether it takes the scene feature defines).

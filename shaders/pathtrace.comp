@@ -131,6 +131,9 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
     uint rr_depth = globals.dims.w;
 #ifdef FEATURE_MEDIA
     path_media = medium_stack_initial();  // the interiors the camera is in
+#ifdef FEATURE_MEDIA_GRID
+    grid_rng = Rng(uvec4(rng.key.xy, 0u, rng.key.w ^ 0x5bd1e995u));  // the grid estimators' own stream
+#endif
     uint scatter_count = 0u;    // scattering events in media so far (MEDIA_MAX_SCATTER)
     uint null_crossings = 0u;   // index-matched boundaries crossed since the last vertex
     float t_skipped = 0.0;      // the distance covered up to the last of them (for the emitter pdf)
@@ -155,11 +158,30 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
             Medium md = medium_load(med);
             vec3 sigma_t = md.sigma_a + md.sigma_s;
             float t_max = found ? hit.t : FLOAT_INF;
+            float t = t_max;
+            bool scattered = false;
+#ifdef FEATURE_MEDIA_GRID
+            uint grid = medium_grid(med);
+            if (grid != INVALID_INDEX) {
+                // A heterogeneous medium (media/heterogeneous.glsl): delta tracking, or marching.
+                bool may_scatter = scatter_count < MEDIA_MAX_SCATTER && max3(md.sigma_s) > 0.0;
+                if (hero == 3u) {
+                    hero = min(uint(rng_next(rng) * 3.0), 2u);
+                }
+                vec3 le;
+                uint event = grid_free_flight(md, grid, ray.o, ray.d, t_max, hero, may_scatter, beta, r_u, le, t);
+                if (max3(le) > 0.0) {
+                    add_contribution(ps, le, depth - 1u);
+                }
+                if (event == GRID_ENDED) {
+                    break;
+                }
+                scattered = event == GRID_SCATTERED;
+            } else {
+#endif
             if (max3(md.emission) > 0.0) {
                 add_contribution(ps, beta * md.emission * medium_emission_integral(sigma_t, t_max), depth - 1u);
             }
-            float t = t_max;
-            bool scattered = false;
             if (scatter_count < MEDIA_MAX_SCATTER && max3(md.sigma_s) > 0.0) {
                 if (hero == 3u) {
                     hero = min(uint(rng_next(rng) * 3.0), 2u);
@@ -170,6 +192,9 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
             } else {
                 beta *= medium_transmittance(sigma_t, t_max);  // absorption only (or no more scattering)
             }
+#ifdef FEATURE_MEDIA_GRID
+            }
+#endif
             if (scattered) {
                 if (depth == max_depth || all(equal(beta, vec3(0.0)))) {
                     break;

@@ -124,6 +124,9 @@ pub fn scene_features(scene: &Scene, emitters: &[GpuEmitter], lighting: &Lightin
     }
     if scene.materials.iter().zip(&used).any(|(m, &u)| u && m.medium.is_some()) {
         f.insert(Feature::Media); // (absorbing glass then is a medium too: no Volume)
+        if scene.density_grids.iter().any(|g| used[g.material as usize]) {
+            f.insert(Feature::MediaGrid);
+        }
     } else if scene.materials.iter().zip(&used).any(|(m, &u)| u && m.has_volume()) {
         f.insert(Feature::Volume);
     }

@@ -30,6 +30,9 @@ pub mod binding {
     pub const ENV_ALIAS: u32 = 21;
     pub const LIGHT_BVH_NODES: u32 = 22;
     pub const TRI_LIGHT_TRAIL: u32 = 23;
+    /// Density grids (FEATURE_MEDIA_GRID): headers and values (shaders/media/grid.glsl).
+    pub const GRID_HEADERS: u32 = 24;
+    pub const GRID_VALUES: u32 = 25;
     pub const TEST_IN: u32 = 8;
     pub const TEST_OUT: u32 = 9;
 }

@@ -134,6 +134,51 @@ pub struct RenderSettings {
     /// Scattering events in media per path (`--max-scatter`; 1 = single scattering; u32::MAX: no
     /// limit). Beyond it a medium only attenuates.
     pub max_scatter: u32,
+    /// Transmittance estimator in heterogeneous media (`--transmittance`; density grids only).
+    pub transmittance: Transmittance,
+    /// The majorant of density grids: the coarse grid, or one global bound (a debug knob).
+    pub majorant: crate::scene::density_grid::MajorantMode,
+    /// Every majorant times this (>= 1; a debug knob: looser bounds, the same expected image).
+    pub majorant_loosen: f32,
+}
+
+/// How heterogeneous media estimate transmittance (shaders/media/heterogeneous.glsl MEDIA_TRANSMITTANCE).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Transmittance {
+    /// Ratio tracking (unbiased; free flights by delta tracking).
+    Ratio,
+    /// Delta tracking's 0/1 estimate (unbiased).
+    Track,
+    /// Fixed-step ray marching with this step in scene units (biased; free flights invert the marched
+    /// optical depth).
+    March(f32),
+}
+
+impl Transmittance {
+    pub fn name(self) -> String {
+        match self {
+            Transmittance::Ratio => "ratio".into(),
+            Transmittance::Track => "track".into(),
+            Transmittance::March(h) => format!("march:{h}"),
+        }
+    }
+    /// `ratio`, `track` or `march:STEP`.
+    pub fn parse(s: &str) -> Result<Transmittance> {
+        match s {
+            "ratio" => Ok(Transmittance::Ratio),
+            "track" => Ok(Transmittance::Track),
+            _ => {
+                let step = s
+                    .strip_prefix("march:")
+                    .and_then(|h| h.parse::<f32>().ok())
+                    .filter(|h| h.is_finite() && *h > 0.0)
+                    .ok_or_else(|| {
+                        anyhow::anyhow!("transmittance '{s}': expected ratio, track or march:STEP with STEP > 0")
+                    })?;
+                Ok(Transmittance::March(step))
+            }
+        }
+    }
 }
 
 impl Default for RenderSettings {
@@ -158,6 +203,9 @@ impl Default for RenderSettings {
             shader_cache: true,
             profile_stages: false,
             max_scatter: u32::MAX,
+            transmittance: Transmittance::Ratio,
+            majorant: crate::scene::density_grid::MajorantMode::Grid,
+            majorant_loosen: 1.0,
         }
     }
 }
@@ -329,6 +377,48 @@ pub fn check_limits(ctx: &Context, s: &RenderSettings) -> Result<()> {
     Ok(())
 }
 
+/// The density grids' buffers (shaders/media/grid.glsl): GRID_HEADER_TEXELS header texels per grid and
+/// one R32F value buffer with every dense array and majorant grid, the majorants rebuilt per
+/// `settings.majorant` and loosened by `settings.majorant_loosen`. Refused beyond the device's
+/// maxTexelBufferElements (2^27 texels on lavapipe: 512 MiB, more than one 128 MiB storage binding).
+fn grid_buffers(ctx: &Arc<Context>, scene: &Scene, settings: &RenderSettings) -> Result<(Buffer, Buffer)> {
+    if !(settings.majorant_loosen.is_finite() && settings.majorant_loosen >= 1.0) {
+        bail!("majorant loosening {} must be finite and >= 1", settings.majorant_loosen);
+    }
+    let mut headers: Vec<[u32; 4]> = Vec::new();
+    let mut values: Vec<f32> = Vec::new();
+    for mg in &scene.density_grids {
+        let mut g = mg.grid.clone();
+        if settings.majorant != crate::scene::density_grid::MajorantMode::Grid || settings.majorant_loosen != 1.0 {
+            g.build_majorant(settings.majorant, settings.majorant_loosen);
+        }
+        let data = values.len() as u64;
+        values.extend_from_slice(&g.data);
+        let maj = values.len() as u64;
+        values.extend_from_slice(&g.majorant);
+        if values.len() as u64 > ctx.limits.max_texel_buffer_elements || maj > u32::MAX as u64 {
+            bail!(
+                "{}: density grids of {} values in all, more than this device's largest texel buffer ({} texels, maxTexelBufferElements on {})",
+                g.name,
+                values.len(),
+                ctx.limits.max_texel_buffer_elements,
+                ctx.info.name
+            );
+        }
+        let m = g.grid_from_world;
+        for r in 0..3 {
+            headers.push(m.row(r).to_array().map(f32::to_bits));
+        }
+        headers.push([g.dims.x, g.dims.y, g.dims.z, data as u32]);
+        headers.push([g.majorant_dims.x, g.majorant_dims.y, g.majorant_dims.z, maj as u32]);
+        headers.push([(g.cell as f32).to_bits(), 0, 0, 0]);
+    }
+    let h =
+        Buffer::texels_with_data(ctx, "grid headers", bytemuck::cast_slice(&headers), vk::Format::R32G32B32A32_UINT)?;
+    let v = Buffer::texels_with_data(ctx, "grid values", bytemuck::cast_slice(&values), vk::Format::R32_SFLOAT)?;
+    Ok((h, v))
+}
+
 /// The accumulation buffer's sums per pixel, and the layers' sums (AOV_STRIDE per pixel) with `aov`.
 pub type RawSums = (Vec<[f32; 4]>, Option<Vec<[f32; 4]>>);
 
@@ -339,6 +429,8 @@ pub struct PathTracer {
     aov: Option<Buffer>,
     _tri_light_pmf: Option<Buffer>,
     _media: Option<Buffer>,
+    /// Density grids: headers and values (FEATURE_MEDIA_GRID).
+    _grids: Option<(Buffer, Buffer)>,
     /// With the light BVH: its nodes and (for MIS) the bit trail per triangle.
     _light_bvh: Option<(Buffer, Option<Buffer>)>,
     /// Deepest leaf of the light BVH, when it is used (bounds the loop budget of a dispatch).
@@ -418,6 +510,19 @@ impl PathTracer {
             let mut texels: Vec<[f32; 4]> = head.iter().map(|h| h.map(f32::from_bits)).collect();
             texels.extend(crate::scene::medium::media_texels(scene));
             Some(Buffer::texels_with_data(ctx, "media", bytemuck::cast_slice(&texels), vk::Format::R32G32B32A32_UINT)?)
+        } else {
+            None
+        };
+        let grids = if features.contains(&Feature::MediaGrid) {
+            match settings.transmittance {
+                Transmittance::Ratio => defines.push(("MEDIA_TRANSMITTANCE".into(), "0".into())),
+                Transmittance::Track => defines.push(("MEDIA_TRANSMITTANCE".into(), "1".into())),
+                Transmittance::March(h) => {
+                    defines.push(("MEDIA_TRANSMITTANCE".into(), "2".into()));
+                    defines.push(("MEDIA_MARCH_STEP".into(), format!("{h:.9e}")));
+                }
+            }
+            Some(grid_buffers(ctx, scene, settings)?)
         } else {
             None
         };
@@ -545,6 +650,9 @@ impl PathTracer {
         if let Some(m) = &media {
             bindings.push((binding::MEDIA, m));
         }
+        if let Some((headers, values)) = &grids {
+            bindings.extend([(binding::GRID_HEADERS, headers), (binding::GRID_VALUES, values)]);
+        }
         if let Some(e) = &gpu.env_map {
             bindings.extend([(binding::ENV_TEXELS, &e.texels), (binding::ENV_ALIAS, &e.alias)]);
         }
@@ -565,6 +673,7 @@ impl PathTracer {
             aov,
             _tri_light_pmf: tri_light_pmf,
             _media: media,
+            _grids: grids,
             _light_bvh: light_bvh,
             light_bvh_depth,
             stats,
@@ -720,7 +829,14 @@ impl PathTracer {
             // Media trace more rays per segment (shadow rays in segments through index-matched
             // boundaries, crossings of them along the path): budget four times the segments.
             let depth = self.settings.effective_max_depth();
-            let depth = if self.features.contains(&Feature::Media) { depth.saturating_mul(4) } else { depth };
+            // Density grids run tracking loops per segment (bounded by GRID_MAX_EVENTS): sixteen.
+            let depth = if self.features.contains(&Feature::MediaGrid) {
+                depth.saturating_mul(16)
+            } else if self.features.contains(&Feature::Media) {
+                depth.saturating_mul(4)
+            } else {
+                depth
+            };
             chunk = chunk.min(max_spp_per_dispatch(&self.ctx.info, depth, self.light_bvh_depth));
             timings.push(t);
             on_progress(self.samples_done);

@@ -17,8 +17,10 @@ use ashlight::converge::{self, ConvergeOptions, ExtraPoint, Metric, VARIANTS};
 use ashlight::gpu_scene::GpuScene;
 use ashlight::integrator::{
     check_limits, Counters, Integrator, LightSampler, PathTracer, RenderSettings, RussianRoulette, Strategy,
+    Transmittance,
 };
 use ashlight::output::{self, merge, AovImages, Image};
+use ashlight::scene::density_grid::MajorantMode;
 use ashlight::scene::{self, LoadOptions, Scene};
 use ashlight::shaders::feature_list;
 use ashlight::vk::{list_devices, Context, ContextDesc};
@@ -112,6 +114,15 @@ struct Common {
     /// only attenuate); default unlimited.
     #[arg(long = "max-scatter")]
     max_scatter: Option<u32>,
+    /// Transmittance in heterogeneous media (density grids): "ratio" (ratio tracking; free flights by
+    /// delta tracking), "track" (delta tracking's 0/1 estimate) or "march:STEP" (fixed-step ray
+    /// marching, STEP in scene units: biased).
+    #[arg(long, default_value = "ratio", value_parser = parse_transmittance)]
+    transmittance: Transmittance,
+    /// Majorant of density grids: "grid" (the coarse majorant grid) or "global" (one bound for the
+    /// whole grid); optionally ":K" loosens it K times (debugging: the same expected image).
+    #[arg(long, default_value = "grid", value_parser = parse_majorant, hide = true)]
+    majorant: (MajorantMode, f32),
     /// Constant environment radiance R,G,B (or one value for grey), linear; default black.
     #[arg(long, value_parser = parse_rgb, allow_hyphen_values = true)]
     background: Option<Vec3>,
@@ -362,6 +373,23 @@ fn parse_integrator(s: &str) -> Result<Integrator, String> {
     }
 }
 
+fn parse_transmittance(s: &str) -> Result<Transmittance, String> {
+    Transmittance::parse(s).map_err(|e| e.to_string())
+}
+
+fn parse_majorant(s: &str) -> Result<(MajorantMode, f32), String> {
+    let (mode, k) = s.split_once(':').unwrap_or((s, "1"));
+    let mode = match mode {
+        "grid" => MajorantMode::Grid,
+        "global" => MajorantMode::Global,
+        _ => return Err(format!("'{s}': expected grid or global, optionally :K")),
+    };
+    match k.parse::<f32>() {
+        Ok(k) if k.is_finite() && k >= 1.0 => Ok((mode, k)),
+        _ => Err(format!("'{s}': the loosening K must be a number >= 1")),
+    }
+}
+
 fn parse_strategy(s: &str) -> Result<Strategy, String> {
     match s {
         "light" => Ok(Strategy::Light),
@@ -489,6 +517,9 @@ fn prepare(
         max_depth: c.max_depth,
         rr_depth: c.rr_depth,
         max_scatter: c.max_scatter.unwrap_or(u32::MAX),
+        transmittance: c.transmittance,
+        majorant: c.majorant.0,
+        majorant_loosen: c.majorant.1,
         rr: c.rr,
         strategy: c.strategy,
         light_sampler: c.light_sampler,
@@ -552,7 +583,7 @@ fn scene_record(c: &Common, scene: &Scene) -> String {
 }
 
 /// The render record's estimator field: the settings that change the expected image.
-fn estimator_record(s: &RenderSettings) -> String {
+fn estimator_record(s: &RenderSettings, scene_has_grids: bool) -> String {
     let rr = match s.rr {
         RussianRoulette::Off => "off".to_string(),
         RussianRoulette::Throughput => "throughput".to_string(),
@@ -572,6 +603,11 @@ fn estimator_record(s: &RenderSettings) -> String {
         b.y,
         b.z
     );
+    // Only where a density grid is rendered (the records of other renders are unchanged): the
+    // transmittance estimator changes the expected image in march mode, and the majorant the noise.
+    if scene_has_grids {
+        r += &format!(",transmittance={},majorant={:?}x{}", s.transmittance.name(), s.majorant, s.majorant_loosen);
+    }
     // Only with an environment map, so the records of other renders are unchanged.
     if let Some(env) = &s.env {
         r += &format!(
@@ -744,7 +780,7 @@ fn render(a: RenderArgs) -> Result<()> {
         s.dispatch_seconds = a.dispatch_seconds;
     })?;
     let scene_rec = scene_record(&a.common, &scene);
-    let estimator_rec = estimator_record(&settings);
+    let estimator_rec = estimator_record(&settings, !scene.density_grids.is_empty());
     // A checkpoint is checked against this render before anything is built.
     let resume = match &a.resume {
         Some(p) => Some(read_resume(p, &settings, &scene_rec, &estimator_rec)?),
@@ -1009,7 +1045,7 @@ fn render_with_variance(
     fail_on_validation(ctx)?;
     let aov = result.aov.take().ok_or_else(|| anyhow!("the render returned no variance layer"))?;
     result.image.scene = Some(scene_record(c, scene));
-    result.image.estimator = Some(estimator_record(settings));
+    result.image.estimator = Some(estimator_record(settings, !scene.density_grids.is_empty()));
     Ok(RenderWithVariance { image: result.image, variance: aov.variance })
 }
 

@@ -46,10 +46,13 @@ pub enum Feature {
     Media,
     /// An importance-sampled environment map (`--env`).
     EnvMap,
+    /// Heterogeneous media: density grids (`extras.medium.density`), delta/ratio tracking or marching
+    /// (shaders/media/heterogeneous.glsl). With `Media`.
+    MediaGrid,
 }
 
 impl Feature {
-    pub const ALL: [Feature; 15] = [
+    pub const ALL: [Feature; 16] = [
         Feature::EmissiveTriangles,
         Feature::Background,
         Feature::VertexNormals,
@@ -65,6 +68,7 @@ impl Feature {
         Feature::PunctualLights,
         Feature::Media,
         Feature::EnvMap,
+        Feature::MediaGrid,
     ];
 
     pub fn define(self) -> &'static str {
@@ -84,6 +88,7 @@ impl Feature {
             Feature::PunctualLights => "FEATURE_PUNCTUAL_LIGHTS",
             Feature::Media => "FEATURE_MEDIA",
             Feature::EnvMap => "FEATURE_ENV_MAP",
+            Feature::MediaGrid => "FEATURE_MEDIA_GRID",
         }
     }
 
@@ -104,6 +109,7 @@ impl Feature {
             Feature::PunctualLights => "punctual-lights",
             Feature::Media => "media",
             Feature::EnvMap => "env-map",
+            Feature::MediaGrid => "media-grid",
         }
     }
 }

@@ -99,6 +99,7 @@ fn scene(specs: &[Spec]) -> Scene {
         lights: vec![],
         bounds_min: Vec3::ZERO,
         bounds_max: Vec3::ONE,
+        density_grids: vec![],
     }
 }
 

@@ -72,6 +72,7 @@ fn many_emitters() -> Scene {
         lights: vec![],
         bounds_min: Vec3::splat(-6.0),
         bounds_max: Vec3::splat(6.0),
+        density_grids: vec![],
     }
 }
 

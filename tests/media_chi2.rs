@@ -46,6 +46,7 @@ fn gpu_scene(ctx: &std::sync::Arc<ashlight::vk::Context>) -> GpuScene {
         lights: vec![],
         bounds_min: Vec3::ZERO,
         bounds_max: Vec3::ONE,
+        density_grids: vec![],
     };
     GpuScene::upload(ctx, &s, Vec3::ZERO).unwrap()
 }

@@ -37,6 +37,7 @@ fn infinite_samples_are_dropped_and_counted() {
         lights: vec![],
         bounds_min: Vec3::new(-2.0, 0.0, -2.0),
         bounds_max: Vec3::new(2.0, 0.05, 2.0),
+        density_grids: vec![],
     };
     let ctx = common::validated_context();
     let r =

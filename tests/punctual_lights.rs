@@ -82,6 +82,7 @@ fn plane_scene(albedo: Vec3, lights: Vec<PunctualLight>, eye: Vec3, tan_half: f3
         lights,
         bounds_min: Vec3::new(l, 0.0, l),
         bounds_max: Vec3::new(h, 0.0, h),
+        density_grids: vec![],
     }
 }
 

@@ -81,6 +81,7 @@ fn emitter_scene() -> Scene {
         lights: vec![],
         bounds_min: Vec3::new(0.0, -3.0, 0.0),
         bounds_max: Vec3::new(12.0, 2.0, 1.0),
+        density_grids: vec![],
     }
 }
 

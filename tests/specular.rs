@@ -65,6 +65,7 @@ fn glass_slab(thin_walled: bool) -> Scene {
         lights: vec![],
         bounds_min: lo,
         bounds_max: hi,
+        density_grids: vec![],
     }
 }
 

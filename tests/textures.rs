@@ -283,6 +283,7 @@ fn light_sampling_uses_the_emissive_texture() {
         }],
         bounds_min: Vec3::new(-2.0, 0.0, -2.0),
         bounds_max: Vec3::new(2.0, 1.0, 2.0),
+        density_grids: vec![],
     };
     let ctx = common::validated_context();
     let stats: Vec<([f64; 3], [f64; 3])> = [Strategy::Light, Strategy::Bsdf]

@@ -36,6 +36,8 @@
 #define BINDING_ENV_ALIAS 21
 #define BINDING_LIGHT_BVH_NODES 22  // --light-sampler bvh only (LIGHT_SAMPLER_BVH)
 #define BINDING_TRI_LIGHT_TRAIL 23  // --light-sampler bvh with MIS
+#define BINDING_GRID_HEADERS 24  // FEATURE_MEDIA_GRID: density grids (media/grid.glsl)
+#define BINDING_GRID_VALUES 25
 // Test entry points only.
 #define BINDING_TEST_IN 8
 #define BINDING_TEST_OUT 9

@@ -49,12 +49,20 @@ Medium medium_load(uint m) {
     return Medium(a.rgb, s.rgb, e.rgb, floatBitsToUint(s.w), e.w);
 }
 
+#ifdef FEATURE_MEDIA_GRID
+// The density grid of material m's medium (flags bits 8 and up: grid index + 1), INVALID_INDEX if none.
+uint medium_grid(uint m) { return (medium_flags(m) >> 8u) - 1u; }
+#endif
+
 struct MediumStack {
     uint m[MEDIUM_STACK_SIZE];
     uint n;
 };
 // Overflows of the stack and loops that hit their bound, for STAT_MEDIA_CAPPED.
 uint media_capped = 0u;
+#ifdef FEATURE_MEDIA_GRID
+#include "media/heterogeneous.glsl"
+#endif
 // The interiors the current path is in (pathtrace.comp updates it; next-event estimation reads it).
 MediumStack path_media;
 
@@ -119,6 +127,12 @@ vec3 media_transmittance(vec3 o, vec3 target, MediumStack stack, inout uint shad
         uint med = medium_current(stack);
         if (med != INVALID_INDEX) {
             Medium md = medium_load(med);
+#ifdef FEATURE_MEDIA_GRID
+            uint grid = medium_grid(med);
+            if (grid != INVALID_INDEX) {
+                tr *= grid_transmittance(md, grid, r.o, r.d, hit ? h.t : len);
+            } else
+#endif
             tr *= medium_transmittance(md.sigma_a + md.sigma_s, hit ? h.t : len);
         }
         if (!hit) {

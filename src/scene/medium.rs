@@ -190,6 +190,8 @@ fn parse_medium(v: &serde_json::Value) -> Result<Medium> {
 /// The media table's flags (shaders/media/tracking.glsl MEDIUM_FLAG_*).
 pub const MEDIUM_FLAG_INTERIOR: u32 = 1;
 pub const MEDIUM_FLAG_NULL: u32 = 2;
+/// Flags bits from here on: the medium's density grid + 1 (shaders/media/tracking.glsl medium_grid).
+pub const MEDIUM_GRID_SHIFT: u32 = 8;
 /// Nested interiors the shader tracks (shaders/media/tracking.glsl MEDIUM_STACK_SIZE).
 pub const MEDIUM_STACK_SIZE: usize = 4;
 
@@ -216,13 +218,16 @@ impl Material {
     }
 }
 
-/// Per material, three texels of the media table (sigma_a + flags, sigma_s + phase, emission + g).
+/// Per material, three texels of the media table (sigma_a + flags, sigma_s + phase, emission + g;
+/// the flags name the material's density grid, an index into `scene.density_grids`).
 pub fn media_texels(scene: &Scene) -> Vec<[f32; 4]> {
     let mut t = Vec::with_capacity(3 * scene.materials.len());
-    for m in &scene.materials {
+    for (i, m) in scene.materials.iter().enumerate() {
         let md = m.interior_medium();
+        let grid = scene.density_grids.iter().position(|g| g.material as usize == i);
         let flags = if m.has_interior() { MEDIUM_FLAG_INTERIOR } else { 0 }
-            | if m.is_null_boundary() { MEDIUM_FLAG_NULL } else { 0 };
+            | if m.is_null_boundary() { MEDIUM_FLAG_NULL } else { 0 }
+            | grid.map_or(0, |g| (g as u32 + 1) << MEDIUM_GRID_SHIFT);
         t.push([md.sigma_a.x, md.sigma_a.y, md.sigma_a.z, f32::from_bits(flags)]);
         t.push([md.sigma_s.x, md.sigma_s.y, md.sigma_s.z, f32::from_bits(md.phase.code())]);
         t.push([md.emission.x, md.emission.y, md.emission.z, md.phase.g()]);

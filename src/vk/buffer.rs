@@ -45,10 +45,10 @@ pub struct Buffer {
 /// Bytes per texel of the texel formats scene buffers use.
 pub fn texel_bytes(format: vk::Format) -> u64 {
     match format {
-        vk::Format::R32_UINT => 4,
+        vk::Format::R32_UINT | vk::Format::R32_SFLOAT => 4,
         vk::Format::R32G32_UINT => 8,
         vk::Format::R32G32B32A32_UINT => 16,
-        _ => unreachable!("texel buffers use R32, R32G32 or R32G32B32A32 UINT"),
+        _ => unreachable!("texel buffers use R32 UINT or SFLOAT, R32G32 or R32G32B32A32 UINT"),
     }
 }
 

@@ -200,6 +200,7 @@ pub fn furnace_scene() -> Scene {
         lights: vec![],
         bounds_min: Vec3::splat(-1.0),
         bounds_max: Vec3::splat(1.0),
+        density_grids: vec![],
     }
 }
 
