@@ -40,7 +40,7 @@
 #ifndef MEDIA_MARCH_STEP
 #define MEDIA_MARCH_STEP 0.01
 #endif
-#define GRID_MAX_EVENTS 256u
+#define GRID_MAX_EVENTS 1024u
 #define GRID_MAX_MARCH_STEPS 512u
 
 #define GRID_PASSAGE 0u

@@ -24,7 +24,7 @@ use glam::{DMat4, DVec3, Mat4, UVec3};
 /// Majorant cells per axis at most (the DDA then crosses at most 3 × this many cells).
 pub const MAJORANT_CELLS_MAX: u32 = 32;
 /// Voxels per majorant cell at least.
-pub const MAJORANT_CELL_MIN: u32 = 4;
+pub const MAJORANT_CELL_MIN: u32 = 2;
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct DensityGrid {
@@ -194,7 +194,7 @@ impl DensityGrid {
                     // Voxel x is read by cells whose closed range [cC, (c+1)C] contains x.
                     let range = |x: u32, n: u32| {
                         let hi = (x / cell).min(n - 1);
-                        let lo = if x % cell == 0 && x > 0 { x / cell - 1 } else { hi };
+                        let lo = if x.is_multiple_of(cell) && x > 0 { x / cell - 1 } else { hi };
                         lo..=hi
                     };
                     for cz in range(z, mdims.z) {
@@ -287,7 +287,8 @@ mod tests {
         // Half floats: vdb-rs 0.6 fails on OpenVDB 10's files (a clear error).
         let e = DensityGrid::load(&asset("half.vdb"), "density", &id, "t.gltf: material 'm'").unwrap_err();
         assert!(e.to_string().contains("half floats") && e.to_string().contains("half.vdb"), "{e}");
-        for f in ["constant.vdb"] {
+        {
+            let f = "constant.vdb";
             let g = DensityGrid::load(&asset(f), "density", &id, "t.gltf: material 'm'").unwrap();
             assert_eq!(g.dims, UVec3::splat(18), "{f}");
             // Voxel i sits at x = i / 16: inside 1, half-way into the border 0.5, beyond it 0.
