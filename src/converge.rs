@@ -12,9 +12,12 @@ use std::sync::Arc;
 use anyhow::{anyhow, bail, Context as _, Result};
 
 use crate::gpu_scene::GpuScene;
-use crate::integrator::{Integrator, LightSampler, PathTracer, RenderSettings, RussianRoulette, Strategy};
+use crate::integrator::{
+    Integrator, LightSampler, PathTracer, RenderSettings, RussianRoulette, Strategy, Transmittance,
+};
 use crate::metrics::{rel_mse, rmse_clamped};
 use crate::output::Image;
+use crate::scene::density_grid::MajorantMode;
 use crate::scene::Scene;
 use crate::vk::Context;
 
@@ -52,6 +55,15 @@ pub const VARIANTS: &[Variant] = &[
     variant("light-bvh", "emitters chosen by the light BVH (power, distance, orientation)", |s| s.light_sampler = LightSampler::Bvh),
     biased("direct", "direct illumination only (emission + one bounce of direct light)", |s| s.integrator = Integrator::Direct),
     biased("whitted", "Whitted: direct light + mirror/glass recursion, no indirect diffuse", |s| s.integrator = Integrator::Whitted),
+    // Heterogeneous media (density grids; elsewhere these change nothing). Steps in scene units: the
+    // cloud of assets/media/grids/cornell_cloud.gltf has radius 0.35.
+    variant("tr-ratio", "grids: delta tracking free flights, ratio tracking shadow rays", |s| s.transmittance = Transmittance::Ratio),
+    variant("tr-track", "grids: delta tracking free flights and 0/1 shadow transmittance", |s| s.transmittance = Transmittance::Track),
+    biased("tr-march-0.1", "grids: ray marching with step 0.1 (biased)", |s| s.transmittance = Transmittance::March(0.1)),
+    biased("tr-march-0.03", "grids: ray marching with step 0.03 (biased)", |s| s.transmittance = Transmittance::March(0.03)),
+    biased("tr-march-0.01", "grids: ray marching with step 0.01 (biased)", |s| s.transmittance = Transmittance::March(0.01)),
+    variant("majorant-global", "grids: one global majorant instead of the majorant grid", |s| s.majorant = MajorantMode::Global),
+    biased("single-scatter", "media: single scattering only (--max-scatter 1)", |s| s.max_scatter = 1),
 ];
 
 pub fn find_variant(name: &str) -> Result<&'static Variant> {

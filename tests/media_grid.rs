@@ -516,3 +516,44 @@ fn real_vdb_file_end_to_end_and_bad_inputs() {
         assert!(e.contains("cube.gltf") && e.contains("material 'smoke'") && e.contains(needle), "{density}: {e}");
     }
 }
+
+/// Oblique shadow rays through a lumpy grid (the majorant DDA stepping along all three axes): the
+/// floor point under the camera lit by a point light off to the side, against the host's integral
+/// of the density along that shadow ray (10^5 midpoints of the trilinear density:
+/// DensityGrid::density), ratio and track, majorant grid and global; 5 se + 1e-4 relative (the
+/// camera's 0.005 rad field moves the floor point by 1.5e-3).
+#[test]
+fn oblique_shadow_rays_match_the_host_integral() {
+    let grid = grid_over(Vec3::new(-1.9, -0.45, -1.9), Vec3::new(1.9, 0.45, 1.9), UVec3::new(23, 9, 19), |p| {
+        let h = ((p.x * 12.9898 + p.y * 78.233 + p.z * 37.719).sin() * 43758.547).fract().abs();
+        2.0 * h
+    });
+    let sigma = Vec3::new(0.2, 0.6, 1.5);
+    let mut scene = shadowed_floor(medium(sigma, Vec3::ZERO), grid.clone());
+    let light = Vec3::new(1.3, 2.0, 0.7);
+    scene.lights[0].position = light;
+    scene.lights[0].intensity = Vec3::splat(10.0);
+    let x = Vec3::new(0.0, -1.0, 0.0);
+    let n = 100_000;
+    let mut tau = 0f64;
+    for i in 0..n {
+        let p = x + (light - x) * ((i as f32 + 0.5) / n as f32);
+        let inside = p.y.abs() <= 0.5 && p.x.abs() <= 2.0 && p.z.abs() <= 2.0; // the slab's medium
+        tau += inside as u32 as f64 * grid.density(p) as f64 as f64 * ((light - x).length() as f64 / n as f64);
+    }
+    let d2 = (light - x).length_squared() as f64;
+    let cos = ((light - x).normalize().y) as f64;
+    let unshadowed = 10.0 * cos / d2 / std::f64::consts::PI;
+    let expected = [0, 1, 2].map(|c| unshadowed * (-(sigma[c] as f64) * tau).exp());
+    eprintln!("optical depth of the unit medium along the shadow ray: {tau:.5}");
+    let base = RenderSettings { width: 16, height: 16, spp: 64, max_depth: 2, ..Default::default() };
+    for (tr, majorant) in [
+        (Transmittance::Ratio, MajorantMode::Grid),
+        (Transmittance::Ratio, MajorantMode::Global),
+        (Transmittance::Track, MajorantMode::Grid),
+    ] {
+        let label = format!("oblique shadow rays, {} {majorant:?}", tr.name());
+        let s = RenderSettings { transmittance: tr, majorant, ..base.clone() };
+        check_mean(&label, &render(&label, &scene, &s), expected, 1e-4 * expected[0]);
+    }
+}
