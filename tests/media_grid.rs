@@ -557,3 +557,44 @@ fn oblique_shadow_rays_match_the_host_integral() {
         check_mean(&label, &render(&label, &scene, &s), expected, 1e-4 * expected[0]);
     }
 }
+
+/// A constant grid of density 1 renders the same image as the homogeneous medium: the scattering
+/// slab between the point light and the floor, seen from above through the slab (multiple
+/// scattering, NEE from medium vertices through the grid, MIS), image means within 5 combined
+/// standard errors sqrt(se_grid² + se_homogeneous²) (the two renders are independent estimates).
+#[test]
+fn constant_grid_renders_the_homogeneous_image() {
+    let m = Medium {
+        sigma_a: Vec3::new(0.1, 0.3, 0.6),
+        sigma_s: Vec3::new(1.0, 0.8, 0.5),
+        emission: Vec3::ZERO,
+        phase: Phase::HenyeyGreenstein(0.5),
+    };
+    let mut grid_scene = shadowed_floor(m, constant_grid());
+    grid_scene.camera = Some(PerspectiveCamera::look_at(
+        Vec3::new(0.0, 2.0, 1.0),
+        Vec3::new(0.0, -1.0, 0.0),
+        Vec3::Y,
+        0.6,
+        "test".into(),
+    ));
+    let mut homogeneous = grid_scene.clone();
+    homogeneous.density_grids.clear();
+    let s = RenderSettings {
+        width: 24,
+        height: 24,
+        spp: 128,
+        max_depth: 16,
+        strategy: Strategy::Mis,
+        ..Default::default()
+    };
+    let a = render("homogeneous slab", &homogeneous, &s);
+    let b = render("constant-grid slab", &grid_scene, &RenderSettings { seed: 1, ..s.clone() });
+    let (ma, sa) = common::mean_and_standard_error(&a.image);
+    let (mb, sb) = common::mean_and_standard_error(&b.image);
+    for c in 0..3 {
+        let tol = 5.0 * (sa[c] * sa[c] + sb[c] * sb[c]).sqrt();
+        eprintln!("channel {c}: homogeneous {:.5} grid {:.5} (tolerance {tol:.1e})", ma[c], mb[c]);
+        assert!((ma[c] - mb[c]).abs() <= tol, "channel {c}: homogeneous {} vs grid {}", ma[c], mb[c]);
+    }
+}
