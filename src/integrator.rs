@@ -959,6 +959,16 @@ pub fn render_scene(ctx: &Arc<Context>, scene: &Scene, settings: &RenderSettings
 mod tests {
     use super::*;
 
+    #[test]
+    fn transmittance_names_parse_back() {
+        for t in [Transmittance::Ratio, Transmittance::Track, Transmittance::March(0.03)] {
+            assert_eq!(Transmittance::parse(&t.name()).unwrap(), t);
+        }
+        for bad in ["march", "march:0", "march:-1", "march:inf", "delta", ""] {
+            assert!(Transmittance::parse(bad).unwrap_err().to_string().contains("march:STEP"), "{bad}");
+        }
+    }
+
     /// The shader's INTEGRATOR_STRATEGY and INTEGRATOR_RR_MODE values (shaders/pathtrace.comp).
     #[test]
     fn define_values_match_the_shader() {

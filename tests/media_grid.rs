@@ -539,7 +539,7 @@ fn oblique_shadow_rays_match_the_host_integral() {
     for i in 0..n {
         let p = x + (light - x) * ((i as f32 + 0.5) / n as f32);
         let inside = p.y.abs() <= 0.5 && p.x.abs() <= 2.0 && p.z.abs() <= 2.0; // the slab's medium
-        tau += inside as u32 as f64 * grid.density(p) as f64 as f64 * ((light - x).length() as f64 / n as f64);
+        tau += inside as u32 as f64 * grid.density(p) as f64 * ((light - x).length() as f64 / n as f64);
     }
     let d2 = (light - x).length_squared() as f64;
     let cos = ((light - x).normalize().y) as f64;

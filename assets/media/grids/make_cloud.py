@@ -47,3 +47,25 @@ for m in doc["materials"]:
         m["extras"]["medium"]["sigma_a"] = [0.5, 1.0, 2.0]
         m["extras"]["medium"]["density"] = {"uri": "cloud.vdb", "grid": "density"}
 json.dump(doc, open(os.path.join(here, "cornell_cloud.gltf"), "w"))
+
+# A sparse variant for the majorant timings: one small dense lump (amplitude 20, width 0.03) in an
+# otherwise empty sphere, where one global majorant is 20 everywhere: cornell_sparse.gltf + sparse.vdb.
+s = vdb.FloatGrid()
+s.name = "density"
+s.transform = vdb.createLinearTransform(voxelSize=vs)
+acc = s.getAccessor()
+q = (0.3, 0.5, 0.3)
+for i in range(i0[0], i0[0] + n + 1):
+    for j in range(i0[1], i0[1] + n + 1):
+        for k in range(i0[2], i0[2] + n + 1):
+            p = (i * vs, j * vs, k * vs)
+            if math.dist(p, c) >= R:
+                continue
+            d = 20.0 * math.exp(-(math.dist(p, q) / 0.03) ** 2)
+            if d > 1e-3 or (i, j, k) in ((i0[0] + 1, i0[1] + 1, i0[2] + 1), (i0[0] + n - 1, i0[1] + n - 1, i0[2] + n - 1)):
+                acc.setValueOn((i, j, k), d)
+vdb.write(os.path.join(here, "sparse.vdb"), grids=[s])
+for m in doc["materials"]:
+    if m.get("name") == "fog":
+        m["extras"]["medium"]["density"] = {"uri": "sparse.vdb", "grid": "density"}
+json.dump(doc, open(os.path.join(here, "cornell_sparse.gltf"), "w"))
