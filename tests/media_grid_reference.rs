@@ -6,7 +6,7 @@
 //! `heterogeneous` medium whose `gridvolume` holds the same density, placed by the shared grid
 //! convention, which the script checks against openvdb's BoxSampler rule at 4000 points to 1.5e-6,
 //! and whose coefficients it checks with a constant grid against Mitsuba's `homogeneous` medium;
-//! 16384 spp, 64x64, max_depth 100, variance of the mean from 16 passes).
+//! 4096 spp, 64x64, max_depth 100, variance of the mean from 16 passes).
 //!
 //! Tolerances: the image mean per channel within 5 standard errors of the difference,
 //! sqrt(se_ashlight^2 + se_mitsuba^2), each from its per-pixel variance of the mean (ashlight's
@@ -23,7 +23,6 @@ use ashlight::output::Image;
 use ashlight::scene::{load_gltf, LoadOptions};
 
 #[test]
-#[ignore = "needs density grids (branch grid-media)"]
 fn smoke_grid_in_the_cornell_box_matches_mitsuba_volpath() {
     let dir = common::repo_root().join("assets/media");
     let reference = Image::read_exr(&dir.join("refs/cornell_smoke.exr")).unwrap();

@@ -53,8 +53,8 @@ MEDIUM = {"sigma_a": [1.0, 2.0, 3.0], "sigma_s": [14.0, 14.0, 14.0], "phase": {"
 AXIS, ANGLE_DEG = (0.15, 1.0, 0.1), 35.0
 _h = math.sin(math.radians(ANGLE_DEG) / 2) / math.sqrt(sum(a * a for a in AXIS))
 ROTATION = [AXIS[0] * _h, AXIS[1] * _h, AXIS[2] * _h, math.cos(math.radians(ANGLE_DEG) / 2)]
-TRANSLATION = [0.1, 0.6, 0.15]
-SCALE = [0.9, 0.55, 0.8]
+TRANSLATION = [0.1, 0.5, 0.15]
+SCALE = [0.6, 0.4, 0.55]
 # The grid: DIM^3 voxels covering the unit cube of the boundary's local frame, voxel (i, j, k) at local
 # ((i, j, k) - INDEX_ORIGIN + 0.5) / DIM - 0.5.
 DIM = 48
