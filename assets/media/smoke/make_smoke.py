@@ -25,8 +25,8 @@ gridvolume's to_world and probe points with their BoxSampler values from the VDB
 
 Usage (repository root):
     /usr/bin/python3 assets/media/smoke/make_smoke.py                 # the .vdb and the glTF
-    /usr/bin/python3 assets/media/smoke/make_smoke.py --render 4096   (the reference; --constant-check 512 also reruns the coefficient check)
-                                                  # + refs/cornell_smoke* (as committed; ~6 min)
+    /usr/bin/python3 assets/media/smoke/make_smoke.py --render 4096   # + refs/cornell_smoke* (as committed; ~1 min)
+    (add --constant-check 512 to rerun the coefficient check against a homogeneous medium)
 (Each run writes a new file UUID into smoke.vdb's header: the bytes change, the grid does not.)
 """
 
