@@ -129,9 +129,9 @@ fn sky_slab(m: Medium, grid: DensityGrid) -> Scene {
 /// The slab between a point light at y = 5 (intensity 36π: irradiance π on the floor below it) and a
 /// white diffuse floor at y = -1; the camera at y = -0.7 looks straight down at the floor through a
 /// narrow field (yfov 0.01), so only the shadow rays cross the medium: at max depth 2 the image is
-/// T · cos³ falloff (1 - 1e-5 over the field: within the slack) with ρ E / π = 1 unshadowed. (A
-/// directional light is not used: its shadow rays through media are not attenuated on main either,
-/// see the report.)
+/// T · cos³ falloff (1 - 1e-5 over the field: within the slack) with ρ E / π = 1 unshadowed. (A point
+/// light: when this test was written, shadow rays towards directional lights in media scenes were
+/// broken, see SHADOW_FAR in shaders/integrator/next_event.glsl.)
 fn shadowed_floor(m: Medium, grid: DensityGrid) -> Scene {
     let mut tris = slab_triangles();
     let (a, b, c, d) = (
@@ -597,4 +597,19 @@ fn constant_grid_renders_the_homogeneous_image() {
         eprintln!("channel {c}: homogeneous {:.5} grid {:.5} (tolerance {tol:.1e})", ma[c], mb[c]);
         assert!((ma[c] - mb[c]).abs() <= tol, "channel {c}: homogeneous {} vs grid {}", ma[c], mb[c]);
     }
+}
+
+#[test]
+fn a_grid_larger_than_one_storage_binding_renders() {
+    // The ramp of ramp_grid_transmittance_is_exact_at_every_majorant on a lattice of 330^3 voxels:
+    // 35.9 M floats, 144 MiB of density alone, past the 128 MiB a storage-buffer binding holds on
+    // lavapipe. Grids live in a uniform texel buffer (2^27 texels), so it renders, with the same exact
+    // answer: the density is linear in y, which trilinear interpolation reproduces at any resolution.
+    let grid = grid_over(Vec3::new(-2.2, -0.7, -2.2), Vec3::new(2.2, 0.7, 2.2), UVec3::splat(330), |p| {
+        4.0 * (p.y + 0.7) / 1.4
+    });
+    assert!(grid.data.len() * 4 > 128 << 20, "the grid must exceed one storage binding");
+    let scene = shadowed_floor(medium(0.5 * SIGMA_T, Vec3::ZERO), grid);
+    let s = RenderSettings { width: 16, height: 16, spp: 64, max_depth: 2, ..Default::default() };
+    check_mean("ramp on a 330^3 grid", &render("ramp on a 330^3 grid", &scene, &s), exact([0.5, 2.0, 5.0]), 1e-5);
 }
