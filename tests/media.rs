@@ -15,27 +15,11 @@
 
 mod common;
 
-use ashlight::integrator::{render_scene, RenderResult, RenderSettings, Strategy};
+use common::media::{boxed, check_mean, medium, null_boundary, outward_icosphere, render};
+
+use ashlight::integrator::{RenderSettings, Strategy};
 use ashlight::scene::{LightKind, Material, Medium, PerspectiveCamera, Phase, PunctualLight, Scene, Triangle};
 use glam::Vec3;
-
-fn outward_icosphere(levels: u32, radius: f32, material: u32) -> Vec<Triangle> {
-    common::inward_icosphere(levels)
-        .into_iter()
-        .map(|[a, b, c]| Triangle { p: [a * radius, c * radius, b * radius], n: None, material })
-        .collect()
-}
-
-/// An index-matched boundary (transmission 1, ior 1) filled with `medium`.
-fn null_boundary(name: &str, medium: Medium) -> Material {
-    Material {
-        transmission: 1.0,
-        ior: 1.0,
-        roughness: 0.0,
-        medium: Some(medium),
-        ..Material::lambertian(name, Vec3::ONE)
-    }
-}
 
 fn scene(name: &str, triangles: Vec<Triangle>, materials: Vec<Material>, camera: PerspectiveCamera) -> Scene {
     Scene::from_triangles(name, triangles, materials, Some(camera))
@@ -68,25 +52,6 @@ fn immersed_light(medium: Medium) -> Scene {
     s.bounds_min = Vec3::splat(-2.0);
     s.bounds_max = Vec3::splat(2.0);
     s
-}
-
-fn render(label: &str, scene: &Scene, settings: &RenderSettings) -> RenderResult {
-    let ctx = common::validated_context();
-    let r = render_scene(&ctx, scene, settings).unwrap();
-    assert_eq!(r.counters.nonfinite_samples, 0, "{label}: non-finite samples");
-    assert_eq!(r.counters.traversal_capped, 0, "{label}: rays cut by the traversal cap");
-    assert_eq!(r.counters.media_capped, 0, "{label}: media loops at their bound");
-    common::assert_no_validation_messages(&ctx);
-    r
-}
-
-fn check_mean(label: &str, r: &RenderResult, expected: [f64; 3], slack: f64) {
-    let (mean, se) = common::mean_and_standard_error(&r.image);
-    for c in 0..3 {
-        let tol = 5.0 * se[c] + slack;
-        eprintln!("{label}: channel {c} mean {:.6} expected {:.6} (tolerance {tol:.2e})", mean[c], expected[c]);
-        assert!((mean[c] - expected[c]).abs() <= tol, "{label}: channel {c} mean {} vs {}", mean[c], expected[c]);
-    }
 }
 
 #[test]
@@ -135,33 +100,6 @@ fn medium_furnace_conserves_radiance() {
             check_mean(&format!("furnace {name} {strategy:?}"), &r, [1.0; 3], 1e-6);
         }
     }
-}
-
-/// A closed box [lo, hi] of `material`, faces outward.
-fn boxed(lo: Vec3, hi: Vec3, material: u32) -> Vec<Triangle> {
-    let c = |x: usize, y: usize, z: usize| Vec3::new([lo.x, hi.x][x], [lo.y, hi.y][y], [lo.z, hi.z][z]);
-    let faces = [
-        [c(0, 1, 0), c(0, 1, 1), c(1, 1, 1), c(1, 1, 0)],
-        [c(0, 0, 0), c(1, 0, 0), c(1, 0, 1), c(0, 0, 1)],
-        [c(1, 0, 0), c(1, 1, 0), c(1, 1, 1), c(1, 0, 1)],
-        [c(0, 0, 0), c(0, 0, 1), c(0, 1, 1), c(0, 1, 0)],
-        [c(0, 0, 1), c(1, 0, 1), c(1, 1, 1), c(0, 1, 1)],
-        [c(0, 0, 0), c(0, 1, 0), c(1, 1, 0), c(1, 0, 0)],
-    ];
-    let centre = 0.5 * (lo + hi);
-    let mut out = Vec::new();
-    for f in faces {
-        for p in [[f[0], f[1], f[2]], [f[0], f[2], f[3]]] {
-            let t = Triangle { p, n: None, material };
-            assert!(t.normal_scaled().dot((p[0] + p[1] + p[2]) / 3.0 - centre) > 0.0, "faces must point outward");
-            out.push(t);
-        }
-    }
-    out
-}
-
-fn medium(sigma_a: Vec3, sigma_s: Vec3) -> Medium {
-    Medium { sigma_a, sigma_s, emission: Vec3::ZERO, phase: Phase::Isotropic }
 }
 
 /// A slab of medium 1 thick (y in [-0.5, 0.5]) seen straight down through a very narrow camera (yfov

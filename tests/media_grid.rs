@@ -19,53 +19,14 @@
 
 mod common;
 
-use ashlight::integrator::{render_scene, RenderResult, RenderSettings, Strategy, Transmittance};
+use common::media::{boxed, check_mean, medium, null_boundary, outward_icosphere, render};
+
+use ashlight::integrator::{RenderSettings, Strategy, Transmittance};
 use ashlight::scene::density_grid::{DensityGrid, MajorantMode};
 use ashlight::scene::{
     LightKind, Material, MaterialGrid, Medium, PerspectiveCamera, Phase, PunctualLight, Scene, Triangle,
 };
 use glam::{Mat4, UVec3, Vec3};
-
-fn outward_icosphere(levels: u32, radius: f32, material: u32) -> Vec<Triangle> {
-    common::inward_icosphere(levels)
-        .into_iter()
-        .map(|[a, b, c]| Triangle { p: [a * radius, c * radius, b * radius], n: None, material })
-        .collect()
-}
-
-/// A closed box [lo, hi] of `material`, faces outward.
-fn boxed(lo: Vec3, hi: Vec3, material: u32) -> Vec<Triangle> {
-    let c = |x: usize, y: usize, z: usize| Vec3::new([lo.x, hi.x][x], [lo.y, hi.y][y], [lo.z, hi.z][z]);
-    let faces = [
-        [c(0, 1, 0), c(0, 1, 1), c(1, 1, 1), c(1, 1, 0)],
-        [c(0, 0, 0), c(1, 0, 0), c(1, 0, 1), c(0, 0, 1)],
-        [c(1, 0, 0), c(1, 1, 0), c(1, 1, 1), c(1, 0, 1)],
-        [c(0, 0, 0), c(0, 0, 1), c(0, 1, 1), c(0, 1, 0)],
-        [c(0, 0, 1), c(1, 0, 1), c(1, 1, 1), c(0, 1, 1)],
-        [c(0, 0, 0), c(0, 1, 0), c(1, 1, 0), c(1, 0, 0)],
-    ];
-    let mut out = Vec::new();
-    for f in faces {
-        for p in [[f[0], f[1], f[2]], [f[0], f[2], f[3]]] {
-            out.push(Triangle { p, n: None, material });
-        }
-    }
-    out
-}
-
-fn null_boundary(name: &str, medium: Medium) -> Material {
-    Material {
-        transmission: 1.0,
-        ior: 1.0,
-        roughness: 0.0,
-        medium: Some(medium),
-        ..Material::lambertian(name, Vec3::ONE)
-    }
-}
-
-fn medium(sigma_a: Vec3, sigma_s: Vec3) -> Medium {
-    Medium { sigma_a, sigma_s, emission: Vec3::ZERO, phase: Phase::Isotropic }
-}
 
 /// A grid of `size` voxels whose voxel values sit on the lattice spanning [lo, hi] (voxel 0 at lo,
 /// voxel size - 1 at hi): the density is the trilinear interpolation of `f` at the lattice points
@@ -87,25 +48,6 @@ fn grid_over(lo: Vec3, hi: Vec3, size: UVec3, f: impl Fn(Vec3) -> f32) -> Densit
 fn with_grid(mut s: Scene, material: u32, grid: DensityGrid) -> Scene {
     s.density_grids.push(MaterialGrid { material, grid });
     s
-}
-
-fn render(label: &str, scene: &Scene, settings: &RenderSettings) -> RenderResult {
-    let ctx = common::validated_context();
-    let r = render_scene(&ctx, scene, settings).unwrap();
-    assert_eq!(r.counters.nonfinite_samples, 0, "{label}: non-finite samples");
-    assert_eq!(r.counters.traversal_capped, 0, "{label}: rays cut by the traversal cap");
-    assert_eq!(r.counters.media_capped, 0, "{label}: media loops at their bound");
-    common::assert_no_validation_messages(&ctx);
-    r
-}
-
-fn check_mean(label: &str, r: &RenderResult, expected: [f64; 3], slack: f64) {
-    let (mean, se) = common::mean_and_standard_error(&r.image);
-    for c in 0..3 {
-        let tol = 5.0 * se[c] + slack;
-        eprintln!("{label}: channel {c} mean {:.6} expected {:.6} (tolerance {tol:.2e})", mean[c], expected[c]);
-        assert!((mean[c] - expected[c]).abs() <= tol, "{label}: channel {c} mean {} vs {}", mean[c], expected[c]);
-    }
 }
 
 const SIGMA_T: Vec3 = Vec3::new(0.5, 2.0, 5.0);

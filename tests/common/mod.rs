@@ -2,6 +2,7 @@
 #![allow(dead_code)]
 
 pub mod manifest;
+pub mod media;
 
 use std::path::PathBuf;
 use std::sync::Arc;
