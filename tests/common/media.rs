@@ -1,9 +1,13 @@
-//! Helpers of the participating-media tests (tests/media.rs, tests/media_grid.rs): meshes that bound
-//! media, index-matched boundaries, and a render that fails on non-finite samples, loop caps and
-//! validation messages.
+//! Helpers of the participating-media tests (tests/media.rs, tests/media_grid.rs and the Mitsuba
+//! comparisons): meshes that bound media, index-matched boundaries, a render that fails on
+//! non-finite samples, loop caps and validation messages, and the comparison with a `volpath`
+//! reference.
 
-use ashlight::integrator::{render_scene, RenderResult, RenderSettings};
-use ashlight::scene::{Material, Medium, Phase, Scene, Triangle};
+use std::path::Path;
+
+use ashlight::integrator::{render_scene, RenderResult, RenderSettings, Strategy};
+use ashlight::output::Image;
+use ashlight::scene::{load_gltf, LoadOptions, Material, Medium, Phase, Scene, Triangle};
 use glam::Vec3;
 
 pub fn outward_icosphere(levels: u32, radius: f32, material: u32) -> Vec<Triangle> {
@@ -68,4 +72,76 @@ pub fn check_mean(label: &str, r: &RenderResult, expected: [f64; 3], slack: f64)
         eprintln!("{label}: channel {c} mean {:.6} expected {:.6} (tolerance {tol:.2e})", mean[c], expected[c]);
         assert!((mean[c] - expected[c]).abs() <= tol, "{label}: channel {c} mean {} vs {}", mean[c], expected[c]);
     }
+}
+
+/// Render the glTF `scene` (one material with a medium) at 64x64, 64 spp, max depth 100, seed 3, with
+/// each strategy, and compare it with the Mitsuba `volpath` reference `REF.exr` (`reference` without
+/// its extension) and its variance of the mean `REF_var.exr`: per channel, the image mean within 5
+/// standard errors of the difference, sqrt(se_ashlight^2 + se_mitsuba^2), each from its per-pixel
+/// variance of the mean (ashlight's variance layer). With `blocks`, each of the 4x4 blocks of 16x16
+/// pixels too. max_depth 100 in both, where the depth conventions (ashlight crosses index-matched
+/// boundaries without a vertex) no longer matter.
+pub fn compare_with_mitsuba(label: &str, scene: &Path, reference: &Path, strategies: &[Strategy], blocks: bool) {
+    let reference_var = Image::read_exr(
+        &reference.with_file_name(format!("{}_var.exr", reference.file_name().unwrap().to_string_lossy())),
+    )
+    .unwrap();
+    let reference = Image::read_exr(&reference.with_extension("exr")).unwrap();
+    let (rounding, _) = super::half_float_rounding_bound(&reference);
+    let scene = load_gltf(scene, &LoadOptions::default()).unwrap();
+    assert_eq!(scene.materials.iter().filter(|m| m.medium.is_some()).count(), 1);
+    let ctx = super::validated_context();
+    for &strategy in strategies {
+        let s = RenderSettings {
+            width: 64,
+            height: 64,
+            spp: 64,
+            max_depth: 100,
+            strategy,
+            aov: true,
+            seed: 3,
+            ..Default::default()
+        };
+        let t0 = std::time::Instant::now();
+        let r = render_scene(&ctx, &scene, &s).unwrap();
+        let secs = t0.elapsed().as_secs_f64();
+        assert_eq!(r.counters.nonfinite_samples, 0);
+        assert_eq!(r.counters.traversal_capped, 0);
+        assert_eq!(r.counters.media_capped, 0);
+        let aov = r.aov.unwrap();
+        let w = r.image.width as usize;
+        // (x0, y0, size) regions: the whole image, then (with `blocks`) 4x4 blocks of 16x16.
+        let mut regions = vec![("image".to_string(), 0, 0, w)];
+        if blocks {
+            for by in 0..4 {
+                for bx in 0..4 {
+                    regions.push((format!("block ({bx}, {by})"), 16 * bx, 16 * by, 16));
+                }
+            }
+        }
+        for (region, x0, y0, size) in regions {
+            let idx: Vec<usize> = (y0..y0 + size).flat_map(|y| (x0..x0 + size).map(move |x| y * w + x)).collect();
+            let n = idx.len() as f64;
+            for c in 0..3 {
+                let mean = |img: &Image| idx.iter().map(|&i| img.pixels[i][c] as f64).sum::<f64>() / n;
+                let (m_a, m_m) = (mean(&r.image), mean(&reference));
+                let se_a = idx.iter().map(|&i| aov.variance[i][c] as f64).sum::<f64>().sqrt() / n;
+                let se_m = idx.iter().map(|&i| reference_var.pixels[i][c] as f64).sum::<f64>().sqrt() / n;
+                let se = se_a.hypot(se_m);
+                let z = (m_a - m_m) / se;
+                if region == "image" {
+                    eprintln!(
+                        "{label} {strategy:?} channel {c}: ashlight {m_a:.5} (se {se_a:.1e}) Mitsuba {m_m:.5} (se {se_m:.1e}) z {z:+.2} [{secs:.1} s]"
+                    );
+                    // Half floats move the reference mean by at most this much: small against se.
+                    assert!(rounding * m_m < 0.2 * se, "reference precision {rounding} is not << se {se}");
+                }
+                assert!(
+                    z.abs() < 5.0,
+                    "{label} {strategy:?} {region} channel {c}: {z:.2} standard errors from Mitsuba ({m_a:.5} vs {m_m:.5})"
+                );
+            }
+        }
+    }
+    super::assert_no_validation_messages(&ctx);
 }
