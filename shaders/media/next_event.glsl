@@ -9,6 +9,25 @@
 #include "media/tracking.glsl"
 
 #if defined(FEATURE_EMISSIVE_TRIANGLES) || defined(FEATURE_PUNCTUAL_LIGHTS) || ENV_LIGHT_SAMPLING
+// A light sample arriving at the medium vertex p (reached along d) from unit direction wi with radiance
+// Le and solid-angle density pdf > 0 (of the whole light choice): its transmittance along the shadow
+// ray to `target`, the phase function, and the MIS weight against phase sampling with USE_MIS. (Not
+// for delta lights, which phase sampling cannot find.)
+vec3 medium_light_sample(vec3 p, vec3 d, Medium md, MediumStack stack, vec3 wi, vec3 target, vec3 Le, float pdf,
+                         inout uint shadow_rays, inout uint capped_rays) {
+    vec3 tr = media_transmittance(p, target, stack, shadow_rays, capped_rays);
+    if (all(equal(tr, vec3(0.0)))) {
+        return vec3(0.0);
+    }
+    float ph = phase_eval(md.phase, md.g, dot(d, wi));
+#ifdef USE_MIS
+    float w = power_heuristic(pdf, ph);
+#else
+    float w = 1.0;
+#endif
+    return tr * Le * (ph * w / pdf);
+}
+
 // Next-event estimation at a scattering vertex p in medium `med`, reached along direction d: one
 // light sample (the environment with probability p_env, as at surfaces, else an emitter), its
 // transmittance, the phase function; MIS against phase sampling with USE_MIS.
@@ -23,18 +42,8 @@ vec3 medium_direct(vec3 p, vec3 d, Medium md, MediumStack stack, inout Rng rng, 
         if (!(es.pdf > 0.0) || all(equal(es.Le, vec3(0.0)))) {
             return vec3(0.0);
         }
-        vec3 tr = media_transmittance(p, p + es.wi * SHADOW_FAR, stack, shadow_rays, capped_rays);
-        if (all(equal(tr, vec3(0.0)))) {
-            return vec3(0.0);
-        }
-        float ph = phase_eval(md.phase, md.g, dot(d, es.wi));
-        float pdf = es.pdf * p_env;
-#ifdef USE_MIS
-        float w = power_heuristic(pdf, ph);
-#else
-        float w = 1.0;
-#endif
-        return tr * es.Le * (ph * w / pdf);
+        return medium_light_sample(p, d, md, stack, es.wi, p + es.wi * SHADOW_FAR, es.Le, es.pdf * p_env,
+                                   shadow_rays, capped_rays);
     }
 #if defined(FEATURE_EMISSIVE_TRIANGLES) || defined(FEATURE_PUNCTUAL_LIGHTS)
     float p_table = 1.0 - p_env;
@@ -73,18 +82,8 @@ vec3 medium_direct(vec3 p, vec3 d, Medium md, MediumStack stack, inout Rng rng, 
     if (cos_light <= 0.0) {
         return vec3(0.0);
     }
-    float ph = phase_eval(md.phase, md.g, dot(d, wi));
-    vec3 tr = media_transmittance(p, spawn_origin(ls.p, ls.n), stack, shadow_rays, capped_rays);
-    if (all(equal(tr, vec3(0.0)))) {
-        return vec3(0.0);
-    }
-    float pdf_solid_angle = ls.pdf_area * dist2 / cos_light * p_table;
-#ifdef USE_MIS
-    float w = power_heuristic(pdf_solid_angle, ph);
-#else
-    float w = 1.0;
-#endif
-    return tr * ls.Le * (ph * w / pdf_solid_angle);
+    return medium_light_sample(p, d, md, stack, wi, spawn_origin(ls.p, ls.n), ls.Le,
+                               ls.pdf_area * dist2 / cos_light * p_table, shadow_rays, capped_rays);
 #endif
 #endif
 }
