@@ -51,24 +51,20 @@ const SUPPORTED_EXTENSIONS: &[&str] = &[
 /// Extensions whose use is warned about per material or node below (so no extension-level line).
 const WARNED_IN_DETAIL: &[&str] = &["KHR_materials_unlit", "KHR_texture_transform"];
 
-const KNOWN_EXTENSIONS: &[&str] = &[
-    "KHR_materials_emissive_strength",
-    "KHR_materials_ior",
-    "KHR_materials_transmission",
-    "KHR_materials_volume",
-    "KHR_materials_volume_scatter",
-    "KHR_materials_specular",
+/// Extensions ignored with the extension-level warning ("not supported yet"): a scene that requires
+/// them still loads, rendered without their effect.
+const RENDERED_WITHOUT: &[&str] = &[
     "KHR_materials_clearcoat",
     "KHR_materials_sheen",
     "KHR_materials_iridescence",
     "KHR_materials_anisotropy",
     "KHR_materials_dispersion",
-    "KHR_materials_unlit",
-    "KHR_lights_punctual",
-    "KHR_texture_transform",
-    "KHR_xmp",
-    "KHR_xmp_json_ld",
 ];
+
+/// Whether a scene that requires `ext` can be loaded (every list above).
+fn is_known_extension(ext: &str) -> bool {
+    [SUPPORTED_EXTENSIONS, WARNED_IN_DETAIL, RENDERED_WITHOUT].iter().any(|list| list.contains(&ext))
+}
 
 pub fn load_gltf(path: &Path, opts: &LoadOptions) -> Result<Scene> {
     let name = path.display().to_string();
@@ -198,7 +194,7 @@ fn parse(bytes: &[u8], name: &str) -> Result<gltf::Gltf> {
         }
     }
     for ext in doc.extensions_required() {
-        if !KNOWN_EXTENSIONS.contains(&ext) {
+        if !is_known_extension(ext) {
             bail!("{name}: requires the glTF extension {ext}, which ashlight does not support");
         }
     }
