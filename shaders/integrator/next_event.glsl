@@ -86,33 +86,42 @@ vec3 shadow_transmittance(SurfaceInteraction si, bool below, vec3 o, vec3 target
 #endif
 }
 
+#if ENV_LIGHT_SAMPLING || defined(FEATURE_EMISSIVE_TRIANGLES)
+// A light sample of solid-angle density pdf > 0 (of the whole light choice) arriving at x from unit
+// direction wi with radiance Le: f cos at x, the shadow ray from x's offset origin to `target` (a
+// direction when `infinite`), and the power-heuristic weight against BSDF sampling with USE_MIS.
+vec3 direct_light_sample(SurfaceInteraction si, Frame frame, Material m, Lobes lobes, vec3 wi, vec3 target,
+                         bool infinite, vec3 Le, float pdf, inout uint shadow_rays, inout uint capped_rays) {
+    bool below;
+    vec3 wo_local, wi_local, f_cos;
+    if (!light_sample_bsdf(si, frame, m, lobes, wi, below, wo_local, wi_local, f_cos)) {
+        return vec3(0.0);
+    }
+    vec3 o = spawn_origin(si.p, below ? -si.ng : si.ng);
+    vec3 tr = shadow_transmittance(si, below, o, target, infinite, shadow_rays, capped_rays);
+    if (all(equal(tr, vec3(0.0)))) {
+        return vec3(0.0);
+    }
+#ifdef USE_MIS
+    float w = power_heuristic(pdf, bsdf_pdf_lobes(m, lobes, wo_local, wi_local, si.front));
+#else
+    float w = 1.0;
+#endif
+    return tr * f_cos * Le * (w / pdf);
+}
+#endif
+
 #if ENV_LIGHT_SAMPLING
 // Direct light from one environment direction (chosen with probability p_env among the lights), with a
 // shadow ray to infinity.
 vec3 estimate_direct_env(SurfaceInteraction si, Frame frame, Material m, Lobes lobes, vec2 u_point, float p_env,
                          inout Rng rng, inout uint shadow_rays, inout uint capped_rays) {
     EnvSample es = env_sample(rng, u_point);
-    if (!(es.pdf > 0.0)) {
+    if (!(es.pdf > 0.0) || all(equal(es.Le, vec3(0.0)))) {
         return vec3(0.0);
     }
-    bool below;
-    vec3 wo_local, wi_local, f_cos;
-    if (!light_sample_bsdf(si, frame, m, lobes, es.wi, below, wo_local, wi_local, f_cos) ||
-        all(equal(es.Le, vec3(0.0)))) {
-        return vec3(0.0);
-    }
-    vec3 o = spawn_origin(si.p, below ? -si.ng : si.ng);
-    vec3 tr = shadow_transmittance(si, below, o, es.wi, true, shadow_rays, capped_rays);
-    if (all(equal(tr, vec3(0.0)))) {
-        return vec3(0.0);
-    }
-    float pdf = es.pdf * p_env;
-#ifdef USE_MIS
-    float w = power_heuristic(pdf, bsdf_pdf_lobes(m, lobes, wo_local, wi_local, si.front));
-#else
-    float w = 1.0;
-#endif
-    return tr * f_cos * es.Le * (w / pdf);
+    return direct_light_sample(si, frame, m, lobes, es.wi, es.wi, true, es.Le, es.pdf * p_env, shadow_rays,
+                               capped_rays);
 }
 #endif
 
@@ -132,26 +141,9 @@ vec3 direct_from_triangle(SurfaceInteraction si, Frame frame, Material m, Lobes 
     if (cos_light <= 0.0) {
         return vec3(0.0);  // back of a one-sided emitter
     }
-    bool below;
-    vec3 wo_local, wi_local, f_cos;
-    if (!light_sample_bsdf(si, frame, m, lobes, wi, below, wo_local, wi_local, f_cos)) {
-        return vec3(0.0);
-    }
-    // Shadow ray between the two offset end points, so neither surface occludes itself.
-    vec3 o = spawn_origin(si.p, below ? -si.ng : si.ng);
-    vec3 tr = shadow_transmittance(si, below, o, spawn_origin(ls.p, ls.n), false, shadow_rays, capped_rays);
-    if (all(equal(tr, vec3(0.0)))) {
-        return vec3(0.0);
-    }
-    float pdf_solid_angle = ls.pdf_area * dist2 / cos_light * p_table;
-#ifdef USE_MIS
-    // Multiple importance sampling: weigh by the power heuristic against the chance that BSDF
-    // sampling would have found this direction.
-    float w = power_heuristic(pdf_solid_angle, bsdf_pdf_lobes(m, lobes, wo_local, wi_local, si.front));
-#else
-    float w = 1.0;
-#endif
-    return tr * f_cos * ls.Le * (w / pdf_solid_angle);
+    // The shadow ray ends at the light's offset point, so neither surface occludes itself.
+    return direct_light_sample(si, frame, m, lobes, wi, spawn_origin(ls.p, ls.n), false, ls.Le,
+                               ls.pdf_area * dist2 / cos_light * p_table, shadow_rays, capped_rays);
 }
 #endif
 
