@@ -135,8 +135,8 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
     grid_rng = Rng(uvec4(rng.key.xy, 0u, rng.key.w ^ 0x5bd1e995u));  // the grid estimators' own stream
 #endif
     uint scatter_count = 0u;    // scattering events in media so far (MEDIA_MAX_SCATTER)
-    uint null_crossings = 0u;   // index-matched boundaries crossed since the last vertex
-    float t_skipped = 0.0;      // the distance covered up to the last of them (for the emitter pdf)
+    uint null_crossings = 0u;   // index-matched boundaries crossed since the last vertex (the segment
+                                // goes on as the same ray, from ray.tmin past the last of them)
     uint hero = 3u;             // the path's hero channel for free flights (drawn at its first medium)
     vec3 r_u = vec3(1.0);       // the other channels' path densities over the hero's (spectral MIS)
 #endif
@@ -157,7 +157,10 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
         if (med != INVALID_INDEX) {
             Medium md = medium_load(med);
             vec3 sigma_t = md.sigma_a + md.sigma_s;
-            float t_max = found ? hit.t : FLOAT_INF;
+            // The part of the segment in this medium: from ray.tmin (0, or just past the index-matched
+            // boundary crossed last) to the hit; t below is measured from seg_o.
+            vec3 seg_o = ray.o + ray.tmin * ray.d;
+            float t_max = found ? hit.t - ray.tmin : FLOAT_INF;
             float t = t_max;
             bool scattered = false;
 #ifdef FEATURE_MEDIA_GRID
@@ -169,7 +172,7 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
                     hero = min(uint(rng_next(rng) * 3.0), 2u);
                 }
                 vec3 le;
-                uint event = grid_free_flight(md, grid, ray.o, ray.d, t_max, hero, may_scatter, beta, r_u, le, t);
+                uint event = grid_free_flight(md, grid, seg_o, ray.d, t_max, hero, may_scatter, beta, r_u, le, t);
                 if (max3(le) > 0.0) {
                     add_contribution(ps, le, depth - 1u);
                 }
@@ -200,7 +203,7 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
                     break;
                 }
                 scatter_count += 1u;
-                vec3 p = ray.o + t * ray.d;
+                vec3 p = seg_o + t * ray.d;
 #if USE_LIGHT_SAMPLING
                 add_contribution(ps, beta * medium_direct(p, ray.d, md, path_media, rng, counts.shadow, counts.capped),
                                  depth);
@@ -218,7 +221,6 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
                 }
                 ray = Ray(p, 0.0, wi, FLOAT_INF);
                 null_crossings = 0u;
-                t_skipped = 0.0;
                 counts.extension += 1u;
                 continue;
             }
@@ -248,7 +250,7 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
 #ifdef FEATURE_VOLUME
         // ---- Absorption along the segment inside a medium (Beer-Lambert transmittance) ----
         if (medium != INVALID_INDEX) {
-            beta *= exp(-material_absorption(medium) * hit.t);
+            beta *= exp(-material_absorption(medium) * (hit.t - ray.tmin));
         }
 #endif
         PROFILE_START(t_surface);
@@ -263,12 +265,13 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
                 media_capped += 1u;
                 break;
             }
-            t_skipped += hit.t;
-            ray = Ray(spawn_origin(si.p, -si.ng), 0.0, ray.d, FLOAT_INF);
+            // The same ray goes on past the boundary (no new origin: an offset origin would skip a
+            // sliver of the medium behind the boundary, a bias).
+            ray.tmin = crossing_tmin(ray, hit.t);
             depth -= 1u;  // the same segment goes on
             continue;
         }
-        float dist_prev = t_skipped + hit.t;  // from the previous vertex
+        float dist_prev = hit.t;  // from the previous vertex (the segment's ray starts there)
 #else
         float dist_prev = hit.t;
 #endif
@@ -373,7 +376,6 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
         counts.extension += 1u;
 #ifdef FEATURE_MEDIA
         null_crossings = 0u;
-        t_skipped = 0.0;
 #endif
         PROFILE_STOP(t_bsdf, PROFILE_BSDF);
     }

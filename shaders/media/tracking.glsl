@@ -109,13 +109,17 @@ void medium_cross(inout MediumStack s, uint material, bool entering) {
 // other surface blocks the way. A bounded loop of segments, one closest-hit ray each.
 vec3 media_transmittance(vec3 o, vec3 target, MediumStack stack, inout uint shadow_rays, inout uint capped_rays) {
     vec3 tr = vec3(1.0);
+    vec3 seg = target - o;
+    float len = length(seg);
+    if (!(len > 0.0)) {
+        return tr;
+    }
+    // One ray from o to the target, continued past each index-matched boundary (ray.tmin).
+    Ray r = Ray(o, 0.0, seg / len, len);
     for (uint k = 0u; k < MEDIA_MAX_SHADOW_SEGMENTS; ++k) {
-        vec3 seg = target - o;
-        float len = length(seg);
-        if (!(len > 0.0)) {
+        if (!(r.tmin < len)) {
             return tr;
         }
-        Ray r = Ray(o, 0.0, seg / len, len);
         Hit h;
         bool capped;
         shadow_rays += 1u;
@@ -127,13 +131,14 @@ vec3 media_transmittance(vec3 o, vec3 target, MediumStack stack, inout uint shad
         uint med = medium_current(stack);
         if (med != INVALID_INDEX) {
             Medium md = medium_load(med);
+            float seg_len = (hit ? h.t : len) - r.tmin;
 #ifdef FEATURE_MEDIA_GRID
             uint grid = medium_grid(med);
             if (grid != INVALID_INDEX) {
-                tr *= grid_transmittance(md, grid, r.o, r.d, hit ? h.t : len);
+                tr *= grid_transmittance(md, grid, r.o + r.tmin * r.d, r.d, seg_len);
             } else
 #endif
-            tr *= medium_transmittance(md.sigma_a + md.sigma_s, hit ? h.t : len);
+            tr *= medium_transmittance(md.sigma_a + md.sigma_s, seg_len);
         }
         if (!hit) {
             return tr;
@@ -144,7 +149,7 @@ vec3 media_transmittance(vec3 o, vec3 target, MediumStack stack, inout uint shad
         }
         SurfaceInteraction si = surface_interaction(r, h);
         medium_cross(stack, mat, si.front);
-        o = spawn_origin(si.p, -si.ng);  // on the far side
+        r.tmin = crossing_tmin(r, h.t);  // on the far side
     }
     media_capped += 1u;
     return vec3(0.0);
