@@ -45,6 +45,7 @@ const ENTRIES: &[(&str, bool)] = &[
     ("tests/bvh_trace.comp", false),
     ("tests/sampling.comp", false),
     ("tests/light_bvh.comp", false),
+    ("tests/sampler.comp", false),
     ("profile/loads.comp", false),
 ];
 
@@ -104,7 +105,9 @@ fn main() {
         let mut ray_query = all.clone();
         ray_query.push("FEATURE_RAY_QUERY=1".to_string());
         let mut other = all.clone();
+        // (The Sobol' sampler: in `other`, so `vec![]` and `all` keep the independent one.)
         other.extend([
+            "SAMPLER_SOBOL=1".to_string(),
             "INTEGRATOR_STRATEGY=2".to_string(),
             "INTEGRATOR_RR_MODE=1".to_string(),
             "LOOP_LIMIT_GUARD=1".to_string(),

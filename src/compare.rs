@@ -20,6 +20,9 @@
 //!    N pixels is Σ_p var_p / N², and the standard error of the difference is
 //!    sqrt(Σ_p (var_a,p + var_b,p)) / N.
 //!
+//! Both renders must come from independent samples within each pixel (`--sampler independent`; a Sobol
+//! render is refused): only then is the variance layer the variance of the pixel mean.
+//!
 //! The first catches local differences (a missing caustic, a broken texture), the second small global
 //! ones that are invisible per pixel at practical sample counts (a 2% albedo change).
 
@@ -55,10 +58,18 @@ impl RenderWithVariance {
                     image.pixels.len()
                 ),
                 None => bail!(
-                    "{}: no variance layer (channel {name} is missing): render it with `ashlight render --aov`",
+                    "{}: no variance layer (channel {name} is missing): render it with `ashlight render --aov --sampler independent`",
                     path.display()
                 ),
             }
+        }
+        if image.estimator.as_deref().is_some_and(|e| e.split(',').any(|f| f == "sampler=sobol")) {
+            bail!(
+                "{}: rendered with the Sobol sampler, whose samples within a pixel are stratified, not independent: \
+                 its variance layer (sample variance / spp) is not the variance of the pixel mean the verdict needs; \
+                 render it with `--sampler independent`",
+                path.display()
+            );
         }
         let variance = (0..image.pixels.len()).map(|i| [planes[0][i], planes[1][i], planes[2][i]]).collect();
         Ok(RenderWithVariance { image, variance })

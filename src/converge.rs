@@ -13,7 +13,7 @@ use anyhow::{anyhow, bail, Context as _, Result};
 
 use crate::gpu_scene::GpuScene;
 use crate::integrator::{
-    Integrator, LightSampler, PathTracer, RenderSettings, RussianRoulette, Strategy, Transmittance,
+    Integrator, LightSampler, PathTracer, RenderSettings, RussianRoulette, Sampler, Strategy, Transmittance,
 };
 use crate::metrics::{rel_mse, rmse_clamped};
 use crate::output::Image;
@@ -41,7 +41,8 @@ const fn biased(name: &'static str, description: &'static str, apply: fn(&mut Re
 /// Every variant `converge` knows. Later estimators register here, one line each.
 #[rustfmt::skip]
 pub const VARIANTS: &[Variant] = &[
-    variant("default", "NEE + cosine sampling, throughput RR from vertex 5, max depth 8", |_| {}),
+    variant("default", "NEE + cosine sampling, throughput RR from vertex 5, max depth 8, Sobol' samples", |_| {}),
+    variant("independent", "independent random numbers instead of the Sobol' sampler", |s| s.sampler = Sampler::Independent),
     variant("rr-off", "no Russian roulette (paths run to max depth)", |s| s.rr = RussianRoulette::Off),
     variant("rr-const-0.5", "roulette with constant survival 0.5", |s| s.rr = RussianRoulette::Constant(0.5)),
     variant("rr-const-0.8", "roulette with constant survival 0.8", |s| s.rr = RussianRoulette::Constant(0.8)),

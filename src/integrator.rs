@@ -140,6 +140,38 @@ pub struct RenderSettings {
     pub majorant: crate::scene::density_grid::MajorantMode,
     /// Every majorant times this (>= 1; a debug knob: looser bounds, the same expected image).
     pub majorant_loosen: f32,
+    /// How each sample's random numbers are drawn (`--sampler`).
+    pub sampler: Sampler,
+}
+
+/// How the random numbers of a pixel's samples are drawn (shaders/sampling/rng.glsl). Both are keyed by
+/// (pixel, sample index, draw number, seed), so any sample range renders on its own and identically.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub enum Sampler {
+    /// Padded Owen-scrambled Sobol' (Burley 2020; pbrt-v4's PaddedSobolSampler): each draw of a path is
+    /// a 1D or 2D low-discrepancy sequence over the pixel's samples, randomised per pixel and draw.
+    /// Unbiased, and stratified: at equal samples the error is lower than independent sampling's.
+    #[default]
+    Sobol,
+    /// Independent uniform numbers (a counter-based hash). The variance layer's formula (sample
+    /// variance / spp) is the variance of the pixel mean only for these, so `compare` needs them.
+    Independent,
+}
+
+impl Sampler {
+    pub fn name(self) -> &'static str {
+        match self {
+            Sampler::Sobol => "sobol",
+            Sampler::Independent => "independent",
+        }
+    }
+    pub fn parse(s: &str) -> Result<Sampler> {
+        match s {
+            "sobol" => Ok(Sampler::Sobol),
+            "independent" => Ok(Sampler::Independent),
+            _ => bail!("sampler '{s}': expected sobol or independent"),
+        }
+    }
 }
 
 /// How heterogeneous media estimate transmittance (shaders/media/heterogeneous.glsl MEDIA_TRANSMITTANCE).
@@ -206,6 +238,7 @@ impl Default for RenderSettings {
             transmittance: Transmittance::Ratio,
             majorant: crate::scene::density_grid::MajorantMode::Grid,
             majorant_loosen: 1.0,
+            sampler: Sampler::Sobol,
         }
     }
 }
@@ -238,13 +271,17 @@ impl RenderSettings {
             Integrator::Path | Integrator::Direct => 0,
             Integrator::Whitted => 2,
         };
-        vec![
+        let mut d: Vec<(String, String)> = vec![
             ("INTEGRATOR_KIND".into(), kind.to_string()),
             ("INTEGRATOR_STRATEGY".into(), (strategy as u32).to_string()),
             ("INTEGRATOR_RR_MODE".into(), mode.to_string()),
             // A float literal with enough digits to round-trip.
             ("INTEGRATOR_RR_Q".into(), format!("{q:.9e}")),
-        ]
+        ];
+        if self.sampler == Sampler::Sobol {
+            d.push(("SAMPLER_SOBOL".into(), "1".into()));
+        }
+        d
     }
 }
 

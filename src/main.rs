@@ -16,7 +16,7 @@ use ashlight::compare::{self, Criteria, RenderWithVariance};
 use ashlight::converge::{self, ConvergeOptions, ExtraPoint, Metric, VARIANTS};
 use ashlight::gpu_scene::GpuScene;
 use ashlight::integrator::{
-    check_limits, Counters, Integrator, LightSampler, PathTracer, RenderSettings, RussianRoulette, Strategy,
+    check_limits, Counters, Integrator, LightSampler, PathTracer, RenderSettings, RussianRoulette, Sampler, Strategy,
     Transmittance,
 };
 use ashlight::output::{self, merge, AovImages, Image};
@@ -123,6 +123,11 @@ struct Common {
     /// whole grid); optionally ":K" loosens it K times (debugging: the same expected image).
     #[arg(long, default_value = "grid", value_parser = parse_majorant, hide = true)]
     majorant: (MajorantMode, f32),
+    /// How each sample's random numbers are drawn: "sobol" (padded Owen-scrambled Sobol': stratified
+    /// over the pixel's samples, lower error at equal spp) or "independent" (what the variance layer's
+    /// formula, and so `compare`, assume).
+    #[arg(long, default_value = "sobol", value_parser = parse_sampler)]
+    sampler: Sampler,
     /// Constant environment radiance R,G,B (or one value for grey), linear; default black.
     #[arg(long, value_parser = parse_rgb, allow_hyphen_values = true)]
     background: Option<Vec3>,
@@ -373,6 +378,10 @@ fn parse_integrator(s: &str) -> Result<Integrator, String> {
     }
 }
 
+fn parse_sampler(s: &str) -> Result<Sampler, String> {
+    Sampler::parse(s).map_err(|e| e.to_string())
+}
+
 fn parse_transmittance(s: &str) -> Result<Transmittance, String> {
     Transmittance::parse(s).map_err(|e| e.to_string())
 }
@@ -520,6 +529,7 @@ fn prepare(
         transmittance: c.transmittance,
         majorant: c.majorant.0,
         majorant_loosen: c.majorant.1,
+        sampler: c.sampler,
         rr: c.rr,
         strategy: c.strategy,
         light_sampler: c.light_sampler,
@@ -607,6 +617,11 @@ fn estimator_record(s: &RenderSettings, scene_has_grids: bool) -> String {
     // transmittance estimator changes the expected image in march mode, and the majorant the noise.
     if scene_has_grids {
         r += &format!(",transmittance={},majorant={:?}x{}", s.transmittance.name(), s.majorant, s.majorant_loosen);
+    }
+    // The sampler does not change the expected image, but its samples are others (a shard or checkpoint
+    // must continue with the same). Named only for Sobol: records from before it existed are independent.
+    if s.sampler == Sampler::Sobol {
+        r += ",sampler=sobol";
     }
     // Only with an environment map, so the records of other renders are unchanged.
     if let Some(env) = &s.env {
@@ -1070,8 +1085,9 @@ fn crosscheck_cmd(a: CrosscheckArgs) -> Result<bool> {
     for (k, want) in wanted.iter().enumerate() {
         let c = Common {
             device: Some(want.to_string()),
-            // Independent samples on the two devices: the z-scores assume them.
+            // Independent samples on the two devices, and within each pixel: the z-scores assume them.
             seed: a.common.seed.wrapping_add(k as u32),
+            sampler: Sampler::Independent,
             ..a.common.clone()
         };
         prepared.push(

@@ -230,6 +230,39 @@ pub fn env_probe(
         .collect())
 }
 
+/// Which pixels, samples and draws [`sampler_draws`] evaluates.
+#[derive(Clone, Copy, Debug)]
+pub struct SamplerQuery {
+    pub sobol: bool,
+    pub pixels: u32,
+    pub first_pixel: u32,
+    pub spp: u32,
+    pub first_sample: u32,
+    pub seed: u32,
+    /// 1D draws between the fourth draw and the last (a draw deep in a path).
+    pub skip: u32,
+}
+
+/// The megakernel's random numbers (shaders/tests/sampler.comp) for every (pixel, sample) of `q`, pixel
+/// major: [d0.x, d0.y, d1, d2.x, d2.y, d3, d5.x, d5.y] (d0, d2, d5 2D draws; d1, d3 1D; d5 after
+/// `skip` more 1D draws).
+pub fn sampler_draws(ctx: &Arc<Context>, q: SamplerQuery) -> Result<Vec<[f32; 8]>> {
+    const GROUP: u32 = 64; // local_size_x of tests/sampler.comp
+    let count = q.pixels.checked_mul(q.spp).ok_or_else(|| anyhow::anyhow!("too many samples"))?;
+    let groups = count.div_ceil(GROUP);
+    if groups > ctx.limits.max_compute_work_group_count[0] {
+        bail!("too many samples for one dispatch");
+    }
+    let output = Buffer::storage_zeroed(ctx, "test samples", count as u64 * 32)?;
+    let defines: Vec<(String, String)> = if q.sobol { vec![("SAMPLER_SOBOL".into(), "1".into())] } else { vec![] };
+    let compiled = shaders::compile("tests/sampler.comp", &defines)?;
+    let pipeline = ComputePipeline::new(ctx, "sampler", &compiled.spirv, &[(binding::TEST_OUT, &output)], 24)?;
+    let push: [u32; 6] = [count, q.spp, q.first_pixel, q.seed, q.first_sample, q.skip];
+    ctx.one_shot(|cmd| pipeline.record_dispatch(cmd, bytemuck::bytes_of(&push), [groups, 1, 1]))?;
+    let bytes = output.read_back(count as u64 * 32)?;
+    Ok(bytemuck::cast_slice(&bytes).to_vec())
+}
+
 /// What `tests/light_bvh.comp` computes at a shading point.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum LightBvhRoutine {

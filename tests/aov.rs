@@ -4,7 +4,7 @@
 
 mod common;
 
-use ashlight::integrator::{render_scene, RenderSettings};
+use ashlight::integrator::{render_scene, RenderSettings, Sampler};
 use ashlight::output::{AovImages, Image};
 use ashlight::scene::{default_scene, LoadOptions};
 
@@ -62,7 +62,15 @@ fn variance_layer_predicts_the_spread_of_independent_renders() {
     let ctx = common::validated_context();
     let scene = common::furnace_scene();
     let (k, spp) = (16u32, 8u32);
-    let base = RenderSettings { width: 32, height: 32, spp, max_depth: 24, aov: true, ..Default::default() };
+    let base = RenderSettings {
+        width: 32,
+        height: 32,
+        spp,
+        max_depth: 24,
+        aov: true,
+        sampler: Sampler::Independent,
+        ..Default::default()
+    };
     let renders: Vec<_> = (0..k)
         .map(|s| render_scene(&ctx, &scene, &RenderSettings { seed: 100 + s, ..base.clone() }).unwrap())
         .collect();

@@ -191,6 +191,7 @@ fn checkpoints_of_other_renders_are_refused() {
         (vec!["--spp-offset", "8"], vec!["--spp-offset 0 but this render 8"]),
         (vec![s(&other)], vec!["scene default:", "other.gltf:"]),
         (vec!["--max-depth", "3"], vec!["estimator settings", "maxDepth=3"]),
+        (vec!["--sampler", "independent"], vec!["estimator settings", "sampler=sobol"]),
         (vec!["--aov"], vec!["layers (--aov) false but this render true"]),
         (vec!["--spp", "2"], vec!["already holds 2 spp"]),
     ] {

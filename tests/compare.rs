@@ -30,7 +30,8 @@ fn render(scene: Option<&Path>, seed: u32, res: &str, spp: u32, aov: bool, out: 
     let (seed, spp) = (seed.to_string(), spp.to_string());
     let mut args = vec!["render", "--res", res, "--spp", &spp, "--seed", &seed, "-o", out.to_str().unwrap()];
     if aov {
-        args.push("--aov");
+        // (The verdict needs independent samples: a Sobol render's variance layer is refused.)
+        args.extend(["--aov", "--sampler", "independent"]);
     }
     if let Some(s) = scene {
         args.push(s.to_str().unwrap());
@@ -108,10 +109,15 @@ fn compare_errors_exit_with_2_and_name_the_file() {
     render(None, 1, "16x16", 2, true, &a);
     render(None, 1, "16x16", 2, false, &plain);
     render(None, 2, "8x8", 2, true, &small);
+    let sobol = dir.join("sobol.exr");
+    let o =
+        ashlight(&["render", "--res", "16x16", "--spp", "2", "--seed", "3", "--aov", "-o", sobol.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
     let missing = dir.join("missing.exr");
     let not_exr = dir.join("a.png");
     for (other, needles) in [
         (&plain, vec!["plain.exr", "no variance layer", "--aov"]),
+        (&sobol, vec!["sobol.exr", "Sobol sampler", "--sampler independent"]),
         (&small, vec!["a.exr is 16x16", "small.exr is 8x8"]),
         (&missing, vec!["missing.exr", "cannot read"]),
         (&not_exr, vec!["a.png", "cannot read"]),

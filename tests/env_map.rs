@@ -23,7 +23,7 @@ use std::sync::Arc;
 
 use ashlight::env_map::{direction_to_uv, EnvLight, EnvMap};
 use ashlight::gpu_scene::{GpuScene, Lighting};
-use ashlight::integrator::{render_scene, RenderSettings, Strategy};
+use ashlight::integrator::{render_scene, RenderSettings, Sampler, Strategy};
 use ashlight::scene::{Material, PerspectiveCamera, Scene, Triangle};
 use ashlight::test_kernels::env_probe;
 use glam::Vec3;
@@ -518,6 +518,7 @@ fn env_lit_spheres_match_mitsuba() {
             spp,
             strategy: Strategy::Mis,
             aov: true,
+            sampler: Sampler::Independent, // the variance layer assumes independent samples
             env: Some(EnvLight { map: map.clone(), scale: 1.0, rotate_deg: rotate }),
             ..Default::default()
         };

@@ -10,7 +10,7 @@
 mod common;
 
 use ashlight::converge::VARIANTS;
-use ashlight::integrator::{render_scene, RenderSettings, Strategy};
+use ashlight::integrator::{render_scene, RenderSettings, Sampler, Strategy};
 use ashlight::scene::{default_scene, LoadOptions};
 
 #[test]
@@ -23,7 +23,14 @@ fn unbiased_variants_agree_with_the_reference_mean() {
     let ctx = common::validated_context();
     let scene = default_scene(&LoadOptions::default()).unwrap();
     for v in VARIANTS.iter().filter(|v| v.bias.is_none()) {
-        let mut s = RenderSettings { width: 32, height: 32, aov: true, seed: 11, ..Default::default() };
+        let mut s = RenderSettings {
+            width: 32,
+            height: 32,
+            aov: true,
+            seed: 11,
+            sampler: Sampler::Independent,
+            ..Default::default()
+        };
         (v.apply)(&mut s);
         // BSDF-only sampling finds the small light rarely: give it more samples.
         s.spp = if s.strategy == Strategy::Bsdf { 2048 } else { 256 };

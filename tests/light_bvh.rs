@@ -9,7 +9,7 @@
 mod common;
 
 use ashlight::gpu_scene::GpuScene;
-use ashlight::integrator::{render_scene, LightSampler, RenderSettings, Strategy};
+use ashlight::integrator::{render_scene, LightSampler, RenderSettings, Sampler, Strategy};
 use ashlight::light_bvh::LightBvh;
 use ashlight::output::Image;
 use ashlight::scene::{load_gltf, LoadOptions, Material, PerspectiveCamera, Scene, Triangle};
@@ -189,7 +189,15 @@ fn many_light_scene_power_and_bvh_agree_and_bvh_has_lower_error() {
     let scene = manylights();
     let reference = Image::read_exr(&common::repo_root().join("assets/manylights/ref_manylights_64.exr")).unwrap();
     assert!(scene.emissive_triangle_count() >= 10_000);
-    let base = RenderSettings { width: 64, height: 64, spp: 64, aov: true, seed: 3, ..Default::default() };
+    let base = RenderSettings {
+        width: 64,
+        height: 64,
+        spp: 64,
+        aov: true,
+        seed: 3,
+        sampler: Sampler::Independent,
+        ..Default::default()
+    };
     let render = |ls: LightSampler, strategy: Strategy, seed: u32| {
         let s = RenderSettings { light_sampler: ls, strategy, seed, ..base.clone() };
         let r = render_scene(&ctx, &scene, &s).unwrap();

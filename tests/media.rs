@@ -17,7 +17,7 @@ mod common;
 
 use common::media::{boxed, check_mean, medium, null_boundary, outward_icosphere, render};
 
-use ashlight::integrator::{RenderSettings, Strategy};
+use ashlight::integrator::{RenderSettings, Sampler, Strategy};
 use ashlight::scene::{LightKind, Material, Medium, PerspectiveCamera, Phase, PunctualLight, Scene, Triangle};
 use glam::Vec3;
 
@@ -181,7 +181,14 @@ fn chord(tris: &[Triangle], material: u32, o: Vec3, d: Vec3) -> f64 {
 /// the host's sum v_p / (64 N^2); tolerance 5 combined standard errors + 1e-4.
 fn check_absorbers(label: &str, s: &Scene, absorbers: &[(u32, Vec3)], res: u32, spp: u32) {
     use rand::{Rng, SeedableRng};
-    let settings = RenderSettings { width: res, height: res, spp, background: Vec3::ONE, ..Default::default() };
+    let settings = RenderSettings {
+        width: res,
+        height: res,
+        spp,
+        background: Vec3::ONE,
+        sampler: Sampler::Independent,
+        ..Default::default()
+    };
     let r = render(label, s, &settings);
     let (cam, _) = s.camera_frame(res, res);
     let mut rng = rand_pcg::Pcg64::seed_from_u64(7);
@@ -459,7 +466,7 @@ fn max_scatter_is_an_estimator_setting_of_the_render_record() {
         assert!(String::from_utf8_lossy(&o.stderr).contains("media"), "the feature list names media");
     }
     let est = |p: &std::path::Path| ashlight::output::Image::read_exr(p).unwrap().estimator.unwrap();
-    assert!(est(&one).ends_with(",maxScatter=1"), "{}", est(&one));
+    assert!(est(&one).split(',').any(|f| f == "maxScatter=1"), "{}", est(&one));
     assert!(!est(&all).contains("maxScatter"), "{}", est(&all));
     // Shards of different --max-scatter do not merge.
     let merged = dir.join("merged.exr");
@@ -508,10 +515,17 @@ fn single_scattering_of_a_directional_light_in_a_thin_slab_matches_its_closed_fo
     //   L = w E / (4 pi) integral_0^tau e^-2t dt = w E (1 - e^(-2 tau)) / (8 pi).
     // Shadow rays towards a light at infinity end SHADOW_FAR away; before that constant was made
     // small enough for the segment's length to stay finite, this light lit no medium vertex.
+    // At the Sobol sampler's noise (se 0.04%) this test also found that a ray entering the slab through
+    // its index-matched top started again 1.5e-3 inside it (the offset origin, scaled by the scene's
+    // 100-unit size): -0.16% (z -4 to -6 over 4 seeds). Crossings now continue the same ray (tmin).
     let (w, tau, e) = (0.8f64, 0.3f64, 5.0f64);
     let sigma_t = Vec3::splat(tau as f32);
     let m = medium(sigma_t * (1.0 - w as f32), sigma_t * w as f32);
-    let cam = PerspectiveCamera::look_at(Vec3::new(0.0, 3.0, 0.0), Vec3::ZERO, Vec3::Z, 0.002, "test".into());
+    // The camera looks down beside the top face's diagonal, not onto it: Möller–Trumbore is not
+    // watertight, and rays along the edge the two triangles share can fall through both (measured
+    // with the camera on the diagonal: -0.05% to -0.12% over 4 seeds, 1-2 standard errors).
+    let cam =
+        PerspectiveCamera::look_at(Vec3::new(0.3, 3.0, 0.1), Vec3::new(0.3, 0.0, 0.1), Vec3::Z, 0.002, "test".into());
     let mut s = scene(
         "thin slab, directional light",
         boxed(Vec3::new(-50.0, -0.5, -50.0), Vec3::new(50.0, 0.5, 50.0), 0),

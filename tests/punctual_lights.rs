@@ -6,9 +6,9 @@
 //!     L(x) = a / pi * I * cos(theta) / r^2 * falloff * window      (point, spot)
 //!     L(x) = a / pi * E * cos(theta)                                (directional)
 //! at the point x its camera ray hits. The test evaluates L in f64 at the same jittered film
-//! positions the shader uses (the counter-based pcg4d hash of shaders/sampling/rng.glsl, replicated
-//! below: dimensions 0 and 1 of each sample's key (pixel, sample, dimension, seed)), so expected and
-//! rendered pixels differ by float rounding alone.
+//! positions the shader uses (each sample's first 2D draw of shaders/sampling/rng.glsl, from the host
+//! twin in tests/common/rng.rs: the Sobol' sampler by default, the independent one where a case asks),
+//! so expected and rendered pixels differ by float rounding alone.
 //!
 //! Tolerance (derived, not tuned): |rendered - expected| <= 5e-5 * expected + 1e-5 * peak.
 //!  - The hit point from the f32 ray-triangle test is off by a few ulps of the scene scale (plane
@@ -28,7 +28,7 @@
 
 mod common;
 
-use ashlight::integrator::{render_scene, Integrator, LightSampler, RenderSettings, Strategy};
+use ashlight::integrator::{render_scene, Integrator, LightSampler, RenderSettings, Sampler, Strategy};
 use ashlight::scene::{
     load_gltf, load_gltf_bytes, LightKind, LoadOptions, Material, PerspectiveCamera, PunctualLight, Scene, Triangle,
 };
@@ -37,29 +37,6 @@ use glam::{DVec3, Vec3};
 const RES: u32 = 48;
 const SPP: u32 = 64;
 const HALF: f32 = 4.0;
-
-fn pcg4d(mut v: [u32; 4]) -> [u32; 4] {
-    for x in v.iter_mut() {
-        *x = x.wrapping_mul(1664525).wrapping_add(1013904223);
-    }
-    let mix = |v: &mut [u32; 4]| {
-        v[0] = v[0].wrapping_add(v[1].wrapping_mul(v[3]));
-        v[1] = v[1].wrapping_add(v[2].wrapping_mul(v[0]));
-        v[2] = v[2].wrapping_add(v[0].wrapping_mul(v[1]));
-        v[3] = v[3].wrapping_add(v[1].wrapping_mul(v[2]));
-    };
-    mix(&mut v);
-    for x in v.iter_mut() {
-        *x ^= *x >> 16;
-    }
-    mix(&mut v);
-    v
-}
-
-/// The shader's rng_next for (pixel, sample, dimension, seed).
-fn rng(pixel: u32, sample: u32, dim: u32, seed: u32) -> f32 {
-    (pcg4d([pixel, sample, dim, seed])[0] >> 8) as f32 * (1.0 / 16777216.0)
-}
 
 fn plane_scene(albedo: Vec3, lights: Vec<PunctualLight>, eye: Vec3, tan_half: f32) -> Scene {
     let c = |x: f32, z: f32| Vec3::new(x, 0.0, z);
@@ -113,7 +90,8 @@ fn analytic(light: &PunctualLight, albedo: f64, x: DVec3) -> f64 {
 
 /// Expected image: the analytic radiance for the light's first channel at the shader's jittered film
 /// positions, scaled per channel by the light's colour and the albedo.
-fn expected_image(scene: &Scene, light: &PunctualLight, seed: u32) -> Vec<[f64; 3]> {
+fn expected_image(scene: &Scene, light: &PunctualLight, settings: &RenderSettings) -> Vec<[f64; 3]> {
+    let sobol = settings.sampler == Sampler::Sobol;
     let (cam, _) = scene.camera_frame(RES, RES);
     let o = cam.origin.as_dvec3();
     let albedo = scene.materials[0].base_color.as_dvec3();
@@ -125,7 +103,7 @@ fn expected_image(scene: &Scene, light: &PunctualLight, seed: u32) -> Vec<[f64; 
             let pixel = py * RES + px;
             let mut sum = 0.0;
             for s in 0..SPP {
-                let (jx, jy) = (rng(pixel, s, 0, seed), rng(pixel, s, 1, seed));
+                let (jx, jy) = common::rng::next2(sobol, pixel, s, 0, settings.seed);
                 let fx = (px as f32 + jx) / RES as f32;
                 let fy = (py as f32 + jy) / RES as f32;
                 let d = (2.0 * fx as f64 - 1.0) * cam.right.as_dvec3()
@@ -149,7 +127,7 @@ fn check(scene: &Scene, settings: &RenderSettings, what: &str) -> f64 {
     let r = render_scene(&ctx, scene, settings).unwrap();
     common::assert_no_validation_messages(&ctx);
     assert_eq!(r.counters.nonfinite_samples, 0);
-    let expected = expected_image(scene, &scene.lights[0], settings.seed);
+    let expected = expected_image(scene, &scene.lights[0], settings);
     let peak = expected.iter().flat_map(|p| p.iter()).cloned().fold(0.0, f64::max);
     assert!(peak > 0.0, "{what}: the analytic image is black (test setup)");
     let mut worst = 0.0f64;
@@ -188,6 +166,8 @@ fn point_light_on_lambertian_plane() {
     // A delta light: MIS gives it weight 1, a longer path adds nothing on a lone plane.
     check(&scene, &direct(RenderSettings { strategy: Strategy::Mis, ..Default::default() }), "point, MIS");
     check(&scene, &RenderSettings { max_depth: 8, ..direct(RenderSettings::default()) }, "point, max depth 8");
+    let independent = RenderSettings { sampler: Sampler::Independent, ..Default::default() };
+    check(&scene, &direct(independent), "point, independent sampler");
 }
 
 #[test]
@@ -437,6 +417,7 @@ fn light_bvh_with_a_directional_light_beside_the_tree_agrees_with_power_sampling
             spp: 256,
             seed: 3,
             aov: true,
+            sampler: Sampler::Independent, // the variance layer assumes independent samples
             light_sampler: sampler,
             ..Default::default()
         };

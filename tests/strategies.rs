@@ -9,7 +9,7 @@
 mod common;
 
 use ashlight::bvh::SceneBvh;
-use ashlight::integrator::{render_scene, RenderSettings, Strategy};
+use ashlight::integrator::{render_scene, RenderSettings, Sampler, Strategy};
 use ashlight::scene::{load_gltf, LoadOptions};
 use glam::Vec3A;
 
@@ -21,8 +21,16 @@ fn strategies_agree_and_mis_is_never_much_worse_than_the_better_one() {
     let renders: Vec<_> = [Strategy::Light, Strategy::Bsdf, Strategy::Mis]
         .into_iter()
         .map(|strategy| {
-            let s =
-                RenderSettings { width: w, height: h, spp: 128, strategy, aov: true, seed: 5, ..Default::default() };
+            let s = RenderSettings {
+                width: w,
+                height: h,
+                spp: 128,
+                strategy,
+                aov: true,
+                seed: 5,
+                sampler: Sampler::Independent,
+                ..Default::default()
+            };
             let r = render_scene(&ctx, &scene, &s).unwrap();
             assert_eq!(r.counters.nonfinite_samples, 0);
             (strategy, r)

@@ -8,7 +8,7 @@
 
 mod common;
 
-use ashlight::integrator::{render_scene, RenderSettings};
+use ashlight::integrator::{render_scene, RenderSettings, Sampler};
 use ashlight::scene::{load_gltf, LoadOptions};
 use base64::Engine;
 use glam::Vec3;
@@ -296,6 +296,7 @@ fn light_sampling_uses_the_emissive_texture() {
                 max_depth: 2,
                 strategy,
                 aov: true,
+                sampler: Sampler::Independent, // the variance layer assumes independent samples
                 ..Default::default()
             };
             let r = render_scene(&ctx, &scene, &s).unwrap();

@@ -29,18 +29,76 @@ Rng rng_init(uint pixel, uint sample_index, uint seed) {
     return Rng(uvec4(pixel, sample_index, 0u, seed));
 }
 
-// Uniform in [0, 1): the top 24 bits of the hash, so 1.0 is never returned.
-float rng_next(inout Rng rng) {
-    uint h = pcg4d(rng.key).x;
-    rng.key.z += 1u;
-    return float(h >> 8) * (1.0 / 16777216.0);
-}
-
-// 32 uniform bits (for choices among more than 2^24 items).
+// 32 uniform bits (for choices among more than 2^24 items): always the hash, in both samplers.
 uint rng_next_uint(inout Rng rng) {
     uint h = pcg4d(rng.key).x;
     rng.key.z += 1u;
     return h;
+}
+
+#ifdef SAMPLER_SOBOL
+// Padded Owen-scrambled Sobol' (Burley, "Practical Hash-based Owen Scrambling", JCGT 9(4), 2020;
+// pbrt-v4's PaddedSobolSampler with FastOwenScrambler): every draw (1D or 2D) is its own low-discrepancy
+// sequence over the pixel's sample indices, the first one or two Sobol' dimensions, decorrelated from
+// the other draws by a per-draw shuffle of the sample index and per-draw Owen scrambling, both keyed by
+// a hash of (pixel, draw number, seed). Unbiased (each value is uniform and the draws are independent in
+// distribution); stratified over the samples of a pixel: any aligned block of 2^m samples of a 2D draw
+// is a (0,m,2)-net. Branch-free: the second Sobol' dimension (Pascal matrix mod 2) is a superset-parity
+// transform of the index bits, 5 shift-mask-xor steps.
+
+// Owen scrambling of a 32-digit binary fraction: digit k is flipped by a hash of digits 0..k-1.
+uint owen_scramble(uint v, uint seed) {
+    v = bitfieldReverse(v);
+    v ^= v * 0x3d20adeau;
+    v += seed;
+    v *= (seed >> 16) | 1u;
+    v ^= v * 0x05526c56u;
+    v ^= v * 0x53a22864u;
+    return bitfieldReverse(v);
+}
+
+// Sobol' dimension 1 of index i (MSB-first fraction): output digit j is the parity of the index bits k
+// with k a bit-superset of j (Lucas: the Pascal matrix mod 2).
+uint sobol_dim1(uint i) {
+    i ^= (i >> 1u) & 0x55555555u;
+    i ^= (i >> 2u) & 0x33333333u;
+    i ^= (i >> 4u) & 0x0f0f0f0fu;
+    i ^= (i >> 8u) & 0x00ff00ffu;
+    i ^= (i >> 16u) & 0x0000ffffu;
+    return bitfieldReverse(i);
+}
+
+// The draw's seeds: index shuffle, then one Owen seed per coordinate.
+uvec4 sobol_draw_seeds(inout Rng rng) {
+    uvec4 h = pcg4d(uvec4(rng.key.x, rng.key.z, rng.key.w, 0x9e3779b9u));
+    rng.key.z += 1u;
+    return h;
+}
+
+// Nested uniform shuffle of the sample index (bit k flipped by a hash of the bits above it): aligned
+// blocks of 2^m indices map onto aligned blocks of 2^m indices, so stratification survives the shuffle.
+uint sobol_index(uint sample_index, uint seed) {
+    return owen_scramble(sample_index, seed);
+}
+
+float rng_next(inout Rng rng) {
+    uvec4 h = sobol_draw_seeds(rng);
+    uint i = sobol_index(rng.key.y, h.x);
+    return float(owen_scramble(bitfieldReverse(i), h.y) >> 8) * (1.0 / 16777216.0);
+}
+
+vec2 rng_next2(inout Rng rng) {
+    uvec4 h = sobol_draw_seeds(rng);
+    uint i = sobol_index(rng.key.y, h.x);
+    uvec2 v = uvec2(owen_scramble(bitfieldReverse(i), h.y), owen_scramble(sobol_dim1(i), h.z));
+    return vec2(v >> 8u) * (1.0 / 16777216.0);
+}
+#else
+// Independent samples. Uniform in [0, 1): the top 24 bits of the hash, so 1.0 is never returned.
+float rng_next(inout Rng rng) {
+    uint h = pcg4d(rng.key).x;
+    rng.key.z += 1u;
+    return float(h >> 8) * (1.0 / 16777216.0);
 }
 
 vec2 rng_next2(inout Rng rng) {
@@ -48,5 +106,6 @@ vec2 rng_next2(inout Rng rng) {
     float b = rng_next(rng);
     return vec2(a, b);
 }
+#endif
 
 #endif

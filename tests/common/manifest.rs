@@ -7,7 +7,7 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use ashlight::integrator::{render_scene, RenderSettings};
+use ashlight::integrator::{render_scene, RenderSettings, Sampler};
 use ashlight::output::Image;
 use ashlight::scene::{load_gltf, LoadOptions};
 use glam::Vec3;
@@ -49,7 +49,7 @@ pub fn manifest(dir: &Path) -> Manifest {
 }
 
 pub fn settings_from_args(args: &[String], spp: u32) -> RenderSettings {
-    let mut s = RenderSettings { spp, aov: true, seed: 1, ..Default::default() };
+    let mut s = RenderSettings { spp, aov: true, seed: 1, sampler: Sampler::Independent, ..Default::default() };
     let mut it = args.iter();
     while let Some(a) = it.next() {
         let v = it.next().unwrap_or_else(|| panic!("{a} needs a value"));

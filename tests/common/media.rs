@@ -5,7 +5,7 @@
 
 use std::path::Path;
 
-use ashlight::integrator::{render_scene, RenderResult, RenderSettings, Strategy};
+use ashlight::integrator::{render_scene, RenderResult, RenderSettings, Sampler, Strategy};
 use ashlight::output::Image;
 use ashlight::scene::{load_gltf, LoadOptions, Material, Medium, Phase, Scene, Triangle};
 use glam::Vec3;
@@ -99,6 +99,7 @@ pub fn compare_with_mitsuba(label: &str, scene: &Path, reference: &Path, strateg
             max_depth: 100,
             strategy,
             aov: true,
+            sampler: Sampler::Independent, // the variance layer assumes independent samples
             seed: 3,
             ..Default::default()
         };

@@ -3,6 +3,7 @@
 
 pub mod manifest;
 pub mod media;
+pub mod rng;
 
 use std::path::PathBuf;
 use std::sync::Arc;
