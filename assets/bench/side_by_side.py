@@ -7,7 +7,7 @@
 
 Per round: one `ashlight render` of each binary (default target/release/ashlight) on each Vulkan driver given (--icd: a VK_ICD_FILENAMES value; default
 the system's), then one Mitsuba `llvm_ad_rgb` render through the peer's render_ref.py (same scene, spp,
-depth, seed 0, 1). Prints the median render time of each (ashlight: the GPU time of its dispatches;
+depth, seed 0, 1) per --mitsuba-sampler (default: the peer's independent sampler). Prints the median render time of each (ashlight: the GPU time of its dispatches;
 Mitsuba: its render time without scene loading), Msamples/s, the image means (they must agree within
 noise) and, with --ref, relMSE against the reference. Shared machines are noisy: read medians and
 ratios of runs made together, as here.
@@ -38,9 +38,11 @@ def ashlight_run(binary, scene, res, spp, seed, out, icd, extra):
     return float(m.group(2)), float(m.group(1))
 
 
-def mitsuba_run(scene, res, spp, seed, out):
-    cmd = [sys.executable, os.path.join(PEER, "render_ref.py"), scene, "--res", res, "--spp", str(spp),
-           "--seed", str(seed), "--out", out, "--no-png"]
+def mitsuba_run(scene, res, spp, seed, out, sampler="independent"):
+    script = [os.path.join(PEER, "render_ref.py")] if sampler == "independent" else \
+        [os.path.join(os.path.dirname(__file__), "mitsuba_sampler.py"), sampler]
+    cmd = [sys.executable] + script + [scene, "--res", res, "--spp", str(spp),
+                                       "--seed", str(seed), "--out", out, "--no-png"]
     p = subprocess.run(cmd, capture_output=True, text=True, check=True)
     r = json.loads(p.stdout.strip().splitlines()[-1].split("RESULT ", 1)[1])
     return r["render_s"], r["wall_s"]
@@ -55,6 +57,8 @@ def main():
     ap.add_argument("--ref")
     ap.add_argument("--ashlight", action="append", default=[], help="binaries to compare (repeatable)")
     ap.add_argument("--icd", action="append", default=[])
+    ap.add_argument("--mitsuba-sampler", action="append", default=[],
+                    help="Mitsuba sampler plugins to run (repeatable; default independent, the peer's)")
     ap.add_argument("extra", nargs="*")
     a = ap.parse_args()
     icds = a.icd or [""]
@@ -65,15 +69,16 @@ def main():
     rows = {}
     ref = metrics.read_exr(a.ref) if a.ref else None
     for r in range(a.rounds):
-        for binary in binaries:
-            for icd in icds:
-                out = os.path.join(tmp, f"ash_{len(rows)}_{r}.exr")
+        for bi, binary in enumerate(binaries):
+            for ii, icd in enumerate(icds):
+                out = os.path.join(tmp, f"ash_{bi}_{ii}_{r}.exr")  # (one file per binary, driver and round)
                 gpu, _wall = ashlight_run(binary, a.scene, a.res, a.spp, r + 1, out, icd, a.extra)
                 driver = os.path.basename(icd) if icd else "system driver"
                 rows.setdefault(f"{os.path.basename(binary)} ({driver})", []).append((gpu, out))
-        out = os.path.join(tmp, f"mi_{r}.exr")
-        render_s, _ = mitsuba_run(a.scene, a.res, a.spp, r + 1, out)
-        rows.setdefault("Mitsuba 3 llvm_ad_rgb", []).append((render_s, out))
+        for sampler in a.mitsuba_sampler or ["independent"]:
+            out = os.path.join(tmp, f"mi_{sampler}_{r}.exr")
+            render_s, _ = mitsuba_run(a.scene, a.res, a.spp, r + 1, out, sampler)
+            rows.setdefault(f"Mitsuba 3 llvm_ad_rgb ({sampler})", []).append((render_s, out))
     print(f"{a.scene} {a.res} {a.spp} spp, {a.rounds} alternating rounds")
     base = None
     for name, runs in rows.items():
