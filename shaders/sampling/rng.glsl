@@ -46,26 +46,28 @@ uint rng_next_uint(inout Rng rng) {
 // is a (0,m,2)-net. Branch-free: the second Sobol' dimension (Pascal matrix mod 2) is a superset-parity
 // transform of the index bits, 5 shift-mask-xor steps.
 
-// Owen scrambling of a 32-digit binary fraction: digit k is flipped by a hash of digits 0..k-1.
-uint owen_scramble(uint v, uint seed) {
-    v = bitfieldReverse(v);
+// Owen scrambling of a 32-digit binary fraction v (digit 1 = the top bit): digit k is flipped by a hash
+// of digits 1..k-1. owen_hash works on the digits in reverse (bit-reversed) order, where a carry or
+// a product only moves information from low bits to high ones, i.e. from earlier digits to later:
+// owen_scramble(v) = bitfieldReverse(owen_hash(bitfieldReverse(v))).
+uint owen_hash(uint v, uint seed) {
     v ^= v * 0x3d20adeau;
     v += seed;
     v *= (seed >> 16) | 1u;
     v ^= v * 0x05526c56u;
     v ^= v * 0x53a22864u;
-    return bitfieldReverse(v);
+    return v;
 }
 
-// Sobol' dimension 1 of index i (MSB-first fraction): output digit j is the parity of the index bits k
-// with k a bit-superset of j (Lucas: the Pascal matrix mod 2).
-uint sobol_dim1(uint i) {
+// Sobol' dimension 1 of index i, with its digits in reverse order (bit k = digit k + 1): digit j is the
+// parity of the index bits k with k a bit-superset of j (Lucas: the Pascal matrix mod 2).
+uint sobol_dim1_reversed(uint i) {
     i ^= (i >> 1u) & 0x55555555u;
     i ^= (i >> 2u) & 0x33333333u;
     i ^= (i >> 4u) & 0x0f0f0f0fu;
     i ^= (i >> 8u) & 0x00ff00ffu;
     i ^= (i >> 16u) & 0x0000ffffu;
-    return bitfieldReverse(i);
+    return i;
 }
 
 // The draw's seeds: index shuffle, then one Owen seed per coordinate.
@@ -75,22 +77,25 @@ uvec4 sobol_draw_seeds(inout Rng rng) {
     return h;
 }
 
-// Nested uniform shuffle of the sample index (bit k flipped by a hash of the bits above it): aligned
-// blocks of 2^m indices map onto aligned blocks of 2^m indices, so stratification survives the shuffle.
+// Nested uniform shuffle of the sample index (bit k flipped by a hash of the bits above it, i.e. the
+// index's bits Owen-scrambled as digits from the top): aligned blocks of 2^m indices map onto aligned
+// blocks of 2^m indices, so stratification survives the shuffle.
 uint sobol_index(uint sample_index, uint seed) {
-    return owen_scramble(sample_index, seed);
+    return bitfieldReverse(owen_hash(bitfieldReverse(sample_index), seed));
 }
 
+// Sobol' dimension 0 of index i is bitfieldReverse(i) (van der Corput); Owen-scrambled it is
+// bitfieldReverse(owen_hash(i)), and dimension 1 likewise from sobol_dim1_reversed(i).
 float rng_next(inout Rng rng) {
     uvec4 h = sobol_draw_seeds(rng);
     uint i = sobol_index(rng.key.y, h.x);
-    return float(owen_scramble(bitfieldReverse(i), h.y) >> 8) * (1.0 / 16777216.0);
+    return float(bitfieldReverse(owen_hash(i, h.y)) >> 8) * (1.0 / 16777216.0);
 }
 
 vec2 rng_next2(inout Rng rng) {
     uvec4 h = sobol_draw_seeds(rng);
     uint i = sobol_index(rng.key.y, h.x);
-    uvec2 v = uvec2(owen_scramble(bitfieldReverse(i), h.y), owen_scramble(sobol_dim1(i), h.z));
+    uvec2 v = bitfieldReverse(uvec2(owen_hash(i, h.y), owen_hash(sobol_dim1_reversed(i), h.z)));
     return vec2(v >> 8u) * (1.0 / 16777216.0);
 }
 #else
