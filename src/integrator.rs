@@ -581,25 +581,15 @@ impl PathTracer {
         // The light BVH, built here from the emitters' LightBounds (80-100 ms for 10^4 emitters, release).
         // (Whitted always samples lights, see integrator_defines.)
         let strategy = if settings.integrator == Integrator::Whitted { Strategy::Light } else { settings.strategy };
-        // Not combined yet with media (a medium vertex has no normal to weigh by): there the power
-        // sampler is used.
-        let bvh_possible =
-            gpu.emitters.is_some() && !gpu.features.contains(&Feature::Media) && strategy != Strategy::Bsdf;
+        // In media too: a medium vertex selects with a zero normal (no receiver cosine, pbrt-v4's
+        // medium interactions), and MIS at the next surface re-walks the trail with the same zero.
+        let bvh_possible = gpu.emitters.is_some() && strategy != Strategy::Bsdf;
         let use_light_bvh = bvh_possible
             && match settings.light_sampler {
                 LightSampler::Power => false,
                 LightSampler::Bvh => true,
                 LightSampler::Auto => gpu.emitter_count >= LightSampler::AUTO_BVH_EMITTERS,
             };
-        if settings.light_sampler == LightSampler::Bvh
-            && gpu.emitters.is_some()
-            && strategy != Strategy::Bsdf
-            && !bvh_possible
-        {
-            anyhow::bail!(
-                "--light-sampler bvh: scenes with participating media are not supported by the light BVH yet (use --light-sampler power or auto)"
-            );
-        }
         let mut light_bvh_depth = None;
         let light_bvh = if use_light_bvh {
             defines.push(("LIGHT_SAMPLER_BVH".into(), "1".into()));

@@ -103,7 +103,7 @@ struct Common {
     strategy: Strategy,
     /// How light sampling chooses an emitter: "bvh" (light BVH: power, distance and orientation),
     /// "power" (in proportion to emitted power alone), or "auto" (bvh from 64 emitters on, where it
-    /// pays for its cost per sample; power below, and in scenes with media or punctual lights).
+    /// pays for its cost per sample; power below).
     #[arg(long = "light-sampler", default_value = "auto", value_parser = parse_light_sampler)]
     light_sampler: LightSampler,
     /// Light transport: "path" (path tracing), "direct" (direct illumination only) or "whitted"

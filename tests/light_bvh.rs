@@ -249,3 +249,57 @@ fn many_light_scene_power_and_bvh_agree_and_bvh_has_lower_error() {
     assert!(better > bound, "the light BVH's error is not lower than the power sampler's at equal samples");
     common::assert_no_validation_messages(&ctx);
 }
+
+/// The light BVH in a participating medium: the many-light scene inside an index-matched box of
+/// scattering fog (HG 0.3, optical depth about 0.5 across the scene; the camera is inside it). A
+/// medium vertex selects with a zero normal (no receiver cosine) and MIS at the next surface re-walks
+/// the bit trail with the same zero. Power sampling, the BVH and the BVH with MIS are unbiased
+/// estimators of one image: per channel, the mean of the per-pixel differences between two of them
+/// within 5 standard errors of that mean (from the differences' spread: pixels are independent, each
+/// difference has expectation 0; valid for the Sobol' sampler too).
+#[test]
+fn light_bvh_in_a_medium_agrees_with_power_sampling() {
+    use ashlight::scene::{Medium, Phase};
+    let ctx = common::validated_context();
+    let mut scene = manylights();
+    let size = (scene.bounds_max - scene.bounds_min).max_element();
+    let (lo, hi) = (scene.bounds_min - 0.05 * size, scene.bounds_max + 0.05 * size);
+    let fog = Medium {
+        sigma_a: Vec3::splat(0.1 / size),
+        sigma_s: Vec3::new(0.5, 0.4, 0.3) / size,
+        emission: Vec3::ZERO,
+        phase: Phase::HenyeyGreenstein(0.3),
+    };
+    scene.materials.push(common::media::null_boundary("fog", fog));
+    let m = scene.materials.len() as u32 - 1;
+    scene.triangles.extend(common::media::boxed(lo, hi, m));
+    (scene.bounds_min, scene.bounds_max) = (lo, hi);
+    let base = RenderSettings { width: 48, height: 48, seed: 3, ..Default::default() };
+    let render = |ls: LightSampler, strategy: Strategy, seed: u32, spp: u32| {
+        let s = RenderSettings { light_sampler: ls, strategy, seed, spp, ..base.clone() };
+        let r = render_scene(&ctx, &scene, &s).unwrap();
+        assert_eq!(r.counters.nonfinite_samples, 0);
+        assert_eq!(r.counters.media_capped, 0);
+        r.image
+    };
+    // (Power sampling is the noisy one here: 4x the samples.)
+    let power = render(LightSampler::Power, Strategy::Light, 3, 256);
+    let bvh = render(LightSampler::Bvh, Strategy::Light, 4, 64);
+    let bvh_mis = render(LightSampler::Bvh, Strategy::Mis, 5, 64);
+    for (name, a, b) in
+        [("bvh - power", &bvh, &power), ("bvh+mis - power", &bvh_mis, &power), ("bvh+mis - bvh", &bvh_mis, &bvh)]
+    {
+        for c in 0..3 {
+            let d: Vec<f64> = a.pixels.iter().zip(&b.pixels).map(|(x, y)| x[c] as f64 - y[c] as f64).collect();
+            let (m, se) = mean_se(&d);
+            eprintln!(
+                "{name:<16} channel {c}: {:.5} - {:.5} = {m:+.2e} (se {se:.1e}, z {:+.2})",
+                a.mean()[c],
+                b.mean()[c],
+                m / se
+            );
+            assert!(m.abs() <= 5.0 * se, "{name}: channel {c} differs by {:.2} standard errors", m / se);
+        }
+    }
+    common::assert_no_validation_messages(&ctx);
+}
