@@ -107,7 +107,8 @@ impl DensityGrid {
             }
             let half = desc.meta_data.is_half_float();
             let g = reader.read_grid::<f32>(grid).map_err(|e| match half {
-                // (vdb-rs 0.6 reads the inactive values of half-float nodes as 4-byte floats.)
+                // (vdb-rs 0.6 runs past the end of such files written by OpenVDB 10: UnexpectedEof. Its read of
+                // the inactive values, 4 bytes, matches OpenVDB's writer as far as we know; cause not found.)
                 true => anyhow!(
                     "grid '{grid}' is stored as half floats (saveFloatAsHalf), which vdb-rs 0.6 does not read ({e:?}); save it with full floats"
                 ),
