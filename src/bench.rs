@@ -92,6 +92,11 @@ pub struct SettingsReport {
     pub max_depth: u32,
     pub rr_depth: u32,
     pub seed: u32,
+    /// The estimator: `--sampler`, `--strategy`, `--light-sampler`, `--integrator`.
+    pub sampler: String,
+    pub strategy: String,
+    pub light_sampler: String,
+    pub integrator: String,
 }
 
 #[derive(Serialize, Debug, Clone)]
@@ -206,6 +211,10 @@ pub fn run(ctx: &Arc<Context>, scene: &Scene, settings: &RenderSettings, opts: &
             max_depth: settings.max_depth,
             rr_depth: settings.rr_depth,
             seed: settings.seed,
+            sampler: settings.sampler.name().into(),
+            strategy: settings.strategy.name().into(),
+            light_sampler: settings.light_sampler.name().into(),
+            integrator: settings.integrator.name().into(),
         },
         gpu_ms: gpu_ms.as_deref().map(Summary::of),
         wall_ms: Summary::of(&wall_ms),
