@@ -996,6 +996,20 @@ mod tests {
         }
     }
 
+    #[test]
+    fn sampler_names_parse_back_and_only_sobol_defines_its_switch() {
+        for s in [Sampler::Sobol, Sampler::Independent] {
+            assert_eq!(Sampler::parse(s.name()).unwrap(), s);
+            let settings = RenderSettings { sampler: s, ..Default::default() };
+            let defined = settings.integrator_defines().iter().any(|(k, _)| k == "SAMPLER_SOBOL");
+            assert_eq!(defined, s == Sampler::Sobol);
+        }
+        assert_eq!(RenderSettings::default().sampler, Sampler::Sobol);
+        for bad in ["Sobol", "halton", ""] {
+            assert!(Sampler::parse(bad).unwrap_err().to_string().contains("expected sobol or independent"), "{bad}");
+        }
+    }
+
     /// The shader's INTEGRATOR_STRATEGY and INTEGRATOR_RR_MODE values (shaders/pathtrace.comp).
     #[test]
     fn define_values_match_the_shader() {
