@@ -195,7 +195,7 @@ struct ConvergeArgs {
     #[arg(long = "ref")]
     reference: PathBuf,
     /// Variants to compare (comma-separated), or "all"; see --list-variants.
-    #[arg(long, default_value = "default,rr-off,rr-const-0.5,rr-start-1,max-depth-3,bsdf-only,mis")]
+    #[arg(long, default_value = "default,independent,rr-off,rr-const-0.5,rr-start-1,max-depth-3,bsdf-only,mis")]
     variants: String,
     /// Print the known variants and exit.
     #[arg(long = "list-variants")]
