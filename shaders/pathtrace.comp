@@ -114,34 +114,99 @@ bool survive_roulette(inout vec3 beta, float eta_scale, uint depth, uint rr_dept
 // the camera ray being segment 1, so max_depth = 1 shows emitters only and 2 is direct lighting.
 // Each contribution is tagged with its number of bounces (scattering vertices between the camera and
 // the light) for the per-bounce layers.
-void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
-    vec3 beta = vec3(1.0);  // path throughput: product of f cos / pdf (and 1/q for roulette)
-    float pdf_bsdf_prev = 0.0;  // solid-angle pdf of the BSDF sample that started this segment
+// The samples of one pixel, path after path: when a lane's path ends it starts its next sample in the
+// same loop iteration, so a SIMD group's lanes stay busy until their last sample (path regeneration)
+// instead of waiting, sample by sample, for the group's longest path. Each pixel's samples are still
+// traced and accumulated in sample order.
+void render_samples(uvec2 pixel, uint pixel_index, uint seed, inout RayCounts counts, inout uint nonfinite,
+                    inout vec3 sum, inout PixelSums sums) {
+    Rng rng;
+    Ray ray;
+    PathSample ps;
+    uint depth = 0u;
+    bool tracing = false;     // a path is being traced
+    bool traced = false;     // ps holds a finished path not accumulated yet
+    uint s = 0u;             // samples started
+    vec3 beta;               // path throughput: product of f cos / pdf (and 1/q for roulette)
+    float pdf_bsdf_prev;     // solid-angle pdf of the BSDF sample that started this segment
 #ifdef USE_MIS
-    vec3 ref_p_prev = vec3(0.0);  // the vertex that started this segment and its shading normal: the
-    vec3 ref_n_prev = vec3(0.0);  // light BVH's selection pmf depends on them
+    vec3 ref_p_prev;         // the vertex that started this segment and its shading normal: the
+    vec3 ref_n_prev;         // light BVH's selection pmf depends on them
 #endif
-    bool specular_prev = false; // that sample came from a delta lobe (light sampling cannot find it)
+    bool specular_prev;      // that sample came from a delta lobe (light sampling cannot find it)
 #ifdef FEATURE_VOLUME
-    uint medium = INVALID_INDEX;  // the material whose absorbing interior the current segment crosses
+    uint medium;             // the material whose absorbing interior the current segment crosses
 #endif
-    float eta_scale = 1.0;      // product of eta^2 over refractions: undoes their radiance scaling for
-                                // the roulette decision (pbrt's etaScale, Mitsuba's throughput * eta^2)
+    float eta_scale;         // product of eta^2 over refractions: undoes their radiance scaling for
+                             // the roulette decision (pbrt's etaScale, Mitsuba's throughput * eta^2)
     uint max_depth = globals.dims.z;
     uint rr_depth = globals.dims.w;
 #ifdef FEATURE_MEDIA
-    path_media = medium_stack_initial();  // the interiors the camera is in
+    uint scatter_count;      // scattering events in media so far (MEDIA_MAX_SCATTER)
+    uint null_crossings;     // index-matched boundaries crossed since the last vertex (the segment
+                             // goes on as the same ray, from ray.tmin past the last of them)
+    uint hero;               // the path's hero channel for free flights (drawn at its first medium)
+    vec3 r_u;                // the other channels' path densities over the hero's (spectral MIS)
+#endif
+    // Bounded: each iteration starts a sample or advances a path by a segment (or past an
+    // index-matched boundary, at most MEDIA_MAX_NULL_CROSSINGS + 1 per segment).
+#ifdef FEATURE_MEDIA
+    uint per_segment = MEDIA_MAX_NULL_CROSSINGS + 2u;
+#else
+    uint per_segment = 1u;
+#endif
+    uint max_steps = push.sample_count * (max_depth * per_segment + 1u) + 1u;
+    for (uint step = 0u; step < max_steps; ++step) {
+        if (tracing) {
+            depth += 1u;  // the previous iteration went on to the next segment
+            if (depth > max_depth) {
+                tracing = false;
+            }
+        }
+        if (!tracing) {
+            if (traced) {
+                // A NaN or Inf sample is dropped (counted, not written into the image or any layer).
+                if (any(isnan(ps.L)) || any(isinf(ps.L))) {
+                    nonfinite += 1u;
+                } else {
+                    sum += ps.L;
+                    accumulate_pixel_sums(sums, ps);
+                }
+                traced = false;
+            }
+            if (s == push.sample_count) {
+                break;
+            }
+            // ---- A new path: sample s of the pixel ----
+            rng = rng_init(pixel_index, push.sample_base + s, seed);
+            ray = camera_ray(globals, pixel, rng_next2(rng));
+            ps = path_sample_init();
+            beta = vec3(1.0);
+            pdf_bsdf_prev = 0.0;
+#ifdef USE_MIS
+            ref_p_prev = vec3(0.0);
+            ref_n_prev = vec3(0.0);
+#endif
+            specular_prev = false;
+#ifdef FEATURE_VOLUME
+            medium = INVALID_INDEX;
+#endif
+            eta_scale = 1.0;
+#ifdef FEATURE_MEDIA
+            path_media = medium_stack_initial();  // the interiors the camera is in
 #ifdef FEATURE_MEDIA_GRID
-    grid_rng = Rng(uvec4(rng.key.xy, 0u, rng.key.w ^ 0x5bd1e995u));  // the grid estimators' own stream
+            grid_rng = Rng(uvec4(rng.key.xy, 0u, rng.key.w ^ 0x5bd1e995u));  // the grid estimators' own stream
 #endif
-    uint scatter_count = 0u;    // scattering events in media so far (MEDIA_MAX_SCATTER)
-    uint null_crossings = 0u;   // index-matched boundaries crossed since the last vertex (the segment
-                                // goes on as the same ray, from ray.tmin past the last of them)
-    uint hero = 3u;             // the path's hero channel for free flights (drawn at its first medium)
-    vec3 r_u = vec3(1.0);       // the other channels' path densities over the hero's (spectral MIS)
+            scatter_count = 0u;
+            null_crossings = 0u;
+            hero = 3u;
+            r_u = vec3(1.0);
 #endif
-
-    for (uint depth = 1u; depth <= max_depth; ++depth) {
+            depth = 1u;
+            tracing = true;
+            s += 1u;
+            traced = true;
+        }
         Hit hit;
         bool capped;
         PROFILE_START(t_trace);
@@ -177,7 +242,7 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
                     add_contribution(ps, le, depth - 1u);
                 }
                 if (event == GRID_ENDED) {
-                    break;
+                    { tracing = false; continue; }
                 }
                 scattered = event == GRID_SCATTERED;
             } else {
@@ -200,7 +265,7 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
 #endif
             if (scattered) {
                 if (depth == max_depth || all(equal(beta, vec3(0.0)))) {
-                    break;
+                    { tracing = false; continue; }
                 }
                 scatter_count += 1u;
                 vec3 p = seg_o + t * ray.d;
@@ -217,7 +282,7 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
 #endif
                 specular_prev = false;
                 if (!survive_roulette(beta, eta_scale, depth, rr_depth, rng)) {
-                    break;
+                    { tracing = false; continue; }
                 }
                 ray = Ray(p, 0.0, wi, FLOAT_INF);
                 null_crossings = 0u;
@@ -245,7 +310,7 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
             }
 #endif
 #endif
-            break;
+            { tracing = false; continue; }
         }
 #ifdef FEATURE_VOLUME
         // ---- Absorption along the segment inside a medium (Beer-Lambert transmittance) ----
@@ -263,7 +328,7 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
             null_crossings += 1u;
             if (null_crossings > MEDIA_MAX_NULL_CROSSINGS) {
                 media_capped += 1u;
-                break;
+                { tracing = false; continue; }
             }
             // The same ray goes on past the boundary (no new origin: an offset origin would skip a
             // sliver of the medium behind the boundary, a bias).
@@ -295,7 +360,7 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
         }
 #endif
         if (!si.scatters || depth == max_depth) {
-            break;  // back face of a one-sided surface is black; or the path is at its length limit
+            { tracing = false; continue; }  // back face of a one-sided surface is black; or the path is at its length limit
         }
         PROFILE_START(t_material);
         Material m = resolve_material(si);
@@ -327,7 +392,7 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
         // lobes (the factor p_delta keeps the estimate of their total contribution unbiased).
         float p_delta = lobes_delta(lobes);
         if (p_delta <= 0.0) {
-            break;
+            { tracing = false; continue; }
         }
         u.x *= p_delta;
 #endif
@@ -341,7 +406,7 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
         bool transmitted = dot(wi, si.ng) <= 0.0;
         bool refracted = transmitted && wi_local.z < 0.0 && lobes.glass > 0.0;
         if (all(equal(weight, vec3(0.0))) || (transmitted && !refracted && !delta)) {
-            break;  // no valid sample, or a shading-normal direction below the geometric surface
+            { tracing = false; continue; }  // no valid sample, or a shading-normal direction below the geometric surface
         }
 #if INTEGRATOR_KIND == KIND_WHITTED
         weight *= p_delta;
@@ -368,7 +433,7 @@ void Li(Ray ray, inout Rng rng, inout RayCounts counts, inout PathSample ps) {
 
         // ---- Russian roulette from vertex rr_depth on ----
         if (!survive_roulette(beta, eta_scale, depth, rr_depth, rng)) {
-            break;
+            { tracing = false; continue; }
         }
 
         // ---- State update: the extension ray ----
@@ -402,19 +467,7 @@ void main() {
     profile_init();
 #endif
     PROFILE_START(t_total);
-    for (uint s = 0u; s < push.sample_count; ++s) {
-        Rng rng = rng_init(pixel_index, push.sample_base + s, seed);
-        Ray ray = camera_ray(globals, pixel, rng_next2(rng));
-        PathSample ps = path_sample_init();
-        Li(ray, rng, counts, ps);
-        // A NaN or Inf sample is dropped (counted, not written into the image or any layer).
-        if (any(isnan(ps.L)) || any(isinf(ps.L))) {
-            nonfinite += 1u;
-        } else {
-            sum += ps.L;
-            accumulate_pixel_sums(sums, ps);
-        }
-    }
+    render_samples(pixel, pixel_index, seed, counts, nonfinite, sum, sums);
     PROFILE_STOP(t_total, PROFILE_TOTAL);
 #ifdef PROFILE_STAGES
     profile_store(pixel_index);
