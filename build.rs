@@ -108,6 +108,7 @@ fn main() {
         // (The Sobol' sampler: in `other`, so `vec![]` and `all` keep the independent one.)
         other.extend([
             "SAMPLER_SOBOL=1".to_string(),
+            "PATH_REGENERATION=0".to_string(),
             "INTEGRATOR_STRATEGY=2".to_string(),
             "INTEGRATOR_RR_MODE=1".to_string(),
             "LOOP_LIMIT_GUARD=1".to_string(),

@@ -29,6 +29,12 @@
 //                               2 survival min(max(beta), 0.95) (throughput-driven)
 #version 460
 #extension GL_GOOGLE_include_directive : require
+#ifndef PATH_REGENERATION
+#define PATH_REGENERATION 1
+#endif
+#if PATH_REGENERATION == 0
+#extension GL_KHR_shader_subgroup_vote : require
+#endif
 #ifdef PROFILE_STAGES
 #extension GL_ARB_shader_clock : require
 #extension GL_KHR_shader_subgroup_basic : require
@@ -114,10 +120,12 @@ bool survive_roulette(inout vec3 beta, float eta_scale, uint depth, uint rr_dept
 // the camera ray being segment 1, so max_depth = 1 shows emitters only and 2 is direct lighting.
 // Each contribution is tagged with its number of bounces (scattering vertices between the camera and
 // the light) for the per-bounce layers.
-// The samples of one pixel, path after path: when a lane's path ends it starts its next sample in the
-// same loop iteration, so a SIMD group's lanes stay busy until their last sample (path regeneration)
-// instead of waiting, sample by sample, for the group's longest path. Each pixel's samples are still
-// traced and accumulated in sample order.
+// The samples of one pixel, path after path. With PATH_REGENERATION a lane whose path ends starts its
+// next sample in the same loop iteration, so a SIMD group's lanes stay busy until their last sample;
+// without it a lane waits until its whole subgroup has finished its current paths, so the group's
+// camera rays start together and trace coherently (what large scenes' traversal prefers; the host
+// chooses, src/integrator.rs). Either way each pixel's samples are traced and accumulated in sample
+// order: the image is the same, bit for bit.
 void render_samples(uvec2 pixel, uint pixel_index, uint seed, inout RayCounts counts, inout uint nonfinite,
                     inout vec3 sum, inout PixelSums sums) {
     Rng rng;
@@ -163,6 +171,11 @@ void render_samples(uvec2 pixel, uint pixel_index, uint seed, inout RayCounts co
                 tracing = false;
             }
         }
+#if PATH_REGENERATION
+        bool start_allowed = true;
+#else
+        bool start_allowed = subgroupAll(!tracing);  // (lanes done with all their samples have left)
+#endif
         if (!tracing) {
             if (traced) {
                 // A NaN or Inf sample is dropped (counted, not written into the image or any layer).
@@ -176,6 +189,9 @@ void render_samples(uvec2 pixel, uint pixel_index, uint seed, inout RayCounts co
             }
             if (s == push.sample_count) {
                 break;
+            }
+            if (!start_allowed) {
+                continue;  // waiting for the subgroup's other paths
             }
             // ---- A new path: sample s of the pixel ----
             rng = rng_init(pixel_index, push.sample_base + s, seed);

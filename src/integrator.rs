@@ -142,6 +142,9 @@ pub struct RenderSettings {
     pub majorant_loosen: f32,
     /// How each sample's random numbers are drawn (`--sampler`).
     pub sampler: Sampler,
+    /// Path regeneration on or off (None: on below [`PATH_REGENERATION_MAX_TRIANGLES`]); the image is
+    /// the same either way, only the time differs.
+    pub path_regeneration: Option<bool>,
 }
 
 /// How the random numbers of a pixel's samples are drawn (shaders/sampling/rng.glsl). Both are keyed by
@@ -239,6 +242,7 @@ impl Default for RenderSettings {
             majorant: crate::scene::density_grid::MajorantMode::Grid,
             majorant_loosen: 1.0,
             sampler: Sampler::Sobol,
+            path_regeneration: None,
         }
     }
 }
@@ -320,6 +324,13 @@ pub struct DispatchTiming {
     pub wall_seconds: f64,
     pub counters: Counters,
 }
+
+/// Path regeneration (shaders/pathtrace.comp, PATH_REGENERATION) below this many triangles. Measured
+/// (GPU time, alternating pairs, both lavapipes): 7-8 % faster on the default scene and 6-7 % on the
+/// fog Cornell box, but 6 % (Mesa 22.3) and 18 % (Mesa 25.0) slower on the 331k-triangle
+/// ConferenceRoom, where lanes at different depths break the coherence of the camera rays that a deep
+/// BVH's traversal rewards. The 144k-triangle bunny on a floor was within noise; the bound sits below it.
+pub const PATH_REGENERATION_MAX_TRIANGLES: u32 = 100_000;
 
 /// Samples per pixel a dispatch may hold on a driver with a loop limiter (lavapipe, see
 /// `DeviceInfo::has_loop_limiter`): half the driver's budget of 65535 loop iterations per SIMD group,
@@ -472,6 +483,9 @@ pub struct PathTracer {
     _light_bvh: Option<(Buffer, Option<Buffer>)>,
     /// Deepest leaf of the light BVH, when it is used (bounds the loop budget of a dispatch).
     light_bvh_depth: Option<u32>,
+    /// Lanes start their next sample as soon as their path ends (shaders/pathtrace.comp
+    /// PATH_REGENERATION), or wait for their subgroup (large scenes).
+    pub path_regeneration: bool,
     stats: Buffer,
     _globals: Buffer,
     /// With `profile_stages`: clock ticks per pixel and stage of the last dispatch.
@@ -535,6 +549,9 @@ impl PathTracer {
         if ctx.info.has_loop_limiter() {
             defines.push(("LOOP_LIMIT_GUARD".into(), "1".into()));
         }
+        let path_regeneration =
+            settings.path_regeneration.unwrap_or(gpu.triangle_count < PATH_REGENERATION_MAX_TRIANGLES);
+        defines.push(("PATH_REGENERATION".into(), (path_regeneration as u32).to_string()));
         // Media: the table with the interiors the camera is in, found here where the camera is known.
         let media = if features.contains(&Feature::Media) {
             if settings.max_scatter != u32::MAX {
@@ -703,6 +720,7 @@ impl PathTracer {
             _grids: grids,
             _light_bvh: light_bvh,
             light_bvh_depth,
+            path_regeneration,
             stats,
             _globals: globals_buf,
             profile,

@@ -837,6 +837,11 @@ fn render(a: RenderArgs) -> Result<()> {
     let mut pt = PathTracer::new(&ctx, &gpu, &scene, &settings)?;
     if a.verbose {
         eprintln!(
+            "path regeneration: {} (on below {} triangles)",
+            if pt.path_regeneration { "on" } else { "off" },
+            ashlight::integrator::PATH_REGENERATION_MAX_TRIANGLES
+        );
+        eprintln!(
             "shader: {} in {:.1} ms, pipeline created in {:.1} ms",
             if pt.shader_from_cache { "SPIR-V from cache" } else { "compiled" },
             pt.shader_compile_time.as_secs_f64() * 1e3,

@@ -83,3 +83,24 @@ fn long_dispatches_are_split_below_the_drivers_loop_limit() {
     }
     common::assert_no_validation_messages(&ctx);
 }
+
+/// Path regeneration (a lane starts its next sample as soon as its path ends) and its opposite (the
+/// lanes of a subgroup start their samples together; large scenes) trace the same paths and sum each
+/// pixel's samples in the same order: bit-identical images and counters, also in a media scene.
+#[test]
+fn path_regeneration_on_and_off_render_the_same_image() {
+    let ctx = common::validated_context();
+    let fog =
+        ashlight::scene::load_gltf(&common::repo_root().join("assets/media/cornell_fog.gltf"), &LoadOptions::default())
+            .unwrap();
+    for (name, scene) in [("default", default_scene(&LoadOptions::default()).unwrap()), ("fog", fog)] {
+        let base = RenderSettings { width: 24, height: 24, spp: 12, seed: 4, aov: true, ..Default::default() };
+        let on = render_scene(&ctx, &scene, &RenderSettings { path_regeneration: Some(true), ..base.clone() }).unwrap();
+        let off = render_scene(&ctx, &scene, &RenderSettings { path_regeneration: Some(false), ..base }).unwrap();
+        assert!(on.image.pixels == off.image.pixels, "{name}: the images differ");
+        let (a, b) = (on.aov.unwrap(), off.aov.unwrap());
+        assert!(a.variance == b.variance && a.depth == b.depth, "{name}: the layers differ");
+        assert_eq!(on.counters.total_rays(), off.counters.total_rays(), "{name}");
+    }
+    common::assert_no_validation_messages(&ctx);
+}
