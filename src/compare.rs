@@ -63,7 +63,8 @@ impl RenderWithVariance {
                 ),
             }
         }
-        if image.estimator.as_deref().is_some_and(|e| e.split(',').any(|f| f == "sampler=sobol")) {
+        let sobol = crate::integrator::Sampler::Sobol.record_field();
+        if image.estimator.as_deref().is_some_and(|e| e.split(',').any(|f| Some(f) == sobol)) {
             bail!(
                 "{}: rendered with the Sobol sampler, whose samples within a pixel are stratified, not independent: \
                  its variance layer (sample variance / spp) is not the variance of the pixel mean the verdict needs; \

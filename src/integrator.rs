@@ -168,6 +168,21 @@ impl Sampler {
             Sampler::Independent => "independent",
         }
     }
+    /// The shader define that selects this sampler in shaders/sampling/rng.glsl (none: independent).
+    pub fn defines(self) -> Vec<(String, String)> {
+        match self {
+            Sampler::Sobol => vec![("SAMPLER_SOBOL".into(), "1".into())],
+            Sampler::Independent => vec![],
+        }
+    }
+    /// The field a render record's estimator settings carry for this sampler (none for independent:
+    /// records from before the Sobol' sampler existed are independent).
+    pub fn record_field(self) -> Option<&'static str> {
+        match self {
+            Sampler::Sobol => Some("sampler=sobol"),
+            Sampler::Independent => None,
+        }
+    }
     pub fn parse(s: &str) -> Result<Sampler> {
         match s {
             "sobol" => Ok(Sampler::Sobol),
@@ -282,9 +297,7 @@ impl RenderSettings {
             // A float literal with enough digits to round-trip.
             ("INTEGRATOR_RR_Q".into(), format!("{q:.9e}")),
         ];
-        if self.sampler == Sampler::Sobol {
-            d.push(("SAMPLER_SOBOL".into(), "1".into()));
-        }
+        d.extend(self.sampler.defines());
         d
     }
 }

@@ -620,8 +620,8 @@ fn estimator_record(s: &RenderSettings, scene_has_grids: bool) -> String {
     }
     // The sampler does not change the expected image, but its samples are others (a shard or checkpoint
     // must continue with the same). Named only for Sobol: records from before it existed are independent.
-    if s.sampler == Sampler::Sobol {
-        r += ",sampler=sobol";
+    if let Some(field) = s.sampler.record_field() {
+        r += &format!(",{field}");
     }
     // Only with an environment map, so the records of other renders are unchanged.
     if let Some(env) = &s.env {

@@ -233,7 +233,7 @@ pub fn env_probe(
 /// Which pixels, samples and draws [`sampler_draws`] evaluates.
 #[derive(Clone, Copy, Debug)]
 pub struct SamplerQuery {
-    pub sobol: bool,
+    pub sampler: crate::integrator::Sampler,
     pub pixels: u32,
     pub first_pixel: u32,
     pub spp: u32,
@@ -254,8 +254,7 @@ pub fn sampler_draws(ctx: &Arc<Context>, q: SamplerQuery) -> Result<Vec<[f32; 8]
         bail!("too many samples for one dispatch");
     }
     let output = Buffer::storage_zeroed(ctx, "test samples", count as u64 * 32)?;
-    let defines: Vec<(String, String)> = if q.sobol { vec![("SAMPLER_SOBOL".into(), "1".into())] } else { vec![] };
-    let compiled = shaders::compile("tests/sampler.comp", &defines)?;
+    let compiled = shaders::compile("tests/sampler.comp", &q.sampler.defines())?;
     let pipeline = ComputePipeline::new(ctx, "sampler", &compiled.spirv, &[(binding::TEST_OUT, &output)], 24)?;
     let push: [u32; 6] = [count, q.spp, q.first_pixel, q.seed, q.first_sample, q.skip];
     ctx.one_shot(|cmd| pipeline.record_dispatch(cmd, bytemuck::bytes_of(&push), [groups, 1, 1]))?;

@@ -15,12 +15,13 @@
 
 mod common;
 
+use ashlight::integrator::Sampler;
 use ashlight::test_kernels::{sampler_draws, SamplerQuery};
 
 const COORDS: [&str; 8] = ["d0.x", "d0.y", "d1", "d2.x", "d2.y", "d3", "d5.x", "d5.y"];
 
-fn query(sobol: bool) -> SamplerQuery {
-    SamplerQuery { sobol, pixels: 1, first_pixel: 0, spp: 1, first_sample: 0, seed: 0, skip: 0 }
+fn query(sampler: Sampler) -> SamplerQuery {
+    SamplerQuery { sampler, pixels: 1, first_pixel: 0, spp: 1, first_sample: 0, seed: 0, skip: 0 }
 }
 
 /// Cell of x in [0, 1) among 2^bits equal cells (x has 24 bits).
@@ -70,7 +71,7 @@ fn sobol_blocks_of_samples_are_nets() {
     for (first_sample, m, skip, seed) in [(0u32, 8u32, 0u32, 0u32), (256, 8, 35, 7), (48, 4, 3, 1), (0, 6, 200, 12345)]
     {
         let spp = 1u32 << m;
-        let q = SamplerQuery { pixels: 64, first_pixel: 1000, spp, first_sample, seed, skip, ..query(true) };
+        let q = SamplerQuery { pixels: 64, first_pixel: 1000, spp, first_sample, seed, skip, ..query(Sampler::Sobol) };
         let ok = block_structure(&sampler_draws(&ctx, q).unwrap(), spp as usize, m);
         let good = ok.iter().filter(|&&b| b).count();
         eprintln!(
@@ -84,7 +85,11 @@ fn sobol_blocks_of_samples_are_nets() {
             first_sample + spp
         );
         // Independent numbers are not nets (the property is a property of the sampler).
-        let ind = block_structure(&sampler_draws(&ctx, SamplerQuery { sobol: false, ..q }).unwrap(), spp as usize, m);
+        let ind = block_structure(
+            &sampler_draws(&ctx, SamplerQuery { sampler: Sampler::Independent, ..q }).unwrap(),
+            spp as usize,
+            m,
+        );
         assert_eq!(ind.iter().filter(|&&b| b).count(), 0, "independent numbers formed a net");
     }
     common::assert_no_validation_messages(&ctx);
@@ -109,9 +114,9 @@ fn draws_are_uniform_and_independent() {
     let cases = 2 * (8 + 6 + 1 + 1);
     let alpha = 1.0 - (1.0 - 0.01f64).powf(1.0 / cases as f64);
     let mut failures = Vec::new();
-    for sobol in [true, false] {
-        let name = if sobol { "sobol" } else { "independent" };
-        let q = SamplerQuery { pixels, spp, first_pixel: 0, seed: 3, skip: 9, ..query(sobol) };
+    for sampler in [Sampler::Sobol, Sampler::Independent] {
+        let name = sampler.name();
+        let q = SamplerQuery { pixels, spp, first_pixel: 0, seed: 3, skip: 9, ..query(sampler) };
         let d = sampler_draws(&ctx, q).unwrap();
         let col = |i: usize| d.iter().map(|s| s[i]).collect::<Vec<f32>>();
         let mut check = |what: String, stat: f64, p: f64| {
@@ -155,9 +160,10 @@ fn draws_are_uniform_and_independent() {
 #[test]
 fn glsl_draws_equal_the_host_twin() {
     let ctx = common::validated_context();
-    for sobol in [true, false] {
+    for sampler in [Sampler::Sobol, Sampler::Independent] {
+        let sobol = sampler == Sampler::Sobol;
         let q =
-            SamplerQuery { pixels: 37, first_pixel: 90_000, spp: 70, first_sample: 1000, seed: 99, skip: 11, sobol };
+            SamplerQuery { pixels: 37, first_pixel: 90_000, spp: 70, first_sample: 1000, seed: 99, skip: 11, sampler };
         let d = sampler_draws(&ctx, q).unwrap();
         // Draw numbers: 0 (2D), 1 (1D), 2 (2D), 3 (1D), 4 + skip (2D); independent: 1D counters.
         let (n0, n1, n2, n3, n5) = if sobol { (0, 1, 2, 3, 4 + q.skip) } else { (0, 2, 3, 5, 6 + q.skip) };
