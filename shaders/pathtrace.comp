@@ -132,7 +132,7 @@ void render_samples(uvec2 pixel, uint pixel_index, uint seed, inout RayCounts co
     Ray ray;
     PathSample ps;
     uint depth = 0u;
-    bool tracing = false;     // a path is being traced
+    bool tracing = false;    // a path is being traced
     bool traced = false;     // ps holds a finished path not accumulated yet
     uint s = 0u;             // samples started
     vec3 beta;               // path throughput: product of f cos / pdf (and 1/q for roulette)
@@ -258,7 +258,8 @@ void render_samples(uvec2 pixel, uint pixel_index, uint seed, inout RayCounts co
                     add_contribution(ps, le, depth - 1u);
                 }
                 if (event == GRID_ENDED) {
-                    { tracing = false; continue; }
+                    tracing = false;  // the path ends
+                    continue;
                 }
                 scattered = event == GRID_SCATTERED;
             } else {
@@ -281,7 +282,8 @@ void render_samples(uvec2 pixel, uint pixel_index, uint seed, inout RayCounts co
 #endif
             if (scattered) {
                 if (depth == max_depth || all(equal(beta, vec3(0.0)))) {
-                    { tracing = false; continue; }
+                    tracing = false;  // the path ends
+                    continue;
                 }
                 scatter_count += 1u;
                 vec3 p = seg_o + t * ray.d;
@@ -298,7 +300,8 @@ void render_samples(uvec2 pixel, uint pixel_index, uint seed, inout RayCounts co
 #endif
                 specular_prev = false;
                 if (!survive_roulette(beta, eta_scale, depth, rr_depth, rng)) {
-                    { tracing = false; continue; }
+                    tracing = false;  // the path ends
+                    continue;
                 }
                 ray = Ray(p, 0.0, wi, FLOAT_INF);
                 null_crossings = 0u;
@@ -326,7 +329,8 @@ void render_samples(uvec2 pixel, uint pixel_index, uint seed, inout RayCounts co
             }
 #endif
 #endif
-            { tracing = false; continue; }
+            tracing = false;  // the path ends
+            continue;
         }
 #ifdef FEATURE_VOLUME
         // ---- Absorption along the segment inside a medium (Beer-Lambert transmittance) ----
@@ -344,7 +348,8 @@ void render_samples(uvec2 pixel, uint pixel_index, uint seed, inout RayCounts co
             null_crossings += 1u;
             if (null_crossings > MEDIA_MAX_NULL_CROSSINGS) {
                 media_capped += 1u;
-                { tracing = false; continue; }
+                tracing = false;  // the path ends
+                continue;
             }
             // The same ray goes on past the boundary (no new origin: an offset origin would skip a
             // sliver of the medium behind the boundary, a bias).
@@ -376,7 +381,8 @@ void render_samples(uvec2 pixel, uint pixel_index, uint seed, inout RayCounts co
         }
 #endif
         if (!si.scatters || depth == max_depth) {
-            { tracing = false; continue; }  // back face of a one-sided surface is black; or the path is at its length limit
+            tracing = false;  // back face of a one-sided surface is black; or the path is at its length limit
+            continue;
         }
         PROFILE_START(t_material);
         Material m = resolve_material(si);
@@ -408,7 +414,8 @@ void render_samples(uvec2 pixel, uint pixel_index, uint seed, inout RayCounts co
         // lobes (the factor p_delta keeps the estimate of their total contribution unbiased).
         float p_delta = lobes_delta(lobes);
         if (p_delta <= 0.0) {
-            { tracing = false; continue; }
+            tracing = false;  // the path ends
+            continue;
         }
         u.x *= p_delta;
 #endif
@@ -422,7 +429,8 @@ void render_samples(uvec2 pixel, uint pixel_index, uint seed, inout RayCounts co
         bool transmitted = dot(wi, si.ng) <= 0.0;
         bool refracted = transmitted && wi_local.z < 0.0 && lobes.glass > 0.0;
         if (all(equal(weight, vec3(0.0))) || (transmitted && !refracted && !delta)) {
-            { tracing = false; continue; }  // no valid sample, or a shading-normal direction below the geometric surface
+            tracing = false;  // no valid sample, or a shading-normal direction below the geometric surface
+            continue;
         }
 #if INTEGRATOR_KIND == KIND_WHITTED
         weight *= p_delta;
@@ -449,7 +457,8 @@ void render_samples(uvec2 pixel, uint pixel_index, uint seed, inout RayCounts co
 
         // ---- Russian roulette from vertex rr_depth on ----
         if (!survive_roulette(beta, eta_scale, depth, rr_depth, rng)) {
-            { tracing = false; continue; }
+            tracing = false;  // the path ends
+            continue;
         }
 
         // ---- State update: the extension ray ----
