@@ -11,8 +11,8 @@
 //! - an emission–absorption slab: j (1 − e^(−σa d)) / σa;
 //! - the medium furnace with a grid (albedo 1; emission = σa): L ≡ 1;
 //! - stability: a dense grid (σt · size ≥ 1000), a grid with empty space and one hot voxel;
-//! - a real .vdb file end to end through a glTF, and bad density inputs as errors naming file and
-//!   material.
+//! - real .vdb files end to end through a glTF (full and half floats, a non-zero background that
+//!   fills the bounding mesh), and bad density inputs as errors naming file and material.
 //!
 //! Tolerances: 5 standard errors of the image mean (pixels are independent estimates) plus a stated
 //! deterministic slack; two renders are compared within 5 combined standard errors.
@@ -431,26 +431,36 @@ fn cube_gltf(dir: &std::path::Path, density: serde_json::Value, second_node: boo
 fn real_vdb_file_end_to_end_and_bad_inputs() {
     let dir = common::temp_dir("media-grid-gltf");
     let grids = common::repo_root().join("assets/media/grids");
-    for f in ["constant.vdb", "vector.vdb", "half.vdb"] {
+    for f in ["constant.vdb", "vector.vdb", "half.vdb", "background.vdb", "root_tile.vdb"] {
         std::fs::copy(grids.join(f), dir.join(f)).unwrap();
     }
     // assets/media/grids/constant.vdb: 16^3 voxels of 1 at voxel size 1/16, so along y through the
     // cube's centre column the density is 1 over [0, 15/16] with the half-voxel ramps of the border
     // on both ends: optical depth 1 (σt = 0.5, 2, 5). Seen from above against the sky at depth 1:
-    // exp(-σt) per channel (5 se + 1e-5).
-    let path = cube_gltf(&dir, serde_json::json!({"uri": "constant.vdb"}), false);
-    let mut scene = ashlight::scene::load_gltf(&path, &Default::default()).unwrap();
-    assert_eq!(scene.density_grids.len(), 1);
-    scene.camera = Some(PerspectiveCamera::look_at(
-        Vec3::new(-0.03, 3.0, -0.03),
-        Vec3::new(-0.03, 0.0, -0.03),
-        Vec3::Z,
-        0.002,
-        "test".into(),
-    ));
+    // exp(-σt) per channel (5 se + 1e-5). half.vdb is the same grid stored as half floats (1 is
+    // exact in half precision).
+    // background.vdb: background 0.25 and a block of 1 over [0, 3/8]^3 (voxel size 1/8). Its
+    // background fills the whole cube, so a column at (1, 1) in the cube's frame, clear of the block,
+    // crosses density 0.25 over the cube's height 1.4: optical depth 0.35 σt.
     let s =
         RenderSettings { width: 16, height: 16, spp: 256, max_depth: 1, background: Vec3::ONE, ..Default::default() };
-    check_mean("constant.vdb in a glTF", &render("constant.vdb", &scene, &s), exact([0.5, 2.0, 5.0]), 1e-5);
+    for (f, column, tau) in [
+        ("constant.vdb", -0.03, [0.5, 2.0, 5.0]),
+        ("half.vdb", -0.03, [0.5, 2.0, 5.0]),
+        ("background.vdb", 0.5, [0.175, 0.7, 1.75]),
+    ] {
+        let path = cube_gltf(&dir, serde_json::json!({ "uri": f }), false);
+        let mut scene = ashlight::scene::load_gltf(&path, &Default::default()).unwrap();
+        assert_eq!(scene.density_grids.len(), 1);
+        scene.camera = Some(PerspectiveCamera::look_at(
+            Vec3::new(column, 3.0, column),
+            Vec3::new(column, 0.0, column),
+            Vec3::Z,
+            0.002,
+            "test".into(),
+        ));
+        check_mean(&format!("{f} in a glTF"), &render(f, &scene, &s), exact(tau), 1e-5);
+    }
 
     let err = |density: serde_json::Value, second: bool| {
         let p = cube_gltf(&dir, density, second);
@@ -460,7 +470,7 @@ fn real_vdb_file_end_to_end_and_bad_inputs() {
         (serde_json::json!({"uri": "missing.vdb"}), false, "missing.vdb"),
         (serde_json::json!({"uri": "constant.vdb", "grid": "smoke"}), false, "no grid named 'smoke'"),
         (serde_json::json!({"uri": "vector.vdb"}), false, "not a float grid"),
-        (serde_json::json!({"uri": "half.vdb"}), false, "half floats"),
+        (serde_json::json!({"uri": "root_tile.vdb"}), false, "too large"),
         (serde_json::json!({"uri": "constant.vdb"}), true, "used by 2 nodes"),
         (serde_json::json!({"file": "constant.vdb"}), false, "unknown key 'file'"),
     ] {

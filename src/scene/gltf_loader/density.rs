@@ -8,13 +8,14 @@ use glam::DMat4;
 
 use crate::scene::density_grid::DensityGrid;
 use crate::scene::medium::parse_density_extras;
-use crate::scene::MaterialGrid;
+use crate::scene::{triangle_bounds, MaterialGrid, Triangle};
 
 pub(super) fn load_density_grids(
     name: &str,
     doc: &gltf::Document,
     base_dir: Option<&Path>,
     material_nodes: &[Vec<DMat4>],
+    triangles: &[Triangle],
 ) -> Result<Vec<MaterialGrid>> {
     let mut grids = Vec::new();
     for m in doc.materials() {
@@ -40,7 +41,9 @@ pub(super) fn load_density_grids(
             );
         };
         let uri = urlencoding::decode(&spec.uri).map(|u| u.into_owned()).unwrap_or(spec.uri.clone());
-        let grid = DensityGrid::load(&dir.join(uri), &spec.grid, world, &what)?;
+        // The bounding mesh: the triangles with this material.
+        let mesh: Vec<Triangle> = triangles.iter().filter(|t| t.material == index as u32).cloned().collect();
+        let grid = DensityGrid::load(&dir.join(uri), &spec.grid, world, triangle_bounds(&mesh), &what)?;
         grids.push(MaterialGrid { material: index as u32, grid });
     }
     Ok(grids)

@@ -237,7 +237,7 @@ fn load_inner(bytes: &[u8], name: &str, base_dir: Option<&Path>, opts: &LoadOpti
         lights.visit_node(name, doc, node, world)
     })?;
     let meshes::Meshes { triangles, mut uvs, mut tangents, uses_default_material, material_nodes, .. } = meshes;
-    let density_grids = density::load_density_grids(name, doc, base_dir, &material_nodes)?;
+    let density_grids = density::load_density_grids(name, doc, base_dir, &material_nodes, &triangles)?;
     if uses_default_material {
         materials.push(Material::default_material());
     }
