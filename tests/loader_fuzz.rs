@@ -2,7 +2,9 @@
 //! scenes (byte flips, truncations, splices, JSON field edits, edits of the binary buffer) as .gltf and
 //! .glb, at least 10,000 inputs. Every input must load or give an error naming the file, and no panic
 //! may escape `load_gltf_bytes` (the loader's own catch turns one into an error; those are counted and
-//! printed). Then: a declared 4 GiB buffer and a billion-element accessor are refused before anything
+//! printed). The same for OpenVDB density grids (`DensityGrid::from_vdb_bytes`, through the patched
+//! vdb-rs), where no panic may be caught at all and a size read from a corrupt file may not allocate
+//! beyond the file (an allocation failure aborts the process). Then: a declared 4 GiB buffer and a billion-element accessor are refused before anything
 //! of that size is allocated, external uris naming devices are refused, and a panic caught inside the
 //! loader prints nothing (its message reaches the user only as the error line).
 
@@ -558,4 +560,49 @@ fn degenerate_triangle_in_a_normal_mapped_mesh_loads() {
         // Both faces repeat a vertex (2, 3, 2 and 0, 0, 1): neither gets a tangent frame.
         assert!(scene.tangents.iter().all(|t| *t == [glam::Vec4::ZERO; 3]), "{:?}", scene.tangents);
     }
+}
+
+/// Truncations at every 7th byte (1,500 at most per file) and 2,000 seeded mutations (1 to 4 random bytes each) of each test
+/// grid (full and half floats, tiles, an affine map, a background, the 40^3 cloud): every input loads
+/// or is an error naming the file; none panics (vdb-rs's asserts and todo!s, and the sizes it read
+/// unchecked, were the patched ones: before, a corrupt size aborted the process in an allocation of
+/// 16 TB, and blosc was handed headers larger than their buffer).
+#[test]
+fn corrupt_vdb_files_are_errors_not_panics_or_aborts() {
+    use ashlight::scene::density_grid::DensityGrid;
+    let dir = common::repo_root().join("assets/media/grids");
+    let mut rng = StdRng::seed_from_u64(SEED);
+    let mesh = (glam::Vec3::splat(-0.5), glam::Vec3::ONE);
+    let id = glam::DMat4::IDENTITY;
+    let (mut loaded, mut errors) = (0, 0);
+    for f in ["constant.vdb", "half.vdb", "tiles.vdb", "affine.vdb", "background.vdb", "cloud.vdb"] {
+        let bytes = std::fs::read(dir.join(f)).unwrap();
+        let path = Path::new(f);
+        let step = (bytes.len() / 1500).max(7);
+        let mut inputs: Vec<Vec<u8>> = (0..bytes.len()).step_by(step).map(|n| bytes[..n].to_vec()).collect();
+        for i in 0..2000 {
+            let mut b = bytes.clone();
+            for _ in 0..1 + i % 4 {
+                let at = rng.random_range(0..b.len());
+                b[at] = rng.random();
+            }
+            inputs.push(b);
+        }
+        for b in &inputs {
+            match DensityGrid::from_vdb_bytes(b, path, "density", &id, mesh, "fuzz.gltf: material 'm'") {
+                Ok(g) => {
+                    assert!(g.data.iter().all(|v| v.is_finite() && *v >= 0.0), "{f}");
+                    loaded += 1;
+                }
+                Err(e) => {
+                    let e = e.to_string();
+                    assert!(e.contains(f) && e.contains("fuzz.gltf"), "{f}: error without the file: {e}");
+                    assert!(!e.contains("could not read it"), "{f}: vdb-rs panicked: {e}");
+                    errors += 1;
+                }
+            }
+        }
+    }
+    eprintln!("vdb mutations: {loaded} loaded, {errors} errors");
+    assert!(loaded > 100 && errors > 5_000, "{loaded} loaded, {errors} errors");
 }

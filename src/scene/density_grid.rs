@@ -109,12 +109,24 @@ impl DensityGrid {
         medium_bounds: (glam::Vec3, glam::Vec3),
         what: &str,
     ) -> Result<DensityGrid> {
+        let bytes = std::fs::read(path).map_err(|e| anyhow!("{what}: density grid '{}': {e}", path.display()))?;
+        DensityGrid::from_vdb_bytes(&bytes, path, grid, node_world, medium_bounds, what)
+    }
+
+    /// [`DensityGrid::load`] of the file's bytes; `path` names it in errors.
+    pub fn from_vdb_bytes(
+        bytes: &[u8],
+        path: &Path,
+        grid: &str,
+        node_world: &DMat4,
+        medium_bounds: (glam::Vec3, glam::Vec3),
+        what: &str,
+    ) -> Result<DensityGrid> {
         let file = path.display();
-        let bytes = std::fs::read(path).map_err(|e| anyhow!("{what}: density grid '{file}': {e}"))?;
-        // vdb-rs panics on some inputs it does not support (old versions, instanced grids):
-        // caught and reported as errors.
+        // The patched vdb-rs returns errors for the corrupt and unsupported files it used to panic
+        // on; a panic left anywhere is still caught and reported as an error.
         let g = super::gltf_loader::quiet_panics(|| -> Result<_> {
-            let mut reader = vdb_rs::VdbReader::new(std::io::Cursor::new(&bytes))
+            let mut reader = vdb_rs::VdbReader::new(std::io::Cursor::new(bytes))
                 .map_err(|e| anyhow!("not an OpenVDB file vdb-rs reads ({e})"))?;
             let Some(desc) = reader.grid_descriptors.get(grid) else {
                 let mut names = reader.available_grids();
