@@ -832,6 +832,25 @@ fn render(a: RenderArgs) -> Result<()> {
                 .collect();
             eprintln!("punctual lights: {}: {}", scene.lights.len(), kinds.join(", "));
         }
+        for mg in &scene.density_grids {
+            let g = &mg.grid;
+            eprintln!(
+                "density grid: material {}: {}: {}x{}x{} voxels (with the border), densities up to {}, background {}, {} map, majorant {}x{}x{} cells of {} voxels, {:.2} MiB",
+                mg.material,
+                g.name,
+                g.dims.x,
+                g.dims.y,
+                g.dims.z,
+                g.max_density(),
+                g.background,
+                g.map,
+                g.majorant_dims.x,
+                g.majorant_dims.y,
+                g.majorant_dims.z,
+                g.cell,
+                (g.data.len() + g.majorant.len()) as f64 * 4.0 / (1 << 20) as f64
+            );
+        }
         eprintln!("megakernel features: {}", feature_list(&gpu.features));
     }
     let mut pt = PathTracer::new(&ctx, &gpu, &scene, &settings)?;

@@ -45,6 +45,29 @@ fn render_writes_exr_and_png_with_summary() {
 }
 
 #[test]
+fn render_verbose_describes_density_grids() {
+    let dir = common::temp_dir("cli-grid");
+    let scene = common::repo_root().join("assets/media/grids/cornell_cloud.gltf");
+    let exr = dir.join("img.exr");
+    let out = run_ok(&[
+        "render",
+        scene.to_str().unwrap(),
+        "--res",
+        "8x8",
+        "--spp",
+        "1",
+        "--verbose",
+        "-o",
+        exr.to_str().unwrap(),
+    ]);
+    // cloud.vdb: 37 x 37 x 34 active voxels plus the border, a uniform-scale map, background 0.
+    assert!(
+        out.contains("cloud.vdb: 39x39x36 voxels (with the border)") && out.contains("background 0, scale map"),
+        "{out}"
+    );
+}
+
+#[test]
 fn shards_merge_on_the_command_line() {
     let dir = common::temp_dir("cli-merge");
     let p = |n: &str| dir.join(n).to_str().unwrap().to_string();

@@ -44,6 +44,10 @@ pub struct DensityGrid {
     pub cell: u32,
     pub majorant_dims: UVec3,
     pub majorant: Vec<f32>,
+    /// The OpenVDB grid's background value (0 for grids built in code) and transform map, for
+    /// `render --verbose`.
+    pub background: f32,
+    pub map: &'static str,
 }
 
 /// How the majorant is built (a debug knob for tests and benchmarks).
@@ -94,6 +98,8 @@ impl DensityGrid {
             cell: 1,
             majorant_dims: UVec3::ONE,
             majorant: vec![],
+            background: 0.0,
+            map: "none (built in code)",
         };
         g.build_majorant(MajorantMode::Grid, 1.0);
         Ok(g)
@@ -141,13 +147,13 @@ impl DensityGrid {
         .map_err(|p| anyhow!("{what}: density grid '{file}': vdb-rs could not read it ({p})"))?
         .map_err(|e| anyhow!("{what}: density grid '{file}': {e}"))?;
         let fail = |m: String| anyhow!("{what}: density grid '{file}': grid '{grid}' {m}");
-        let world_from_index = match g.transform {
-            vdb_rs::Map::UniformScaleMap { scale_values: s, .. } => DMat4::from_scale(s),
+        let (world_from_index, map) = match g.transform {
+            vdb_rs::Map::UniformScaleMap { scale_values: s, .. } => (DMat4::from_scale(s), "scale"),
             vdb_rs::Map::ScaleTranslateMap { scale_values: s, translation: t, .. } => {
-                DMat4::from_translation(t) * DMat4::from_scale(s)
+                (DMat4::from_translation(t) * DMat4::from_scale(s), "scale + translation")
             }
-            vdb_rs::Map::TranslationMap { translation: t } => DMat4::from_translation(t),
-            vdb_rs::Map::AffineMap { matrix } => matrix,
+            vdb_rs::Map::TranslationMap { translation: t } => (DMat4::from_translation(t), "translation"),
+            vdb_rs::Map::AffineMap { matrix } => (matrix, "affine"),
         };
         if !(world_from_index.is_finite() && world_from_index.determinant().abs() > 0.0) {
             return Err(fail(format!("has a degenerate transform {world_from_index}")));
@@ -200,8 +206,11 @@ impl DensityGrid {
         let data = dense_values(&g, lo, dims);
         // Array element 0 is voxel lo.
         let grid_from_world = DMat4::from_translation(-lo.as_dvec3()) * index_from_world;
-        DensityGrid::from_dense(&format!("{file}"), dims, data, grid_from_world.as_mat4())
-            .map_err(|e| anyhow!("{what}: {e}"))
+        let mut dg = DensityGrid::from_dense(&format!("{file}"), dims, data, grid_from_world.as_mat4())
+            .map_err(|e| anyhow!("{what}: {e}"))?;
+        dg.background = background;
+        dg.map = map;
+        Ok(dg)
     }
 
     /// Rebuild the majorant: the coarse grid or one global cell, each value times `loosen` (>= 1; a
