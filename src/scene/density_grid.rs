@@ -420,7 +420,7 @@ mod tests {
     fn densities_match_openvdb() {
         let oracle: serde_json::Map<String, serde_json::Value> =
             serde_json::from_str(&std::fs::read_to_string(asset("oracle.json")).unwrap()).unwrap();
-        assert_eq!(oracle.len(), 5);
+        assert_eq!(oracle.len(), 6);
         for (file, points) in &oracle {
             // background.vdb fills its medium's mesh, [-0.5, 1]^3 here.
             let mesh = (glam::Vec3::splat(-0.5), glam::Vec3::ONE);

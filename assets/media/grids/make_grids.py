@@ -21,6 +21,9 @@ interpolation of getValue() (OpenVDB's BoxSampler) gives at the point's index co
 - tiles.vdb        a 16^3 region of 2 as active tiles of 8^3 voxels (no leaves), next to an inactive
                    root tile of 0.5 (the 4096^3 region below the origin).
 - root_tile.vdb    an active root tile (4096^3 voxels of 1): must be refused as too large.
+- multi.vdb        a fluid cache as Blender writes one: float grids "density" (a ramp i+j+k over
+                   8^3 voxels at voxel size 0.05) and "flame", and a Vec3 grid "velocity", written
+                   velocity first, all with half floats.
 """
 import json
 import math
@@ -133,6 +136,25 @@ r.name = "density"
 r.fill((0, 0, 0), (4095, 4095, 4095), 1.0, True)
 vdb.write(os.path.join(here, "root_tile.vdb"), grids=[r])
 
+md = vdb.FloatGrid()
+md.name = "density"
+md.transform = vdb.createLinearTransform(voxelSize=0.05)
+for i in range(8):
+    for j in range(8):
+        for k in range(8):
+            md.getAccessor().setValueOn((i, j, k), (i + j + k) / 21.0)
+mf = vdb.FloatGrid()
+mf.name = "flame"
+mf.transform = md.transform
+mf.getAccessor().setValueOn((1, 1, 1), 2.0)
+mv = vdb.Vec3SGrid()
+mv.name = "velocity"
+mv.transform = md.transform
+mv.getAccessor().setValueOn((2, 2, 2), (1.0, 2.0, 3.0))
+for g in (md, mf, mv):
+    g.saveFloatAsHalf = True
+vdb.write(os.path.join(here, "multi.vdb"), grids=[mv, mf, md])
+
 ramp_box = ([0.0, 0.0, 0.0], [31.0, 3.0, 3.0])
 points = {
     "affine.vdb": oracle("affine.vdb", *ramp_box),
@@ -142,6 +164,7 @@ points = {
     "background.vdb": oracle("background.vdb", [-3.5] * 3, [7.5] * 3),
     # The padded box reaches index -1, inside the root tile: the border reads its 0.5.
     "tiles.vdb": oracle("tiles.vdb", [-1.0] * 3, [16.0] * 3),
+    "multi.vdb": oracle("multi.vdb", [-1.0] * 3, [8.0] * 3),
 }
 with open(os.path.join(here, "oracle.json"), "w") as f:
     json.dump(points, f, indent=0)
