@@ -125,8 +125,9 @@ pub struct RenderSettings {
     pub env: Option<crate::env_map::EnvLight>,
     /// Camera rays do not see the environment (`--hide-env`); it still lights the scene.
     pub hide_env: bool,
-    /// Target device time per dispatch, seconds.
-    pub dispatch_seconds: f64,
+    /// Target device time per dispatch, seconds; None: the device's default
+    /// ([`default_dispatch_seconds`]).
+    pub dispatch_seconds: Option<f64>,
     /// Reuse compiled SPIR-V from the disk cache (benchmarks turn this off to time the compile).
     pub shader_cache: bool,
     /// Compile the in-kernel stage timers (`ashlight profile`; needs VK_KHR_shader_clock).
@@ -249,7 +250,7 @@ impl Default for RenderSettings {
             background: Vec3::ZERO,
             env: None,
             hide_env: false,
-            dispatch_seconds: 0.25,
+            dispatch_seconds: None,
             shader_cache: true,
             profile_stages: false,
             max_scatter: u32::MAX,
@@ -344,6 +345,35 @@ pub struct DispatchTiming {
 /// ConferenceRoom, where lanes at different depths break the coherence of the camera rays that a deep
 /// BVH's traversal rewards. The 144k-triangle bunny on a floor was within noise; the bound sits below it.
 pub const PATH_REGENERATION_MAX_TRIANGLES: u32 = 100_000;
+
+/// The device time a dispatch aims at when `RenderSettings::dispatch_seconds` is None. GPUs: 0.25 s,
+/// well under display watchdogs. CPU devices (lavapipe) have no watchdog, and there a dispatch pays
+/// for its SIMD groups' tails (every group waits for its slowest lane's last path) and its submission:
+/// 2 s. Measured with `dispatch_size`'s balanced last dispatches, default scene 256², GPU time, medians
+/// of alternating pairs: 64 spp 0.93× (Mesa 22.3, 12–15 dispatches → 6) and 0.96× (Mesa 25.0);
+/// 256 spp 0.78× (Mesa 22.3, 54–66 dispatches → 10); images bit-identical (README "Speed").
+pub fn default_dispatch_seconds(info: &crate::vk::DeviceInfo) -> f64 {
+    if info.device_type == ash::vk::PhysicalDeviceType::CPU {
+        2.0
+    } else {
+        0.25
+    }
+}
+
+/// Samples per pixel of the next dispatch, with `remaining` still to render, `chunk` the size that
+/// meets the time target and `cap` the driver's bound (`chunk <= cap`). The last dispatches are
+/// balanced: what would be left after this one, if less than half of it, joins it (within the cap),
+/// and the last two are otherwise split evenly. So a render does not end on a dispatch of a few
+/// samples, where the SIMD groups' tails (each waits for its slowest lane's last path) cost the most.
+pub fn dispatch_size(remaining: u32, chunk: u32, cap: u32) -> u32 {
+    if remaining <= chunk.saturating_add(chunk / 2) && remaining <= cap {
+        remaining
+    } else if remaining < chunk.saturating_mul(2) {
+        remaining.div_ceil(2)
+    } else {
+        chunk
+    }
+}
 
 /// Samples per pixel a dispatch may hold on a driver with a loop limiter (lavapipe, see
 /// `DeviceInfo::has_loop_limiter`): half the driver's budget of 65535 loop iterations per SIMD group,
@@ -509,6 +539,9 @@ pub struct PathTracer {
     settings: RenderSettings,
     /// Samples per pixel accumulated so far.
     pub samples_done: u32,
+    /// Samples per pixel of the next dispatch of `render_until`, as sized by the previous ones (so a
+    /// caller that renders in steps, like `converge`, does not start each step from one sample).
+    dispatch_chunk: u32,
     pub features: crate::shaders::FeatureSet,
     pub shader_compile_time: Duration,
     pub shader_from_cache: bool,
@@ -742,6 +775,7 @@ impl PathTracer {
             fence,
             settings: settings.clone(),
             samples_done: 0,
+            dispatch_chunk: 1,
             features,
             shader_compile_time: compiled.compile_time,
             shader_from_cache: compiled.from_cache,
@@ -871,31 +905,34 @@ impl PathTracer {
         cancel: &AtomicBool,
         mut on_progress: impl FnMut(u32),
     ) -> Result<Vec<DispatchTiming>> {
-        let mut chunk = 1u32;
+        let mut chunk = self.dispatch_chunk;
         let mut timings = Vec::new();
+        let target_seconds = self.settings.dispatch_seconds.unwrap_or(default_dispatch_seconds(&self.ctx.info));
+        // Lavapipe: keep the SIMD groups' loop iterations below the driver's limit.
+        // Media trace more rays per segment (shadow rays in segments through index-matched
+        // boundaries, crossings of them along the path): budget four times the segments.
+        let depth = self.settings.effective_max_depth();
+        // Density grids run tracking loops per segment (bounded by GRID_MAX_EVENTS): sixteen.
+        let depth = if self.features.contains(&Feature::MediaGrid) {
+            depth.saturating_mul(16)
+        } else if self.features.contains(&Feature::Media) {
+            depth.saturating_mul(4)
+        } else {
+            depth
+        };
+        let cap = max_spp_per_dispatch(&self.ctx.info, depth, self.light_bvh_depth);
+        chunk = chunk.min(cap);
         while self.samples_done < target_spp {
             if cancel.load(Ordering::SeqCst) {
                 break;
             }
-            let n = chunk.min(target_spp - self.samples_done);
+            let n = dispatch_size(target_spp - self.samples_done, chunk, cap);
             let t = self.dispatch(n)?;
             // Size the next dispatch to the target time (at most doubling, to stay safe).
             let dt = t.gpu_seconds.unwrap_or(t.wall_seconds).max(1e-6);
-            let ideal = (self.settings.dispatch_seconds * n as f64 / dt).floor().max(1.0);
-            chunk = (ideal.min(2.0 * n as f64).min(65536.0) as u32).max(1);
-            // Lavapipe: keep the SIMD groups' loop iterations below the driver's limit.
-            // Media trace more rays per segment (shadow rays in segments through index-matched
-            // boundaries, crossings of them along the path): budget four times the segments.
-            let depth = self.settings.effective_max_depth();
-            // Density grids run tracking loops per segment (bounded by GRID_MAX_EVENTS): sixteen.
-            let depth = if self.features.contains(&Feature::MediaGrid) {
-                depth.saturating_mul(16)
-            } else if self.features.contains(&Feature::Media) {
-                depth.saturating_mul(4)
-            } else {
-                depth
-            };
-            chunk = chunk.min(max_spp_per_dispatch(&self.ctx.info, depth, self.light_bvh_depth));
+            let ideal = (target_seconds * n as f64 / dt).floor().max(1.0);
+            chunk = (ideal.min(2.0 * n as f64).min(65536.0) as u32).clamp(1, cap);
+            self.dispatch_chunk = chunk;
             timings.push(t);
             on_progress(self.samples_done);
         }
@@ -1016,6 +1053,28 @@ pub fn render_scene(ctx: &Arc<Context>, scene: &Scene, settings: &RenderSettings
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn dispatch_sizes_add_up_stay_under_the_cap_and_end_without_a_small_tail() {
+        for target in 1..400u32 {
+            for chunk in 1..70u32 {
+                for cap in [chunk, 59.max(chunk), u32::MAX] {
+                    let (mut done, mut sizes) = (0u32, vec![]);
+                    while done < target {
+                        let n = dispatch_size(target - done, chunk, cap);
+                        assert!(n >= 1 && n <= cap, "{target} {chunk} {cap}: {n}");
+                        assert!(n <= chunk + chunk / 2, "{target} {chunk} {cap}: {n}");
+                        sizes.push(n);
+                        done += n;
+                    }
+                    assert_eq!(done, target);
+                    // The last dispatch holds at least a third of a chunk (or everything).
+                    let last = *sizes.last().unwrap();
+                    assert!(last == target || 3 * last >= chunk, "{target} {chunk} {cap}: {sizes:?}");
+                }
+            }
+        }
+    }
 
     #[test]
     fn transmittance_names_parse_back() {

@@ -249,9 +249,10 @@ struct RenderArgs {
     /// albedo, normal, depth, and the variance of the pixel mean.
     #[arg(long)]
     aov: bool,
-    /// Target device time per dispatch in seconds (keeps each dispatch under GPU watchdogs).
-    #[arg(long = "dispatch-seconds", default_value_t = 0.25)]
-    dispatch_seconds: f64,
+    /// Target device time per dispatch in seconds; default 0.25 on GPUs (under display watchdogs), 2 on
+    /// CPU devices (fewer, longer dispatches idle less).
+    #[arg(long = "dispatch-seconds")]
+    dispatch_seconds: Option<f64>,
     /// Every SECONDS, write the samples so far to --out (atomically, with the raw sums --resume needs;
     /// the final file keeps them too).
     #[arg(long, value_parser = parse_positive)]
@@ -782,8 +783,10 @@ fn render(a: RenderArgs) -> Result<()> {
     if a.spp == 0 {
         bail!("--spp 0: a render needs at least 1 sample per pixel");
     }
-    if !(a.dispatch_seconds.is_finite() && a.dispatch_seconds > 0.0) {
-        bail!("--dispatch-seconds {}: must be a finite positive number of seconds", a.dispatch_seconds);
+    if let Some(d) = a.dispatch_seconds {
+        if !(d.is_finite() && d > 0.0) {
+            bail!("--dispatch-seconds {d}: must be a finite positive number of seconds");
+        }
     }
     // Before any work: a render that cannot be written is not started.
     check_exr_output(&a.out)?;

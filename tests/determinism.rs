@@ -18,7 +18,7 @@ fn same_seed_is_bit_identical_and_shards_merge_to_the_full_render() {
 
     let a = render_scene(&ctx, &scene, &base).unwrap();
     // Tiny dispatch target: one sample per dispatch, so the chunking differs from the first render.
-    let b = render_scene(&ctx, &scene, &RenderSettings { dispatch_seconds: 1e-9, ..base.clone() }).unwrap();
+    let b = render_scene(&ctx, &scene, &RenderSettings { dispatch_seconds: Some(1e-9), ..base.clone() }).unwrap();
     assert!(b.dispatches >= 12, "expected one dispatch per sample, got {}", b.dispatches);
     let differing = a.image.pixels.iter().zip(&b.image.pixels).filter(|(x, y)| x != y).count();
     assert_eq!(differing, 0, "{differing} pixels differ between two renders with the same seed");
@@ -65,7 +65,7 @@ fn long_dispatches_are_split_below_the_drivers_loop_limit() {
     let ctx = common::validated_context();
     let scene = default_scene(&LoadOptions::default()).unwrap();
     let base = RenderSettings { width: 16, height: 16, spp: 1024, seed: 5, ..Default::default() };
-    let long = render_scene(&ctx, &scene, &RenderSettings { dispatch_seconds: 1e3, ..base.clone() }).unwrap();
+    let long = render_scene(&ctx, &scene, &RenderSettings { dispatch_seconds: Some(1e3), ..base.clone() }).unwrap();
     let gpu = ashlight::gpu_scene::GpuScene::upload(&ctx, &scene, base.background).unwrap();
     let mut pt = ashlight::integrator::PathTracer::new(&ctx, &gpu, &scene, &base).unwrap();
     for _ in 0..base.spp / 8 {
