@@ -329,6 +329,13 @@ impl Counters {
     }
 }
 
+/// What one dispatch did: its timing, or (on a driver with a loop limiter) that it was cut short and
+/// undone.
+enum Dispatched {
+    Done(DispatchTiming),
+    Cut { invocations: u32, gpu_seconds: Option<f64>, wall_seconds: f64 },
+}
+
 /// One dispatch: its timestamped device time (None without timestamps), wall time around the
 /// submission and fence wait, and its counters.
 #[derive(Clone, Copy, Debug)]
@@ -402,6 +409,9 @@ pub struct RenderResult {
     /// Sum of the dispatches' timestamped device time (None without timestamp support).
     pub gpu_time: Option<f64>,
     pub dispatches: usize,
+    /// Dispatches the driver's loop limiter cut short (not in `dispatches`), undone and retried
+    /// with fewer samples (their time is in `gpu_time`).
+    pub cut_dispatches: u32,
     pub counters: Counters,
     pub shader_compile_time: Duration,
     pub shader_from_cache: bool,
@@ -518,6 +528,13 @@ pub struct PathTracer {
     pipeline: ComputePipeline,
     accum: Buffer,
     aov: Option<Buffer>,
+    /// On drivers with a loop limiter: copies of `accum` and `aov` from before the last dispatch, so
+    /// a dispatch the driver cut short is undone and retried with fewer samples (`render_until`).
+    backup: Option<(Buffer, Option<Buffer>)>,
+    /// The most samples per dispatch `render_until` still tries, halved after each cut dispatch.
+    loop_cap: u32,
+    /// Dispatches the driver cut short, undone and retried with fewer samples.
+    pub cut_dispatches: u32,
     _tri_light_pmf: Option<Buffer>,
     _media: Option<Buffer>,
     /// Density grids: headers and values (FEATURE_MEDIA_GRID).
@@ -575,6 +592,16 @@ impl PathTracer {
         let accum = Buffer::storage_zeroed(ctx, "accumulation", pixels * 16)?;
         let aov = if settings.aov {
             Some(Buffer::storage_zeroed(ctx, "auxiliary layers", pixels * 16 * AOV_STRIDE as u64)?)
+        } else {
+            None
+        };
+        let backup = if ctx.info.has_loop_limiter() {
+            let a = Buffer::storage_zeroed(ctx, "accumulation backup", pixels * 16)?;
+            let l = match settings.aov {
+                true => Some(Buffer::storage_zeroed(ctx, "auxiliary layers backup", pixels * 16 * AOV_STRIDE as u64)?),
+                false => None,
+            };
+            Some((a, l))
         } else {
             None
         };
@@ -761,6 +788,9 @@ impl PathTracer {
             pipeline,
             accum,
             aov,
+            backup,
+            loop_cap: u32::MAX,
+            cut_dispatches: 0,
             _tri_light_pmf: tri_light_pmf,
             _media: media,
             _grids: grids,
@@ -807,6 +837,24 @@ impl PathTracer {
     /// Run one dispatch of `count` samples per pixel (the next ones after those already accumulated)
     /// and wait for it.
     pub fn dispatch(&mut self, count: u32) -> Result<DispatchTiming> {
+        match self.dispatch_or_undo(count)? {
+            Dispatched::Done(t) => Ok(t),
+            Dispatched::Cut { invocations, .. } => Err(self.loops_cut_error(count, invocations)),
+        }
+    }
+
+    fn loops_cut_error(&self, count: u32, invocations: u32) -> anyhow::Error {
+        anyhow!(
+            "{} cut the loops of {invocations} invocations short in a dispatch of {count} samples per pixel: its compiler \
+             ends every loop of an invocation after 65535 iterations in all, so the image would be biased \
+             (render with fewer samples per dispatch; `render` retries such a dispatch with fewer)",
+            self.ctx.info.name,
+        )
+    }
+
+    /// One dispatch of `count` samples per pixel; a dispatch the driver's loop limiter cut short is
+    /// undone (the sums restored from their backup) and reported as `Cut`.
+    fn dispatch_or_undo(&mut self, count: u32) -> Result<Dispatched> {
         let s = &self.settings;
         if s.spp_offset as u64 + self.samples_done as u64 + count as u64 > u32::MAX as u64 {
             bail!("sample index overflow");
@@ -823,6 +871,27 @@ impl PathTracer {
             )?;
             if let Some(ts) = &self.timestamps {
                 ts.record_reset(cmd);
+            }
+            if let Some((accum_backup, aov_backup)) = &self.backup {
+                // Previous use: the previous dispatch's shader writes. Next use: the copy's reads.
+                let barrier = [vk::MemoryBarrier::default()
+                    .src_access_mask(vk::AccessFlags::SHADER_WRITE | vk::AccessFlags::TRANSFER_WRITE)
+                    .dst_access_mask(vk::AccessFlags::TRANSFER_READ | vk::AccessFlags::TRANSFER_WRITE)];
+                d.cmd_pipeline_barrier(
+                    cmd,
+                    vk::PipelineStageFlags::COMPUTE_SHADER | vk::PipelineStageFlags::TRANSFER,
+                    vk::PipelineStageFlags::TRANSFER,
+                    vk::DependencyFlags::empty(),
+                    &barrier,
+                    &[],
+                    &[],
+                );
+                let region = [vk::BufferCopy::default().size(self.accum.size)];
+                d.cmd_copy_buffer(cmd, self.accum.raw, accum_backup.raw, &region);
+                if let (Some(aov), Some(aov_backup)) = (&self.aov, aov_backup) {
+                    let region = [vk::BufferCopy::default().size(aov.size)];
+                    d.cmd_copy_buffer(cmd, aov.raw, aov_backup.raw, &region);
+                }
             }
             d.cmd_fill_buffer(cmd, self.stats.raw, 0, vk::WHOLE_SIZE, 0);
             // Previous use: the counter clear (transfer write) and the previous dispatch's
@@ -882,17 +951,36 @@ impl PathTracer {
                 nonfinite_samples: raw[stat::NONFINITE_SAMPLES] as u64,
                 media_capped: raw[stat::MEDIA_CAPPED] as u64,
             };
-            if raw[stat::LOOPS_CUT] != 0 {
-                bail!(
-                    "{} cut the loops of {} invocations short in a dispatch of {count} samples per pixel: its compiler \
-                     ends every loop of an invocation after 65535 iterations in all, so the image would be biased \
-                     (render with fewer samples per dispatch; `render` sizes its dispatches to stay far below that)",
-                    self.ctx.info.name,
-                    raw[stat::LOOPS_CUT]
-                );
+            let invocations = raw[stat::LOOPS_CUT];
+            if invocations != 0 {
+                let Some((accum_backup, aov_backup)) = &self.backup else {
+                    return Err(self.loops_cut_error(count, invocations));
+                };
+                // Undo: the sums as they were before this dispatch.
+                self.ctx.one_shot(|cmd| {
+                    let barrier = [vk::MemoryBarrier::default()
+                        .src_access_mask(vk::AccessFlags::SHADER_WRITE | vk::AccessFlags::TRANSFER_WRITE)
+                        .dst_access_mask(vk::AccessFlags::TRANSFER_READ | vk::AccessFlags::TRANSFER_WRITE)];
+                    d.cmd_pipeline_barrier(
+                        cmd,
+                        vk::PipelineStageFlags::COMPUTE_SHADER | vk::PipelineStageFlags::TRANSFER,
+                        vk::PipelineStageFlags::TRANSFER,
+                        vk::DependencyFlags::empty(),
+                        &barrier,
+                        &[],
+                        &[],
+                    );
+                    let region = [vk::BufferCopy::default().size(self.accum.size)];
+                    d.cmd_copy_buffer(cmd, accum_backup.raw, self.accum.raw, &region);
+                    if let (Some(aov), Some(aov_backup)) = (&self.aov, aov_backup) {
+                        let region = [vk::BufferCopy::default().size(aov.size)];
+                        d.cmd_copy_buffer(cmd, aov_backup.raw, aov.raw, &region);
+                    }
+                })?;
+                return Ok(Dispatched::Cut { invocations, gpu_seconds, wall_seconds });
             }
             self.samples_done += count;
-            Ok(DispatchTiming { samples_per_pixel: count, gpu_seconds, wall_seconds, counters })
+            Ok(Dispatched::Done(DispatchTiming { samples_per_pixel: count, gpu_seconds, wall_seconds, counters }))
         }
     }
 
@@ -920,14 +1008,36 @@ impl PathTracer {
         } else {
             depth
         };
-        let cap = max_spp_per_dispatch(&self.ctx.info, depth, self.light_bvh_depth);
+        let mut cap = max_spp_per_dispatch(&self.ctx.info, depth, self.light_bvh_depth).min(self.loop_cap);
         chunk = chunk.min(cap);
+        // Device time of dispatches the driver cut short, counted into the next one's.
+        let (mut lost_gpu, mut lost_wall) = (0.0, 0.0);
         while self.samples_done < target_spp {
             if cancel.load(Ordering::SeqCst) {
                 break;
             }
             let n = dispatch_size(target_spp - self.samples_done, chunk, cap);
-            let t = self.dispatch(n)?;
+            let mut t = match self.dispatch_or_undo(n)? {
+                Dispatched::Done(t) => t,
+                // The cap assumes 32 traversal iterations per ray; rays that need more (slivers,
+                // deep overlap) meet the driver's loop limit first. The dispatch was undone: retry
+                // with half the samples, and keep that bound for the rest of the render.
+                Dispatched::Cut { invocations, gpu_seconds, wall_seconds } => {
+                    if n == 1 {
+                        return Err(self.loops_cut_error(n, invocations));
+                    }
+                    self.cut_dispatches += 1;
+                    lost_gpu += gpu_seconds.unwrap_or(0.0);
+                    lost_wall += wall_seconds;
+                    self.loop_cap = n / 2;
+                    cap = cap.min(self.loop_cap);
+                    chunk = chunk.min(cap);
+                    continue;
+                }
+            };
+            t.gpu_seconds = t.gpu_seconds.map(|g| g + lost_gpu);
+            t.wall_seconds += lost_wall;
+            (lost_gpu, lost_wall) = (0.0, 0.0);
             // Size the next dispatch to the target time (at most doubling, to stay safe).
             let dt = t.gpu_seconds.unwrap_or(t.wall_seconds).max(1e-6);
             let ideal = (target_seconds * n as f64 / dt).floor().max(1.0);
@@ -1024,6 +1134,7 @@ impl PathTracer {
             wall_time: t0.elapsed(),
             gpu_time,
             dispatches: timings.len(),
+            cut_dispatches: self.cut_dispatches,
             counters,
             shader_compile_time: self.shader_compile_time,
             shader_from_cache: self.shader_from_cache,

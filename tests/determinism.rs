@@ -84,6 +84,31 @@ fn long_dispatches_are_split_below_the_drivers_loop_limit() {
     common::assert_no_validation_messages(&ctx);
 }
 
+/// The loop-limit bound on a dispatch assumes 32 traversal iterations per ray; the sliver scene's rays
+/// need more (it was cut short at 32 samples per dispatch once `render` aimed at 2 s dispatches on
+/// CPU devices). `render` must undo such a dispatch and retry it with fewer samples: the image and
+/// the layers equal a render in dispatches of one sample, bit for bit.
+#[test]
+fn a_dispatch_cut_short_by_the_driver_is_undone_and_retried() {
+    let ctx = common::validated_context();
+    if !ctx.info.has_loop_limiter() {
+        return; // only lavapipe cuts loops
+    }
+    let path = common::repo_root().join("assets/stability/cornell_slivers.gltf");
+    let scene = ashlight::scene::load_gltf(&path, &LoadOptions::default()).unwrap();
+    let base = RenderSettings { width: 64, height: 64, spp: 160, seed: 2, aov: true, ..Default::default() };
+    let long = render_scene(&ctx, &scene, &RenderSettings { dispatch_seconds: Some(1e3), ..base.clone() }).unwrap();
+    eprintln!("{} dispatches, {} cut short and retried", long.dispatches, long.cut_dispatches);
+    assert!(long.cut_dispatches >= 1, "no dispatch was cut: the test no longer exercises the retry");
+    let short = render_scene(&ctx, &scene, &RenderSettings { dispatch_seconds: Some(1e-9), ..base }).unwrap();
+    assert_eq!(short.cut_dispatches, 0);
+    assert!(long.image.pixels == short.image.pixels, "the images differ");
+    let (a, b) = (long.aov.unwrap(), short.aov.unwrap());
+    assert!(a.variance == b.variance && a.albedo == b.albedo && a.bounce == b.bounce, "the layers differ");
+    assert_eq!(long.counters.total_rays(), short.counters.total_rays(), "an undone dispatch's rays were counted");
+    common::assert_no_validation_messages(&ctx);
+}
+
 /// Path regeneration (a lane starts its next sample as soon as its path ends) and its opposite (the
 /// lanes of a subgroup start their samples together; large scenes) trace the same paths and sum each
 /// pixel's samples in the same order: bit-identical images and counters, also in a media scene.
