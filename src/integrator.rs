@@ -329,6 +329,13 @@ impl Counters {
     }
 }
 
+/// The direction of `PathTracer::record_sums_copy`.
+#[derive(Clone, Copy)]
+enum SumsCopy {
+    Save,
+    Restore,
+}
+
 /// What one dispatch did: its timing, or (on a driver with a loop limiter) that it was cut short and
 /// undone.
 enum Dispatched {
@@ -852,6 +859,38 @@ impl PathTracer {
         )
     }
 
+    /// Record copying the running sums (and layers) into their backup or back (nothing without a
+    /// backup), after a barrier on the previous shader and transfer writes.
+    fn record_sums_copy(&self, cmd: vk::CommandBuffer, direction: SumsCopy) {
+        let Some((accum_backup, aov_backup)) = &self.backup else { return };
+        let d = &self.ctx.device;
+        let mut pairs = vec![(&self.accum, accum_backup)];
+        if let (Some(aov), Some(aov_backup)) = (&self.aov, aov_backup) {
+            pairs.push((aov, aov_backup));
+        }
+        let barrier = [vk::MemoryBarrier::default()
+            .src_access_mask(vk::AccessFlags::SHADER_WRITE | vk::AccessFlags::TRANSFER_WRITE)
+            .dst_access_mask(vk::AccessFlags::TRANSFER_READ | vk::AccessFlags::TRANSFER_WRITE)];
+        unsafe {
+            d.cmd_pipeline_barrier(
+                cmd,
+                vk::PipelineStageFlags::COMPUTE_SHADER | vk::PipelineStageFlags::TRANSFER,
+                vk::PipelineStageFlags::TRANSFER,
+                vk::DependencyFlags::empty(),
+                &barrier,
+                &[],
+                &[],
+            );
+            for (live, backup) in pairs {
+                let region = [vk::BufferCopy::default().size(live.size)];
+                match direction {
+                    SumsCopy::Save => d.cmd_copy_buffer(cmd, live.raw, backup.raw, &region),
+                    SumsCopy::Restore => d.cmd_copy_buffer(cmd, backup.raw, live.raw, &region),
+                }
+            }
+        }
+    }
+
     /// One dispatch of `count` samples per pixel; a dispatch the driver's loop limiter cut short is
     /// undone (the sums restored from their backup) and reported as `Cut`.
     fn dispatch_or_undo(&mut self, count: u32) -> Result<Dispatched> {
@@ -872,27 +911,7 @@ impl PathTracer {
             if let Some(ts) = &self.timestamps {
                 ts.record_reset(cmd);
             }
-            if let Some((accum_backup, aov_backup)) = &self.backup {
-                // Previous use: the previous dispatch's shader writes. Next use: the copy's reads.
-                let barrier = [vk::MemoryBarrier::default()
-                    .src_access_mask(vk::AccessFlags::SHADER_WRITE | vk::AccessFlags::TRANSFER_WRITE)
-                    .dst_access_mask(vk::AccessFlags::TRANSFER_READ | vk::AccessFlags::TRANSFER_WRITE)];
-                d.cmd_pipeline_barrier(
-                    cmd,
-                    vk::PipelineStageFlags::COMPUTE_SHADER | vk::PipelineStageFlags::TRANSFER,
-                    vk::PipelineStageFlags::TRANSFER,
-                    vk::DependencyFlags::empty(),
-                    &barrier,
-                    &[],
-                    &[],
-                );
-                let region = [vk::BufferCopy::default().size(self.accum.size)];
-                d.cmd_copy_buffer(cmd, self.accum.raw, accum_backup.raw, &region);
-                if let (Some(aov), Some(aov_backup)) = (&self.aov, aov_backup) {
-                    let region = [vk::BufferCopy::default().size(aov.size)];
-                    d.cmd_copy_buffer(cmd, aov.raw, aov_backup.raw, &region);
-                }
-            }
+            self.record_sums_copy(cmd, SumsCopy::Save);
             d.cmd_fill_buffer(cmd, self.stats.raw, 0, vk::WHOLE_SIZE, 0);
             // Previous use: the counter clear (transfer write) and the previous dispatch's
             // accumulation (shader write). Next use: this dispatch's reads and writes.
@@ -953,30 +972,11 @@ impl PathTracer {
             };
             let invocations = raw[stat::LOOPS_CUT];
             if invocations != 0 {
-                let Some((accum_backup, aov_backup)) = &self.backup else {
+                if self.backup.is_none() {
                     return Err(self.loops_cut_error(count, invocations));
-                };
+                }
                 // Undo: the sums as they were before this dispatch.
-                self.ctx.one_shot(|cmd| {
-                    let barrier = [vk::MemoryBarrier::default()
-                        .src_access_mask(vk::AccessFlags::SHADER_WRITE | vk::AccessFlags::TRANSFER_WRITE)
-                        .dst_access_mask(vk::AccessFlags::TRANSFER_READ | vk::AccessFlags::TRANSFER_WRITE)];
-                    d.cmd_pipeline_barrier(
-                        cmd,
-                        vk::PipelineStageFlags::COMPUTE_SHADER | vk::PipelineStageFlags::TRANSFER,
-                        vk::PipelineStageFlags::TRANSFER,
-                        vk::DependencyFlags::empty(),
-                        &barrier,
-                        &[],
-                        &[],
-                    );
-                    let region = [vk::BufferCopy::default().size(self.accum.size)];
-                    d.cmd_copy_buffer(cmd, accum_backup.raw, self.accum.raw, &region);
-                    if let (Some(aov), Some(aov_backup)) = (&self.aov, aov_backup) {
-                        let region = [vk::BufferCopy::default().size(aov.size)];
-                        d.cmd_copy_buffer(cmd, aov_backup.raw, aov.raw, &region);
-                    }
-                })?;
+                self.ctx.one_shot(|cmd| self.record_sums_copy(cmd, SumsCopy::Restore))?;
                 return Ok(Dispatched::Cut { invocations, gpu_seconds, wall_seconds });
             }
             self.samples_done += count;
