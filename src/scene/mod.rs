@@ -230,7 +230,7 @@ pub struct MaterialGrid {
 }
 
 /// The axis-aligned bounds (min, max) of the triangles' vertices (infinite, inverted for none).
-pub fn triangle_bounds(triangles: &[Triangle]) -> (Vec3, Vec3) {
+pub fn triangle_bounds<'a>(triangles: impl IntoIterator<Item = &'a Triangle>) -> (Vec3, Vec3) {
     let mut lo = Vec3::splat(f32::INFINITY);
     let mut hi = Vec3::splat(f32::NEG_INFINITY);
     for t in triangles {

@@ -42,8 +42,8 @@ pub(super) fn load_density_grids(
         };
         let uri = urlencoding::decode(&spec.uri).map(|u| u.into_owned()).unwrap_or(spec.uri.clone());
         // The bounding mesh: the triangles with this material.
-        let mesh: Vec<Triangle> = triangles.iter().filter(|t| t.material == index as u32).cloned().collect();
-        let grid = DensityGrid::load(&dir.join(uri), &spec.grid, world, triangle_bounds(&mesh), &what)?;
+        let mesh = triangle_bounds(triangles.iter().filter(|t| t.material == index as u32));
+        let grid = DensityGrid::load(&dir.join(uri), &spec.grid, world, mesh, &what)?;
         grids.push(MaterialGrid { material: index as u32, grid });
     }
     Ok(grids)
