@@ -6,13 +6,15 @@
 # in libvulkan_lvp.so (its texel-fetch helpers) over all threads: the whole-process count is not
 # repeatable, as the host's waits spin while the machine is busy. Reports (48 spp - 16 spp) / 32,
 # which cancels start-up and shader compilation; a warm-up render fills the SPIR-V cache first.
+# --dispatch-seconds 1000: dispatches of 1, 2, 4, ... samples, the same in every run (the default
+# sizes them by measured time, which under callgrind is not repeatable).
 # Set VK_ICD_FILENAMES to measure another driver. Needs valgrind (callgrind_annotate).
 bin=$1; label=$2; shift 2
-$bin render "$@" --spp 1 -o /tmp/kernel_instructions_warm.exr >/dev/null 2>&1
+$bin render "$@" --dispatch-seconds 1000 --spp 1 -o /tmp/kernel_instructions_warm.exr >/dev/null 2>&1
 declare -A k
 for spp in 16 48; do
   rm -f /tmp/kernel_instructions_${label}_$spp.out*
-  valgrind --tool=callgrind --separate-threads=yes --callgrind-out-file=/tmp/kernel_instructions_${label}_$spp.out $bin render "$@" --spp $spp -o /tmp/kernel_instructions_${label}.exr >/dev/null 2>&1
+  valgrind --tool=callgrind --separate-threads=yes --callgrind-out-file=/tmp/kernel_instructions_${label}_$spp.out $bin render "$@" --dispatch-seconds 1000 --spp $spp -o /tmp/kernel_instructions_${label}.exr >/dev/null 2>&1
   tot=0
   for f in /tmp/kernel_instructions_${label}_$spp.out-*; do
     n=$(callgrind_annotate --inclusive=no --threshold=100 $f 2>/dev/null | grep -E "^\s*[0-9,]+ " | grep -E "\[\?\?\?\]|libvulkan_lvp" | awk '{gsub(",","",$1); s+=$1} END {printf "%d", s+0}')

@@ -134,24 +134,29 @@ bool bvh_trace(Ray r, bool any_hit, out Hit hit, out bool capped) {
     for (uint step = 0u; step < MAX_TRAVERSAL_STEPS; ++step) {
         PROFILE_COUNT_GROUP(PROFILE_NODE_ITERATIONS);
         // Triangles of the current leaf group (at most 24: the loop clears one bit per iteration).
-        while (tri_group.y != 0u) {
+        // A do-while, not a while: a SIMD driver runs a loop's body until its last lane has left, and
+        // only checks at the bottom; a while loop's exit test at the top would cost its group one more
+        // iteration, run with every lane masked off, each time the loop is entered.
+        do {
+            if (tri_group.y != 0u) {
                 PROFILE_COUNT(PROFILE_TRI_TESTS);
-            PROFILE_COUNT_GROUP(PROFILE_TRI_ITERATIONS);
-            uint local = uint(findMSB(tri_group.y));
-            tri_group.y &= ~(1u << local);
-            uint tri = tri_group.x + local;
-            vec2 bary;
-            float t = intersect_triangle(tri_vertex(tri, 0u), tri_vertex(tri, 1u), tri_vertex(tri, 2u), rr, bary);
-            if (t < rr.tmax) {
-                rr.tmax = t;
-                hit.t = t;
-                hit.tri = tri;
-                hit.bary = bary;
-                if (any_hit) {
-                    return true;
+                PROFILE_COUNT_GROUP(PROFILE_TRI_ITERATIONS);
+                uint local = uint(findMSB(tri_group.y));
+                tri_group.y &= ~(1u << local);
+                uint tri = tri_group.x + local;
+                vec2 bary;
+                float t = intersect_triangle(tri_vertex(tri, 0u), tri_vertex(tri, 1u), tri_vertex(tri, 2u), rr, bary);
+                if (t < rr.tmax) {
+                    rr.tmax = t;
+                    hit.t = t;
+                    hit.tri = tri;
+                    hit.bary = bary;
+                    if (any_hit) {
+                        return true;
+                    }
                 }
             }
-        }
+        } while (tri_group.y != 0u);
 
         if ((node_group.y & 0xff000000u) != 0u) {
             // Visit the next hit child of the current node group.
