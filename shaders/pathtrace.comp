@@ -67,6 +67,7 @@
 #endif
 layout(local_size_x = WORKGROUP_SIZE_X, local_size_y = WORKGROUP_SIZE_Y, local_size_z = 1) in;
 
+#define GLOBALS_PRIVATE_COPY 1  // main() copies the globals first (common/bindings.glsl)
 #include "common/bindings.glsl"
 #include "integrator/profile.glsl"
 #include "sampling/rng.glsl"
@@ -472,6 +473,7 @@ void render_samples(uvec2 pixel, uint pixel_index, uint seed, inout RayCounts co
 }
 
 void main() {
+    globals = globals_ubo;  // before any branch: scalar loads (common/bindings.glsl)
     uvec2 pixel = gl_GlobalInvocationID.xy;
     uint width = globals.dims.x;
     uint height = globals.dims.y;

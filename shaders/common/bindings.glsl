@@ -8,7 +8,16 @@
 #define COMMON_BINDINGS_GLSL
 #include "common/types.glsl"
 
+#ifdef GLOBALS_PRIVATE_COPY
+// The megakernel reads its globals from a private copy that main() makes before any branch or loop:
+// Mesa's gallivm loads a uniform-buffer value with one scalar load only where invocation 0 is known
+// to be active, i.e. outside all control flow; inside the path loop every read would be a gather
+// over the SIMD lanes with a bounds check per lane (lp_bld_nir_soa.c, emit_load_ubo).
+layout(std140, set = 0, binding = BINDING_GLOBALS) uniform GlobalsBuf { Globals globals_ubo; };
+Globals globals;
+#else
 layout(std140, set = 0, binding = BINDING_GLOBALS) uniform GlobalsBuf { Globals globals; };
+#endif
 #define BVH_ROOT_IN_GLOBALS 1
 #include "geometry/buffers.glsl"
 #ifdef FEATURE_VERTEX_NORMALS
