@@ -102,7 +102,7 @@ pub fn scene_features(scene: &Scene, emitters: &[GpuEmitter], lighting: &Lightin
     } else if lighting.background.max_element() > 0.0 {
         f.insert(Feature::Background);
     }
-    if scene.has_vertex_normals() {
+    if scene.has_smooth_vertex_normals() {
         f.insert(Feature::VertexNormals);
     }
     // Only materials a triangle uses count.

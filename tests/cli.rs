@@ -36,7 +36,8 @@ fn render_writes_exr_and_png_with_summary() {
     let exr = dir.join("img.exr");
     let out =
         run_ok(&["render", "--res", "24x16", "--spp", "3", "--seed", "9", "--verbose", "-o", exr.to_str().unwrap()]);
-    assert!(out.contains("megakernel features: emissive-triangles, vertex-normals"), "{out}");
+    // The box is flat-shaded: its NORMALs are its faces' normals, so no interpolated normals.
+    assert!(out.contains("megakernel features: emissive-triangles\n"), "{out}");
     assert!(out.contains("Msamples/s"), "{out}");
     let img = Image::read_exr(&exr).unwrap();
     assert_eq!((img.width, img.height, img.spp, img.seed), (24, 16, Some(3), Some(9)));

@@ -28,6 +28,23 @@ impl Triangle {
     pub fn normal_scaled(&self) -> Vec3 {
         (self.p[1] - self.p[0]).cross(self.p[2] - self.p[0])
     }
+    /// A vertex normal more than 1e-4 rad from the line of the face normal (either side: the
+    /// kernel turns shading normals to the geometric side). Degenerate triangles, never hit, and
+    /// triangles without NORMAL have none.
+    pub fn has_smooth_normals(&self) -> bool {
+        // cos(1e-4)^2 = 1 - 1e-8, compared on squares (no square roots).
+        const COS2_MIN: f64 = 1.0 - 1e-8;
+        let Some(n) = self.n else { return false };
+        let [a, b, c] = self.p.map(|p| p.as_dvec3());
+        let f = (b - a).cross(c - a);
+        let f2 = f.length_squared();
+        f2 > 0.0
+            && n.iter().any(|v| {
+                let v = v.as_dvec3();
+                let d = v.dot(f);
+                d * d < COS2_MIN * v.length_squared() * f2
+            })
+    }
     pub fn area(&self) -> f32 {
         0.5 * self.normal_scaled().length()
     }
@@ -268,8 +285,12 @@ impl Scene {
         }
     }
 
-    pub fn has_vertex_normals(&self) -> bool {
-        self.triangles.iter().any(|t| t.n.is_some())
+    /// Whether any triangle's vertex normals bend its shading away from its face
+    /// (`Triangle::has_smooth_normals`). Flat-shaded meshes that carry NORMAL (the Cornell box, most
+    /// CAD exports) shade the same without them, up to rounding, so the megakernel leaves
+    /// interpolated normals out for them.
+    pub fn has_smooth_vertex_normals(&self) -> bool {
+        self.triangles.iter().any(Triangle::has_smooth_normals)
     }
 
     /// The radius of the bounding sphere of the triangles' bounds (pbrt-v3's scene radius, which a
@@ -357,4 +378,24 @@ pub const DEFAULT_SCENE_NAME: &str = "default scene (assets/cornell/cornell.gltf
 
 pub fn default_scene(opts: &LoadOptions) -> anyhow::Result<Scene> {
     load_gltf_bytes(DEFAULT_SCENE_GLTF, DEFAULT_SCENE_NAME, None, opts)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn only_normals_that_bend_the_shading_count_as_smooth() {
+        let p = [Vec3::ZERO, Vec3::X, Vec3::Y]; // face normal +Z
+        let tri = |n: Option<[Vec3; 3]>| Triangle { p, n, material: 0 };
+        assert!(!tri(None).has_smooth_normals());
+        assert!(!tri(Some([Vec3::Z; 3])).has_smooth_normals());
+        // Flipped (authored for the other side) is still flat; 5e-5 rad off is rounding.
+        assert!(!tri(Some([-Vec3::Z, Vec3::Z, Vec3::new(5e-5, 0.0, 1.0).normalize()])).has_smooth_normals());
+        assert!(tri(Some([Vec3::Z, Vec3::Z, Vec3::new(2e-4, 0.0, 1.0).normalize()])).has_smooth_normals());
+        assert!(tri(Some([Vec3::new(0.3, 0.0, 1.0).normalize(); 3])).has_smooth_normals());
+        // Degenerate: never hit.
+        let line = Triangle { p: [Vec3::ZERO, Vec3::X, 2.0 * Vec3::X], n: Some([Vec3::Y; 3]), material: 0 };
+        assert!(!line.has_smooth_normals());
+    }
 }
