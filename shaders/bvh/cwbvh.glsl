@@ -39,6 +39,12 @@ vec4 bvh_bytes4(uint w) {
     return vec4(uvec4(w, w >> 8, w >> 16, w >> 24) & 0xffu);
 }
 
+// min and max by a comparison and a select. GLSL's min/max become NIR fmin/fmax, which gallivm
+// compiles NaN-aware (return the operand that is not NaN: a compare-unordered and a blend around each
+// vminps/vmaxps); the slab distances here are never NaN (inv_d is finite, the boxes are finite).
+vec4 bvh_min(vec4 a, vec4 b) { return mix(b, a, lessThan(a, b)); }
+vec4 bvh_max(vec4 a, vec4 b) { return mix(b, a, greaterThan(a, b)); }
+
 // Intersect the ray with the 8 quantised child boxes of `node`. Returns the hit mask in obvhs's encoding:
 // inner children at bit 24 + (slot ^ octant), leaf triangles at their offsets in bits 0..23.
 // Also returns the node's child/triangle base indices and imask.
@@ -68,8 +74,8 @@ uint bvh_intersect_node_data(uvec4 q0, uvec4 q1, uvec4 q2, uvec4 q3, uvec4 q4, v
         vec4 ty0 = lo_y * adj_inv_d.y + adj_o.y, ty1 = hi_y * adj_inv_d.y + adj_o.y;
         vec4 tz0 = lo_z * adj_inv_d.z + adj_o.z, tz1 = hi_z * adj_inv_d.z + adj_o.z;
         // min/max instead of obvhs's swap by direction sign: the same planes, as inv_d is never 0 or NaN.
-        vec4 t_enter = max(max(min(tx0, tx1), min(ty0, ty1)), max(min(tz0, tz1), vec4(tmin)));
-        vec4 t_exit = min(min(max(tx0, tx1), max(ty0, ty1)), min(max(tz0, tz1), vec4(tmax)));
+        vec4 t_enter = bvh_max(bvh_max(bvh_min(tx0, tx1), bvh_min(ty0, ty1)), bvh_max(bvh_min(tz0, tz1), vec4(tmin)));
+        vec4 t_exit = bvh_min(bvh_min(bvh_max(tx0, tx1), bvh_max(ty0, ty1)), bvh_min(bvh_max(tz0, tz1), vec4(tmax)));
         bvec4 hit = lessThanEqual(t_enter, t_exit);
 
         uint meta_word = h == 0u ? q1.z : q1.w;
