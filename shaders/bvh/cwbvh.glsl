@@ -65,17 +65,22 @@ uint bvh_intersect_node_data(uvec4 q0, uvec4 q1, uvec4 q2, uvec4 q3, uvec4 q4, v
     // (meta 0) carry no child bits, so testing their zero boxes is harmless.
     // (Against the one-child-at-a-time loop of intersect_ray_basic: the same speed within the noise of
     // a shared 2-core machine on lavapipe, Cornell box; kept for the vector form GPUs prefer.)
+    // obvhs's swap by direction sign: along an axis whose inverse direction is negative the high planes
+    // are the near ones, so the low and high words trade places (one select per word, where a min and a
+    // max per child and axis would sort each pair; rounding is monotonic, so the planes are the same).
+    uvec4 qx = inv_d.x < 0.0 ? q2.zwxy : q2;
+    uvec4 qy = inv_d.y < 0.0 ? q3.zwxy : q3;
+    uvec4 qz = inv_d.z < 0.0 ? q4.zwxy : q4;
     uint hitmask = 0u;
     for (uint h = 0u; h < 2u; ++h) {
-        vec4 lo_x = bvh_bytes4(h == 0u ? q2.x : q2.y), hi_x = bvh_bytes4(h == 0u ? q2.z : q2.w);
-        vec4 lo_y = bvh_bytes4(h == 0u ? q3.x : q3.y), hi_y = bvh_bytes4(h == 0u ? q3.z : q3.w);
-        vec4 lo_z = bvh_bytes4(h == 0u ? q4.x : q4.y), hi_z = bvh_bytes4(h == 0u ? q4.z : q4.w);
-        vec4 tx0 = lo_x * adj_inv_d.x + adj_o.x, tx1 = hi_x * adj_inv_d.x + adj_o.x;
-        vec4 ty0 = lo_y * adj_inv_d.y + adj_o.y, ty1 = hi_y * adj_inv_d.y + adj_o.y;
-        vec4 tz0 = lo_z * adj_inv_d.z + adj_o.z, tz1 = hi_z * adj_inv_d.z + adj_o.z;
-        // min/max instead of obvhs's swap by direction sign: the same planes, as inv_d is never 0 or NaN.
-        vec4 t_enter = bvh_max(bvh_max(bvh_min(tx0, tx1), bvh_min(ty0, ty1)), bvh_max(bvh_min(tz0, tz1), vec4(tmin)));
-        vec4 t_exit = bvh_min(bvh_min(bvh_max(tx0, tx1), bvh_max(ty0, ty1)), bvh_min(bvh_max(tz0, tz1), vec4(tmax)));
+        vec4 near_x = bvh_bytes4(h == 0u ? qx.x : qx.y), far_x = bvh_bytes4(h == 0u ? qx.z : qx.w);
+        vec4 near_y = bvh_bytes4(h == 0u ? qy.x : qy.y), far_y = bvh_bytes4(h == 0u ? qy.z : qy.w);
+        vec4 near_z = bvh_bytes4(h == 0u ? qz.x : qz.y), far_z = bvh_bytes4(h == 0u ? qz.z : qz.w);
+        vec4 tx0 = near_x * adj_inv_d.x + adj_o.x, tx1 = far_x * adj_inv_d.x + adj_o.x;
+        vec4 ty0 = near_y * adj_inv_d.y + adj_o.y, ty1 = far_y * adj_inv_d.y + adj_o.y;
+        vec4 tz0 = near_z * adj_inv_d.z + adj_o.z, tz1 = far_z * adj_inv_d.z + adj_o.z;
+        vec4 t_enter = bvh_max(bvh_max(tx0, ty0), bvh_max(tz0, vec4(tmin)));
+        vec4 t_exit = bvh_min(bvh_min(tx1, ty1), bvh_min(tz1, vec4(tmax)));
         bvec4 hit = lessThanEqual(t_enter, t_exit);
 
         uint meta_word = h == 0u ? q1.z : q1.w;
