@@ -124,15 +124,18 @@ bool light_bvh_select(vec3 p, vec3 n, float u, out uint slot, out float pmf) {
     u = min((u - p_infinite) / LIGHT_BVH_TREE_PROBABILITY, ONE_MINUS_EPSILON_F);
     pmf = LIGHT_BVH_TREE_PROBABILITY;
 #endif
+    // The chosen child's node is carried into the next iteration (its texels were read to weigh it):
+    // two node reads per level instead of three.
+    LightBvhNode nd = light_bvh_node(node);
     for (uint depth = 0u; depth <= LIGHT_BVH_MAX_DEPTH; ++depth) {
-        LightBvhNode nd = light_bvh_node(node);
         if ((nd.flags & LIGHT_BVH_LEAF) != 0u) {
             slot = nd.child;
             // A lone root leaf is taken only where it can contribute (pbrt-v4).
             return node > 0u || light_bvh_importance(nd, p, n) > 0.0;
         }
-        float c0 = light_bvh_importance(light_bvh_node(node + 1u), p, n);
-        float c1 = light_bvh_importance(light_bvh_node(nd.child), p, n);
+        LightBvhNode n0 = light_bvh_node(node + 1u), n1 = light_bvh_node(nd.child);
+        float c0 = light_bvh_importance(n0, p, n);
+        float c1 = light_bvh_importance(n1, p, n);
         float total = c0 + c1;
         if (!(total > 0.0)) {
             break;
@@ -142,10 +145,12 @@ bool light_bvh_select(vec3 p, vec3 n, float u, out uint slot, out float pmf) {
             u = min(u / p0, ONE_MINUS_EPSILON_F);
             pmf *= p0;
             node = node + 1u;
+            nd = n0;
         } else {
             u = min((u - p0) / (1.0 - p0), ONE_MINUS_EPSILON_F);
             pmf *= c1 / total;
             node = nd.child;
+            nd = n1;
         }
     }
     pmf = 0.0;
@@ -157,13 +162,14 @@ bool light_bvh_select(vec3 p, vec3 n, float u, out uint slot, out float pmf) {
 float light_bvh_pmf(vec3 p, vec3 n, uint trail) {
     uint node = 0u;
     float pmf = LIGHT_BVH_TREE_PROBABILITY;
+    LightBvhNode nd = light_bvh_node(node);  // carried as in light_bvh_select
     for (uint depth = 0u; depth <= LIGHT_BVH_MAX_DEPTH; ++depth) {
-        LightBvhNode nd = light_bvh_node(node);
         if ((nd.flags & LIGHT_BVH_LEAF) != 0u) {
             return pmf;
         }
-        float c0 = light_bvh_importance(light_bvh_node(node + 1u), p, n);
-        float c1 = light_bvh_importance(light_bvh_node(nd.child), p, n);
+        LightBvhNode n0 = light_bvh_node(node + 1u), n1 = light_bvh_node(nd.child);
+        float c0 = light_bvh_importance(n0, p, n);
+        float c1 = light_bvh_importance(n1, p, n);
         float total = c0 + c1;
         if (!(total > 0.0)) {
             return 0.0;
@@ -171,9 +177,11 @@ float light_bvh_pmf(vec3 p, vec3 n, uint trail) {
         if ((trail & 1u) == 0u) {
             pmf *= c0 / total;
             node = node + 1u;
+            nd = n0;
         } else {
             pmf *= c1 / total;
             node = nd.child;
+            nd = n1;
         }
         trail >>= 1u;
     }
