@@ -114,6 +114,35 @@ uvec4 bvh_root_texel(uint k) {
 #endif
 }
 
+// Test the triangles of leaf group `tri_group` (at most 24: one bit cleared per iteration), closest
+// first-found on ties. With any_hit, returns true at the first hit. A do-while, not a while: a SIMD
+// driver runs a loop's body until its last lane has left and only tests at the bottom, so a while
+// loop's exit test at the top would cost its group one more iteration, with every lane masked off,
+// each time the loop is entered.
+bool bvh_test_triangles(inout uvec2 tri_group, inout Ray rr, inout Hit hit, bool any_hit) {
+    do {
+        if (tri_group.y != 0u) {
+            PROFILE_COUNT(PROFILE_TRI_TESTS);
+            PROFILE_COUNT_GROUP(PROFILE_TRI_ITERATIONS);
+            uint local = uint(findMSB(tri_group.y));
+            tri_group.y &= ~(1u << local);
+            uint tri = tri_group.x + local;
+            vec2 bary;
+            float t = intersect_triangle(tri_vertex(tri, 0u), tri_vertex(tri, 1u), tri_vertex(tri, 2u), rr, bary);
+            if (t < rr.tmax) {
+                rr.tmax = t;
+                hit.t = t;
+                hit.tri = tri;
+                hit.bary = bary;
+                if (any_hit) {
+                    return true;
+                }
+            }
+        }
+    } while (tri_group.y != 0u);
+    return false;
+}
+
 // Closest hit along r within [r.tmin, r.tmax]. With any_hit, returns at the first triangle hit found
 // (the hit's t is then not the closest). `capped` is set when a loop bound cut the query short.
 bool bvh_trace(Ray r, bool any_hit, out Hit hit, out bool capped) {
@@ -142,33 +171,15 @@ bool bvh_trace(Ray r, bool any_hit, out Hit hit, out bool capped) {
         return false;  // the ray misses the root's children
     }
 
+    // The root's leaves first; then each iteration visits a node and tests the triangles of its leaves.
+    // (Triangles first and the visit after, as before, left every iteration that followed a pop or a
+    // visit without leaves with an empty triangle loop, which a SIMD group still runs once. The order
+    // of visits and tests per ray is the same.)
+    if (bvh_test_triangles(tri_group, rr, hit, any_hit)) {
+        return true;
+    }
     for (uint step = 0u; step < MAX_TRAVERSAL_STEPS; ++step) {
         PROFILE_COUNT_GROUP(PROFILE_NODE_ITERATIONS);
-        // Triangles of the current leaf group (at most 24: the loop clears one bit per iteration).
-        // A do-while, not a while: a SIMD driver runs a loop's body until its last lane has left, and
-        // only checks at the bottom; a while loop's exit test at the top would cost its group one more
-        // iteration, run with every lane masked off, each time the loop is entered.
-        do {
-            if (tri_group.y != 0u) {
-                PROFILE_COUNT(PROFILE_TRI_TESTS);
-                PROFILE_COUNT_GROUP(PROFILE_TRI_ITERATIONS);
-                uint local = uint(findMSB(tri_group.y));
-                tri_group.y &= ~(1u << local);
-                uint tri = tri_group.x + local;
-                vec2 bary;
-                float t = intersect_triangle(tri_vertex(tri, 0u), tri_vertex(tri, 1u), tri_vertex(tri, 2u), rr, bary);
-                if (t < rr.tmax) {
-                    rr.tmax = t;
-                    hit.t = t;
-                    hit.tri = tri;
-                    hit.bary = bary;
-                    if (any_hit) {
-                        return true;
-                    }
-                }
-            }
-        } while (tri_group.y != 0u);
-
         if ((node_group.y & 0xff000000u) != 0u) {
             // Visit the next hit child of the current node group.
             PROFILE_COUNT(PROFILE_NODE_VISITS);
@@ -191,11 +202,11 @@ bool bvh_trace(Ray r, bool any_hit, out Hit hit, out bool capped) {
                                               child_base, prim_base, imask);
             node_group = uvec2(child_base, (hitmask & 0xff000000u) | imask);
             tri_group = uvec2(prim_base, hitmask & 0x00ffffffu);
-        } else {
-            node_group = uvec2(0u);
         }
-
-        if (tri_group.y == 0u && (node_group.y & 0xff000000u) == 0u) {
+        if (bvh_test_triangles(tri_group, rr, hit, any_hit)) {
+            return true;
+        }
+        if ((node_group.y & 0xff000000u) == 0u) {
             if (sp == 0u) {
                 return hit.tri != INVALID_INDEX;
             }
