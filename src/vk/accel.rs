@@ -185,17 +185,16 @@ fn build_one(
     ctx.one_shot(|cmd| unsafe {
         fns.cmd_build_acceleration_structures(cmd, std::slice::from_ref(&info), &ranges);
         // The build's writes before any later read (the next build, or the kernels' queries).
-        let barrier = [vk::MemoryBarrier::default()
-            .src_access_mask(vk::AccessFlags::ACCELERATION_STRUCTURE_WRITE_KHR)
-            .dst_access_mask(vk::AccessFlags::ACCELERATION_STRUCTURE_READ_KHR | vk::AccessFlags::SHADER_READ)];
-        ctx.device.cmd_pipeline_barrier(
+        ctx.record_memory_barrier(
             cmd,
-            vk::PipelineStageFlags::ACCELERATION_STRUCTURE_BUILD_KHR,
-            vk::PipelineStageFlags::ACCELERATION_STRUCTURE_BUILD_KHR | vk::PipelineStageFlags::COMPUTE_SHADER,
-            vk::DependencyFlags::empty(),
-            &barrier,
-            &[],
-            &[],
+            (
+                vk::PipelineStageFlags::ACCELERATION_STRUCTURE_BUILD_KHR,
+                vk::AccessFlags::ACCELERATION_STRUCTURE_WRITE_KHR,
+            ),
+            (
+                vk::PipelineStageFlags::ACCELERATION_STRUCTURE_BUILD_KHR | vk::PipelineStageFlags::COMPUTE_SHADER,
+                vk::AccessFlags::ACCELERATION_STRUCTURE_READ_KHR | vk::AccessFlags::SHADER_READ,
+            ),
         );
     })
     .with_context(|| format!("building the {what} acceleration structure"))?;

@@ -220,17 +220,13 @@ impl Buffer {
         let region = [vk::BufferCopy::default().size(len)];
         self.ctx.one_shot(|cmd| unsafe {
             // Previous use: compute-shader writes. Next use: transfer read into the readback buffer.
-            let barrier = [vk::MemoryBarrier::default()
-                .src_access_mask(vk::AccessFlags::SHADER_WRITE | vk::AccessFlags::TRANSFER_WRITE)
-                .dst_access_mask(vk::AccessFlags::TRANSFER_READ)];
-            self.ctx.device.cmd_pipeline_barrier(
+            self.ctx.record_memory_barrier(
                 cmd,
-                vk::PipelineStageFlags::COMPUTE_SHADER | vk::PipelineStageFlags::TRANSFER,
-                vk::PipelineStageFlags::TRANSFER,
-                vk::DependencyFlags::empty(),
-                &barrier,
-                &[],
-                &[],
+                (
+                    vk::PipelineStageFlags::COMPUTE_SHADER | vk::PipelineStageFlags::TRANSFER,
+                    vk::AccessFlags::SHADER_WRITE | vk::AccessFlags::TRANSFER_WRITE,
+                ),
+                (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_READ),
             );
             self.ctx.device.cmd_copy_buffer(cmd, self.raw, staging.raw, &region);
         })?;

@@ -503,6 +503,28 @@ impl Context {
         unsafe { self.device.free_command_buffers(self.command_pool, &[cmd]) };
     }
 
+    /// Record one global memory barrier: what `src_stages` wrote with `src_access` before it is
+    /// available to `dst_access` in `dst_stages` after it.
+    pub fn record_memory_barrier(
+        &self,
+        cmd: vk::CommandBuffer,
+        (src_stages, src_access): (vk::PipelineStageFlags, vk::AccessFlags),
+        (dst_stages, dst_access): (vk::PipelineStageFlags, vk::AccessFlags),
+    ) {
+        let barrier = [vk::MemoryBarrier::default().src_access_mask(src_access).dst_access_mask(dst_access)];
+        unsafe {
+            self.device.cmd_pipeline_barrier(
+                cmd,
+                src_stages,
+                dst_stages,
+                vk::DependencyFlags::empty(),
+                &barrier,
+                &[],
+                &[],
+            )
+        };
+    }
+
     /// Record with `f`, submit, and wait for completion (uploads, readbacks, tests).
     pub fn one_shot(&self, f: impl FnOnce(vk::CommandBuffer)) -> Result<()> {
         let cmd = self.allocate_command_buffer()?;
