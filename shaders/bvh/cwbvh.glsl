@@ -8,7 +8,10 @@
 // twin the tests compare against. Differences, on purpose:
 //   - the child slab test clips to the ray's [tmin, tmax] (obvhs clips to a fixed 1e-4 from below);
 //   - every loop is bounded (MAX_TRAVERSAL_STEPS, stack depth BVH_STACK_SIZE): a ray that would exceed
-//     either is reported through `capped` and counted by the caller, never left to hang the device.
+//     either is reported through `capped` and counted by the caller, never left to hang the device;
+//   - the loops are shaped for SIMD drivers (the root tested before the loop, each iteration a node
+//     visit and then its triangles, the triangle loop a do-while): the same visits and triangle tests,
+//     in the same order per ray, as the macro's loop.
 //
 // Node layout (80 bytes = 5 uvec4, little endian):
 //   q0 = (p.x, p.y, p.z, e[0] | e[1]<<8 | e[2]<<16 | imask<<24)
