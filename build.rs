@@ -112,12 +112,13 @@ fn main() {
             "INTEGRATOR_STRATEGY=2".to_string(),
             "INTEGRATOR_RR_MODE=1".to_string(),
             "LOOP_LIMIT_GUARD=1".to_string(),
+            "TEXELS_AS_STORAGE_IMAGES=1".to_string(),
         ]);
         // The light BVH, with MIS (its bit-trail pmf) and with plain light sampling.
         let mut light_bvh = all.clone();
         light_bvh.push("LIGHT_SAMPLER_BVH=1".to_string());
         let mut light_bvh_mis = light_bvh.clone();
-        light_bvh_mis.push("INTEGRATOR_STRATEGY=2".to_string());
+        light_bvh_mis.extend(["INTEGRATOR_STRATEGY=2".to_string(), "TEXELS_AS_STORAGE_IMAGES=1".to_string()]);
         // With two infinite (directional) lights beside the tree.
         light_bvh_mis.extend([
             "LIGHT_BVH_INFINITE_COUNT=2".to_string(),
@@ -129,9 +130,10 @@ fn main() {
         let variants: Vec<Vec<String>> = if *takes_features {
             vec![vec![], all, other, whitted, ray_query, light_bvh, light_bvh_mis]
         } else if *entry == "tests/bvh_trace.comp" {
-            vec![vec![], vec!["FEATURE_RAY_QUERY=1".to_string()]]
+            vec![vec![], vec!["FEATURE_RAY_QUERY=1".to_string()], vec!["TEXELS_AS_STORAGE_IMAGES=1".to_string()]]
         } else {
-            vec![vec![]]
+            // (Both ways of reading scene data: common/texels.glsl.)
+            vec![vec![], vec!["TEXELS_AS_STORAGE_IMAGES=1".to_string()]]
         };
         for defines in variants {
             let spv = out.join(format!("{}-{}.spv", entry.replace('/', "_"), define_tag(&defines)));

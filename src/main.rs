@@ -23,7 +23,7 @@ use ashlight::output::{self, merge, AovImages, Image};
 use ashlight::scene::density_grid::MajorantMode;
 use ashlight::scene::{self, LoadOptions, Scene};
 use ashlight::shaders::feature_list;
-use ashlight::vk::{list_devices, Context, ContextDesc};
+use ashlight::vk::{list_devices, Context, ContextDesc, TexelAccess};
 
 #[derive(Parser)]
 #[command(name = "ashlight", version, about = "A headless, physically based Vulkan compute path tracer")]
@@ -158,6 +158,18 @@ struct Common {
     /// driver's, through VK_KHR_ray_query, where the device has it).
     #[arg(long, value_enum, default_value_t = Traversal::Cwbvh)]
     traversal: Traversal,
+    /// How the kernel reads the read-only scene data: "storage" (readonly storage texel buffers,
+    /// imageLoad), "sampled" (uniform texel buffers, texelFetch) or "auto" (storage on CPU devices,
+    /// sampled on GPUs). The image is the same bit for bit; `--verbose` says which ran.
+    #[arg(long = "texel-access", value_enum, default_value_t = TexelAccessArg::Auto)]
+    texel_access: TexelAccessArg,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum TexelAccessArg {
+    Auto,
+    Sampled,
+    Storage,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -571,7 +583,13 @@ fn prepare(
         );
     }
     let ray_query = c.traversal == Traversal::RayQuery;
-    let ctx = Context::new(&ContextDesc { validation: c.validation, device: c.device.clone(), ray_query })?;
+    let texel_access = match c.texel_access {
+        TexelAccessArg::Auto => None,
+        TexelAccessArg::Sampled => Some(TexelAccess::Sampled),
+        TexelAccessArg::Storage => Some(TexelAccess::Storage),
+    };
+    let ctx =
+        Context::new(&ContextDesc { validation: c.validation, device: c.device.clone(), ray_query, texel_access })?;
     if ray_query && !ctx.limits.ray_query {
         bail!(
             "--traversal ray-query: {} has no VK_KHR_ray_query with VK_KHR_acceleration_structure (use --traversal cwbvh)",
@@ -858,6 +876,11 @@ fn render(a: RenderArgs) -> Result<()> {
     }
     let mut pt = PathTracer::new(&ctx, &gpu, &scene, &settings)?;
     if a.verbose {
+        eprintln!(
+            "scene data: {}{}",
+            ctx.limits.texel_access.name(),
+            if a.common.texel_access == TexelAccessArg::Auto { " (--texel-access auto)" } else { "" }
+        );
         eprintln!(
             "path regeneration: {} (on below {} triangles)",
             if pt.path_regeneration { "on" } else { "off" },

@@ -13,14 +13,15 @@ use crate::gpu_types::{PROFILE_SECTIONS, PROFILE_STAGE_NAMES};
 use crate::integrator::{PathTracer, RenderSettings};
 use crate::scene::Scene;
 use crate::shaders;
-use crate::vk::{Buffer, ComputePipeline, Context, TimestampPool};
+use crate::vk::{Buffer, ComputePipeline, Context, TexelAccess, TimestampPool};
 
 /// One access kind of `loads.comp` (its LOAD_KIND).
-pub const LOAD_KINDS: [(u32, &str); 7] = [
+pub const LOAD_KINDS: [(u32, &str); 8] = [
     (0, "none (index arithmetic only)"),
     (1, "storage buffer"),
     (2, "uniform buffer"),
     (3, "uniform texel buffer"),
+    (7, "storage texel buffer"),
     (4, "shared memory"),
     (5, "local array (scratch)"),
     (6, "8 texel loads, branch not taken"),
@@ -51,7 +52,20 @@ pub fn load_microbenchmarks(ctx: &Arc<Context>, repeats: usize) -> Result<Vec<Lo
     let bytes: &[u8] = bytemuck::cast_slice(&table);
     let ssbo = Buffer::storage_with_data(ctx, "profile table (storage)", bytes)?;
     let ubo = Buffer::uniform_with_data(ctx, "profile table (uniform)", bytes)?;
-    let texels = Buffer::texels_with_data(ctx, "profile table (texels)", bytes, vk::Format::R32G32B32A32_UINT)?;
+    let texels = Buffer::texels_with_access(
+        ctx,
+        "profile table (uniform texels)",
+        bytes,
+        vk::Format::R32G32B32A32_UINT,
+        TexelAccess::Sampled,
+    )?;
+    let storage_texels = Buffer::texels_with_access(
+        ctx,
+        "profile table (storage texels)",
+        bytes,
+        vk::Format::R32G32B32A32_UINT,
+        TexelAccess::Storage,
+    )?;
     let out = Buffer::storage_zeroed(ctx, "profile result", (GROUPS * 64 * 4) as u64)?;
     let mut rows = Vec::new();
     for divergent in [false, true] {
@@ -66,7 +80,7 @@ pub fn load_microbenchmarks(ctx: &Arc<Context>, repeats: usize) -> Result<Vec<Lo
                 ctx,
                 "profile loads",
                 &compiled.spirv,
-                &[(0, &ssbo), (1, &ubo), (2, &texels), (3, &out)],
+                &[(0, &ssbo), (1, &ubo), (2, &texels), (3, &out), (4, &storage_texels)],
                 4,
             )?;
             let mut times = Vec::new();

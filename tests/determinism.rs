@@ -1,7 +1,8 @@
 //! The counter-based RNG makes every sample a pure function of (pixel, sample index, dimension, seed):
 //! - the same seed renders a bit-identical EXR, whatever the dispatch chunking;
 //! - two half sample ranges merged equal the full render up to float rounding;
-//! - a different seed gives a different image.
+//! - a different seed gives a different image;
+//! - both ways of reading the scene data (uniform or storage texel buffers) render the same image.
 
 mod common;
 
@@ -128,4 +129,47 @@ fn path_regeneration_on_and_off_render_the_same_image() {
         assert_eq!(on.counters.total_rays(), off.counters.total_rays(), "{name}");
     }
     common::assert_no_validation_messages(&ctx);
+}
+
+/// The read-only scene data reach the kernel as uniform texel buffers (texelFetch; GPUs) or as
+/// readonly storage texel buffers (imageLoad; CPU devices, the default here): the same bits either
+/// way, so bit-identical images and counters. The scenes between them bind every scene buffer but the
+/// textures': triangles, materials, emitters and their pmf (MIS), punctual lights and a homogeneous
+/// medium, a density grid, the light BVH with its bit trails (MIS), an environment map.
+#[test]
+fn uniform_and_storage_texel_buffers_render_the_same_image() {
+    use ashlight::env_map::{EnvLight, EnvMap};
+    use ashlight::integrator::Strategy;
+    use ashlight::vk::{Context, ContextDesc, TexelAccess};
+    let context = |access| {
+        Context::new(&ContextDesc { validation: true, device: None, ray_query: false, texel_access: Some(access) })
+            .unwrap()
+    };
+    let (sampled, storage) = (context(TexelAccess::Sampled), context(TexelAccess::Storage));
+    assert_eq!(sampled.limits.texel_access, TexelAccess::Sampled);
+    assert_eq!(storage.limits.texel_access, TexelAccess::Storage);
+    let root = common::repo_root().join("assets");
+    let load = |p: &str| ashlight::scene::load_gltf(&root.join(p), &LoadOptions::default()).unwrap();
+    let env = EnvLight {
+        map: std::sync::Arc::new(EnvMap::load(&root.join("envmap/env_asym_64x32.exr")).unwrap()),
+        scale: 1.0,
+        rotate_deg: 0.0,
+    };
+    let base = RenderSettings { width: 16, height: 16, spp: 4, seed: 5, strategy: Strategy::Mis, ..Default::default() };
+    let cases = [
+        ("default", default_scene(&LoadOptions::default()).unwrap(), base.clone()),
+        ("fog with a point light", load("media/cornell_fog_point.gltf"), base.clone()),
+        ("density grid", load("media/grids/cornell_sparse.gltf"), base.clone()),
+        ("manylights", load("manylights/manylights.glb"), base.clone()),
+        ("environment map", load("envmap/env_glossy.gltf"), RenderSettings { env: Some(env), ..base.clone() }),
+    ];
+    for (name, scene, settings) in cases {
+        let a = render_scene(&sampled, &scene, &settings).unwrap();
+        let b = render_scene(&storage, &scene, &settings).unwrap();
+        assert!(a.image.pixels.iter().any(|p| p[0] > 0.0), "{name}: the image is black");
+        assert!(a.image.pixels == b.image.pixels, "{name}: the images differ");
+        assert_eq!(a.counters.total_rays(), b.counters.total_rays(), "{name}");
+    }
+    common::assert_no_validation_messages(&sampled);
+    common::assert_no_validation_messages(&storage);
 }

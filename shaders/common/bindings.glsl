@@ -1,12 +1,13 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
 // Role: the megakernel's descriptor set, and one accessor per read-only buffer. Buffers of features the
 // scene does not use are not declared (and not bound): the host builds the descriptor set layout from
-// the same feature set. Read-only scene data are uniform texel buffers of 32-bit unsigned texels (see
-// geometry/buffers.glsl for why); the per-render globals are a uniform buffer; what the kernel writes
-// (accumulation, counters, layers) are storage buffers.
+// the same feature set. Read-only scene data are texel buffers of 32-bit unsigned texels (see
+// geometry/buffers.glsl for why, common/texels.glsl for how they are read); the per-render globals
+// are a uniform buffer; what the kernel writes (accumulation, counters, layers) are storage buffers.
 #ifndef COMMON_BINDINGS_GLSL
 #define COMMON_BINDINGS_GLSL
 #include "common/types.glsl"
+#include "common/texels.glsl"
 
 #ifdef GLOBALS_PRIVATE_COPY
 // The megakernel reads its globals from a private copy that main() makes before any branch or loop:
@@ -22,12 +23,12 @@ layout(std140, set = 0, binding = BINDING_GLOBALS) uniform GlobalsBuf { Globals 
 #include "geometry/buffers.glsl"
 #ifdef FEATURE_VERTEX_NORMALS
 // Shading normal per triangle vertex (xyz), 3 per triangle (BVH order).
-layout(set = 0, binding = BINDING_TRI_NORMALS) uniform utextureBuffer tri_normals;
-vec3 tri_normal(uint tri, uint k) { return uintBitsToFloat(texelFetch(tri_normals, int(3u * tri + k)).xyz); }
+TEXELS_RGBA32UI(BINDING_TRI_NORMALS) tri_normals;
+vec3 tri_normal(uint tri, uint k) { return uintBitsToFloat(texel_load(tri_normals, 3u * tri + k).xyz); }
 #endif
 // MATERIAL_TEXELS RGBA32UI texels per material, in the order of struct Material.
-layout(set = 0, binding = BINDING_MATERIALS) uniform utextureBuffer material_texels;
-vec4 material_texel(uint m, uint k) { return uintBitsToFloat(texelFetch(material_texels, int(MATERIAL_TEXELS * m + k))); }
+TEXELS_RGBA32UI(BINDING_MATERIALS) material_texels;
+vec4 material_texel(uint m, uint k) { return uintBitsToFloat(texel_load(material_texels, MATERIAL_TEXELS * m + k)); }
 Material material_load(uint m) {
     Material r;
     r.base_color = material_texel(m, 0u);
@@ -47,18 +48,18 @@ float material_transmission(uint m) { return material_texel(m, 1u).w; }
 vec3 material_absorption(uint m) { return material_texel(m, 12u).rgb; }
 #if defined(FEATURE_EMISSIVE_TRIANGLES) || defined(FEATURE_PUNCTUAL_LIGHTS)
 // The alias table over emissive triangles and punctual lights (struct Emitter), one RGBA32UI texel each.
-layout(set = 0, binding = BINDING_EMITTERS) uniform utextureBuffer emitter_texels;
+TEXELS_RGBA32UI(BINDING_EMITTERS) emitter_texels;
 Emitter emitter_load(uint slot) {
-    uvec4 t = texelFetch(emitter_texels, int(slot));
+    uvec4 t = texel_load(emitter_texels, slot);
     return Emitter(uintBitsToFloat(t.x), t.y, t.z, uintBitsToFloat(t.w));
 }
 #endif
 #ifdef FEATURE_PUNCTUAL_LIGHTS
-layout(set = 0, binding = BINDING_PUNCTUAL_LIGHTS) uniform utextureBuffer punctual_light_texels;
+TEXELS_RGBA32UI(BINDING_PUNCTUAL_LIGHTS) punctual_light_texels;
 PunctualLight punctual_light_load(uint i) {
-    vec4 a = uintBitsToFloat(texelFetch(punctual_light_texels, int(3u * i)));
-    vec4 b = uintBitsToFloat(texelFetch(punctual_light_texels, int(3u * i + 1u)));
-    vec4 c = uintBitsToFloat(texelFetch(punctual_light_texels, int(3u * i + 2u)));
+    vec4 a = uintBitsToFloat(texel_load(punctual_light_texels, 3u * i));
+    vec4 b = uintBitsToFloat(texel_load(punctual_light_texels, 3u * i + 1u));
+    vec4 c = uintBitsToFloat(texel_load(punctual_light_texels, 3u * i + 2u));
     return PunctualLight(a.xyz, a.w, b.xyz, b.w, c.xyz, c.w);
 }
 #endif
@@ -68,18 +69,18 @@ PunctualLight punctual_light_load(uint i) {
 // per triangle (BVH order; 0 for triangles that do not emit).
 #define USE_MIS 1
 #ifndef LIGHT_SAMPLER_BVH  // the light BVH re-walks a per-triangle bit trail instead (lights/light_bvh.glsl)
-layout(set = 0, binding = BINDING_TRI_LIGHT_PMF) uniform utextureBuffer tri_light_pmf_texels;
-float tri_light_pmf(uint tri) { return uintBitsToFloat(texelFetch(tri_light_pmf_texels, int(tri)).x); }
+TEXELS_R32UI(BINDING_TRI_LIGHT_PMF) tri_light_pmf_texels;
+float tri_light_pmf(uint tri) { return uintBitsToFloat(texel_load(tri_light_pmf_texels, tri).x); }
 #endif
 #endif
 #endif
 #ifdef FEATURE_ENV_MAP
 // The environment map (src/env_map.rs): per texel (rgb radiance, pmf of its sampling cell), row-major
 // from the top row, and the alias table over the cells (q bits, alias cell).
-layout(set = 0, binding = BINDING_ENV_TEXELS) uniform utextureBuffer env_texels;
-layout(set = 0, binding = BINDING_ENV_ALIAS) uniform utextureBuffer env_alias_texels;
-vec4 env_texel(uint i) { return uintBitsToFloat(texelFetch(env_texels, int(i))); }
-uvec2 env_alias(uint i) { return texelFetch(env_alias_texels, int(i)).xy; }
+TEXELS_RGBA32UI(BINDING_ENV_TEXELS) env_texels;
+TEXELS_RG32UI(BINDING_ENV_ALIAS) env_alias_texels;
+vec4 env_texel(uint i) { return uintBitsToFloat(texel_load(env_texels, i)); }
+uvec2 env_alias(uint i) { return texel_load(env_alias_texels, i).xy; }
 #endif
 #if !defined(USE_MIS) && defined(INTEGRATOR_STRATEGY) && INTEGRATOR_STRATEGY == 2 && (defined(FEATURE_ENV_MAP) || defined(FEATURE_BACKGROUND))
 #define USE_MIS 1  // BSDF-sampled rays that escape are weighed against environment sampling
@@ -89,23 +90,23 @@ layout(std430, set = 0, binding = BINDING_STATS) buffer Stats { uint stats[]; };
 #ifdef FEATURE_TEXTURES
 // (width, height, first texel, flags) per texture; texels are RGBA8 packed in one R32UI texel each
 // (lavapipe has no descriptor indexing, so all textures share one texel buffer).
-layout(set = 0, binding = BINDING_TEXTURES) uniform utextureBuffer texture_table;
-layout(set = 0, binding = BINDING_TEXELS) uniform utextureBuffer texture_texels;
-uvec4 texture_info(uint t) { return texelFetch(texture_table, int(t)); }
-uint texture_texel(uint i) { return texelFetch(texture_texels, int(i)).x; }
+TEXELS_RGBA32UI(BINDING_TEXTURES) texture_table;
+TEXELS_R32UI(BINDING_TEXELS) texture_texels;
+uvec4 texture_info(uint t) { return texel_load(texture_table, t); }
+uint texture_texel(uint i) { return texel_load(texture_texels, i).x; }
 // TEXCOORD_0 per triangle vertex, 3 per triangle (BVH order).
-layout(set = 0, binding = BINDING_TRI_UVS) uniform utextureBuffer tri_uv_texels;
-vec2 tri_uv(uint tri, uint k) { return uintBitsToFloat(texelFetch(tri_uv_texels, int(3u * tri + k)).xy); }
+TEXELS_RG32UI(BINDING_TRI_UVS) tri_uv_texels;
+vec2 tri_uv(uint tri, uint k) { return uintBitsToFloat(texel_load(tri_uv_texels, 3u * tri + k).xy); }
 #ifdef FEATURE_NORMAL_MAP
 // Tangent per triangle vertex (xyz, w: bitangent sign), 3 per triangle (BVH order).
-layout(set = 0, binding = BINDING_TRI_TANGENTS) uniform utextureBuffer tri_tangent_texels;
-vec4 tri_tangent(uint tri, uint k) { return uintBitsToFloat(texelFetch(tri_tangent_texels, int(3u * tri + k))); }
+TEXELS_RGBA32UI(BINDING_TRI_TANGENTS) tri_tangent_texels;
+vec4 tri_tangent(uint tri, uint k) { return uintBitsToFloat(texel_load(tri_tangent_texels, 3u * tri + k)); }
 #endif
 #endif
 #ifdef FEATURE_COAT
 // The GGX coat's directional albedo tables (src/bsdf_tables/, shaders/bsdf/coat_albedo.glsl).
-layout(set = 0, binding = BINDING_COAT_ALBEDO) uniform utextureBuffer coat_albedo_texels;
-float coat_albedo(int i) { return uintBitsToFloat(texelFetch(coat_albedo_texels, i).x); }
+TEXELS_R32UI(BINDING_COAT_ALBEDO) coat_albedo_texels;
+float coat_albedo(int i) { return uintBitsToFloat(texel_load(coat_albedo_texels, i).x); }
 #endif
 #ifdef FEATURE_AOV
 layout(std430, set = 0, binding = BINDING_AOV) buffer Aov { vec4 aov[]; };

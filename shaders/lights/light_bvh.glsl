@@ -23,11 +23,11 @@
 #define LIGHT_BVH_TWO_SIDED 2u
 #define ONE_MINUS_EPSILON_F 0.99999994  // the largest float below 1
 
-layout(set = 0, binding = BINDING_LIGHT_BVH_NODES) uniform utextureBuffer light_bvh_texels;
+TEXELS_RGBA32UI(BINDING_LIGHT_BVH_NODES) light_bvh_texels;
 #ifdef USE_MIS
 // Bit trail of each emissive triangle (BVH order; unused for other triangles).
-layout(set = 0, binding = BINDING_TRI_LIGHT_TRAIL) uniform utextureBuffer tri_light_trail_texels;
-uint tri_light_trail(uint tri) { return texelFetch(tri_light_trail_texels, int(tri)).x; }
+TEXELS_R32UI(BINDING_TRI_LIGHT_TRAIL) tri_light_trail_texels;
+uint tri_light_trail(uint tri) { return texel_load(tri_light_trail_texels, tri).x; }
 #endif
 
 struct LightBvhNode {
@@ -40,10 +40,10 @@ struct LightBvhNode {
 
 LightBvhNode light_bvh_node(uint i) {
     LightBvhNode n;
-    n.min_phi = uintBitsToFloat(texelFetch(light_bvh_texels, int(4u * i)));
-    n.max_cos_o = uintBitsToFloat(texelFetch(light_bvh_texels, int(4u * i + 1u)));
-    n.w_cos_e = uintBitsToFloat(texelFetch(light_bvh_texels, int(4u * i + 2u)));
-    uvec4 t = texelFetch(light_bvh_texels, int(4u * i + 3u));
+    n.min_phi = uintBitsToFloat(texel_load(light_bvh_texels, 4u * i));
+    n.max_cos_o = uintBitsToFloat(texel_load(light_bvh_texels, 4u * i + 1u));
+    n.w_cos_e = uintBitsToFloat(texel_load(light_bvh_texels, 4u * i + 2u));
+    uvec4 t = texel_load(light_bvh_texels, 4u * i + 3u);
     n.child = t.x;
     n.flags = t.y;
     return n;

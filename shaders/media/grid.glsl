@@ -15,12 +15,13 @@
 #ifndef MEDIA_GRID_GLSL
 #define MEDIA_GRID_GLSL
 #include "common/types.glsl"
+#include "common/texels.glsl"
 
 #define GRID_HEADER_TEXELS 6u
 #define GRID_MAX_DDA_CELLS 128u  // majorant cells a segment may cross (3 x 32 at most on a cubic grid + slack)
 
-layout(set = 0, binding = BINDING_GRID_HEADERS) uniform utextureBuffer grid_header_texels;
-layout(set = 0, binding = BINDING_GRID_VALUES) uniform samplerBuffer grid_value_texels;
+TEXELS_RGBA32UI(BINDING_GRID_HEADERS) grid_header_texels;
+TEXELS_R32F(BINDING_GRID_VALUES) grid_value_texels;
 
 struct GridInfo {
     vec4 r0, r1, r2;
@@ -34,16 +35,16 @@ struct GridInfo {
 GridInfo grid_load(uint g) {
     int b = int(g * GRID_HEADER_TEXELS);
     GridInfo r;
-    r.r0 = uintBitsToFloat(texelFetch(grid_header_texels, b));
-    r.r1 = uintBitsToFloat(texelFetch(grid_header_texels, b + 1));
-    r.r2 = uintBitsToFloat(texelFetch(grid_header_texels, b + 2));
-    uvec4 d = texelFetch(grid_header_texels, b + 3);
-    uvec4 m = texelFetch(grid_header_texels, b + 4);
+    r.r0 = uintBitsToFloat(texel_load(grid_header_texels, b));
+    r.r1 = uintBitsToFloat(texel_load(grid_header_texels, b + 1));
+    r.r2 = uintBitsToFloat(texel_load(grid_header_texels, b + 2));
+    uvec4 d = texel_load(grid_header_texels, b + 3);
+    uvec4 m = texel_load(grid_header_texels, b + 4);
     r.dims = d.xyz;
     r.data = d.w;
     r.mdims = m.xyz;
     r.maj = m.w;
-    r.cell = uintBitsToFloat(texelFetch(grid_header_texels, b + 5).x);
+    r.cell = uintBitsToFloat(texel_load(grid_header_texels, b + 5).x);
     return r;
 }
 
@@ -57,7 +58,7 @@ vec3 grid_dir(GridInfo g, vec3 d) {
 }
 
 float grid_voxel(GridInfo g, uvec3 i) {
-    return texelFetch(grid_value_texels, int(g.data + (i.z * g.dims.y + i.y) * g.dims.x + i.x)).r;
+    return texel_load(grid_value_texels, g.data + (i.z * g.dims.y + i.y) * g.dims.x + i.x).r;
 }
 
 // The density at array coordinates q (trilinear; 0 outside the padded box).
@@ -142,7 +143,7 @@ bool dda_next(GridInfo g, inout Dda it, out float t0, out float t1, out float ma
     t0 = it.t_min;
     t1 = min(it.t_max, it.next_t[axis]);
     ivec3 c = it.cell;
-    maj = texelFetch(grid_value_texels, int(g.maj + (uint(c.z) * g.mdims.y + uint(c.y)) * g.mdims.x + uint(c.x))).r;
+    maj = texel_load(grid_value_texels, g.maj + (uint(c.z) * g.mdims.y + uint(c.y)) * g.mdims.x + uint(c.x)).r;
     it.t_min = t1;
     it.cell[axis] += it.step[axis];
     if (it.cell[axis] == it.limit[axis]) {

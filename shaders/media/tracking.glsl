@@ -31,8 +31,8 @@
 #define MEDIA_MAX_SHADOW_SEGMENTS 8u  // surfaces a shadow ray may cross (index-matched boundaries)
 #define MEDIA_MAX_NULL_CROSSINGS 16u  // index-matched boundaries a path may cross between vertices
 
-layout(set = 0, binding = BINDING_MEDIA) uniform utextureBuffer media_texels;
-vec4 medium_texel(uint m, uint k) { return uintBitsToFloat(texelFetch(media_texels, int(2u + 3u * m + k))); }
+TEXELS_RGBA32UI(BINDING_MEDIA) media_texels;
+vec4 medium_texel(uint m, uint k) { return uintBitsToFloat(texel_load(media_texels, 2u + 3u * m + k)); }
 uint medium_flags(uint m) { return floatBitsToUint(medium_texel(m, 0u).w); }
 bool medium_has_interior(uint m) { return (medium_flags(m) & MEDIUM_FLAG_INTERIOR) != 0u; }
 bool medium_is_null_boundary(uint m) { return (medium_flags(m) & MEDIUM_FLAG_NULL) != 0u; }
@@ -68,8 +68,8 @@ MediumStack path_media;
 
 MediumStack medium_stack_initial() {
     MediumStack s;
-    uvec4 head = texelFetch(media_texels, 0);
-    uvec4 entries = texelFetch(media_texels, 1);
+    uvec4 head = texel_load(media_texels, 0);
+    uvec4 entries = texel_load(media_texels, 1);
     s.n = min(head.x, uint(MEDIUM_STACK_SIZE));
     for (int k = 0; k < MEDIUM_STACK_SIZE; ++k) {
         s.m[k] = entries[k];

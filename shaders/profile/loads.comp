@@ -6,6 +6,7 @@
 //             1  storage buffer          2  uniform buffer          3  uniform texel buffer
 //             4  shared memory           5  local array (dynamically indexed: scratch on CPU drivers)
 //             6  none, but 8 texel loads inside a branch no lane takes (does the driver skip it?)
+//             7  storage texel buffer (readonly, imageLoad)
 // at uniform indices (INDEX_DIVERGENT 0: the index depends only on the workgroup, so the compiler
 // knows every lane reads the same entry) or divergent ones (INDEX_DIVERGENT 1: each lane its own).
 #version 460
@@ -25,6 +26,7 @@ layout(std430, set = 0, binding = 0) readonly buffer Ssbo { uvec4 ssbo[]; };
 layout(std140, set = 0, binding = 1) uniform Ubo { uvec4 ubo[TABLE]; };
 layout(set = 0, binding = 2) uniform utextureBuffer texels;
 layout(std430, set = 0, binding = 3) writeonly buffer Out { uint result[]; };
+layout(set = 0, binding = 4, rgba32ui) uniform restrict readonly uimageBuffer texels_storage;
 layout(push_constant) uniform Push {
     uint iterations;
 } push;
@@ -61,6 +63,8 @@ void main() {
         uvec4 v = ubo[k];
 #elif LOAD_KIND == 3
         uvec4 v = texelFetch(texels, int(k));
+#elif LOAD_KIND == 7
+        uvec4 v = imageLoad(texels_storage, int(k));
 #elif LOAD_KIND == 4
         uvec4 v = table_shared[k];
 #elif LOAD_KIND == 5

@@ -3,10 +3,11 @@
 //!
 //! A buffer knows how shaders read it ([`BufferKind`]), so a pipeline binds it with the right
 //! descriptor type. The read-only scene data (BVH nodes, triangles, materials, emitters, textures) are
-//! uniform texel buffers read with `texelFetch`: CPU drivers vectorise texel fetches at per-lane
-//! indices into gathers, where a storage-buffer load at a per-lane offset becomes a loop over the lanes
-//! (Mesa's gallivm), and a texel buffer may address up to maxTexelBufferElements texels (2^27 on
-//! lavapipe and most GPUs: 2 GiB of RGBA32), past the 128 MiB of one storage binding.
+//! texel buffers, read through a view as the context's [`TexelAccess`] says (uniform texel buffers with
+//! `texelFetch`, or `readonly` storage texel buffers with `imageLoad`): CPU drivers vectorise both at
+//! per-lane indices into gathers, where a storage-buffer load at a per-lane offset becomes a loop over
+//! the lanes (Mesa's gallivm), and a texel buffer may address up to maxTexelBufferElements texels
+//! (2^27 on lavapipe and most GPUs: 2 GiB of RGBA32), past the 128 MiB of one storage binding.
 
 use std::sync::Arc;
 
@@ -15,7 +16,7 @@ use ash::vk;
 use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme};
 use gpu_allocator::MemoryLocation;
 
-use super::context::Context;
+use super::context::{Context, TexelAccess};
 
 /// How shaders read a buffer: the descriptor type it is bound with.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -24,9 +25,10 @@ pub enum BufferKind {
     Storage,
     /// A uniform buffer (small, read at uniform offsets: the per-render globals).
     Uniform,
-    /// A uniform texel buffer of 32-bit unsigned texels with 1, 2 or 4 channels (the shader converts
-    /// float data with uintBitsToFloat, so every bit pattern arrives exactly).
-    Texels(vk::Format),
+    /// A texel buffer of 32-bit texels with 1, 2 or 4 channels (unsigned, so that the shader converts
+    /// float data with uintBitsToFloat and every bit pattern arrives exactly; or R32 SFLOAT), bound as
+    /// a uniform or a storage texel buffer.
+    Texels(vk::Format, TexelAccess),
     /// The storage of a top-level acceleration structure, bound as that structure (ray queries).
     AccelerationStructure(vk::AccelerationStructureKHR),
     /// Staging memory, never bound.
@@ -109,9 +111,21 @@ impl Buffer {
         Ok(Buffer { ctx: ctx.clone(), raw, size, name: name.to_string(), kind, allocation: Some(allocation) })
     }
 
-    /// A device-local uniform texel buffer holding `data` as texels of `format` (R32_UINT,
-    /// R32G32_UINT or R32G32B32A32_UINT). Refused with a clear error past maxTexelBufferElements.
+    /// A device-local texel buffer holding `data` as texels of `format` (R32_UINT, R32_SFLOAT,
+    /// R32G32_UINT or R32G32B32A32_UINT), read as the context's [`TexelAccess`] says. Refused with a
+    /// clear error past maxTexelBufferElements.
     pub fn texels_with_data(ctx: &Arc<Context>, name: &str, data: &[u8], format: vk::Format) -> Result<Buffer> {
+        Buffer::texels_with_access(ctx, name, data, format, ctx.limits.texel_access)
+    }
+
+    /// [`Buffer::texels_with_data`] read with the given access (the load microbenchmarks time both).
+    pub fn texels_with_access(
+        ctx: &Arc<Context>,
+        name: &str,
+        data: &[u8],
+        format: vk::Format,
+        access: TexelAccess,
+    ) -> Result<Buffer> {
         let texel = texel_bytes(format);
         let elements = (data.len() as u64).div_ceil(texel);
         if elements > ctx.limits.max_texel_buffer_elements {
@@ -123,13 +137,12 @@ impl Buffer {
             );
         }
         // (Buffer::new rounds the size up to 16 bytes, at least one texel of any format used.)
-        let mut buf = Buffer::device_local_with_data(
-            ctx,
-            name,
-            data,
-            vk::BufferUsageFlags::UNIFORM_TEXEL_BUFFER | vk::BufferUsageFlags::TRANSFER_SRC,
-        )?;
-        buf.kind = BufferKind::Texels(format);
+        let usage = match access {
+            TexelAccess::Sampled => vk::BufferUsageFlags::UNIFORM_TEXEL_BUFFER,
+            TexelAccess::Storage => vk::BufferUsageFlags::STORAGE_TEXEL_BUFFER,
+        };
+        let mut buf = Buffer::device_local_with_data(ctx, name, data, usage | vk::BufferUsageFlags::TRANSFER_SRC)?;
+        buf.kind = BufferKind::Texels(format, access);
         Ok(buf)
     }
 

@@ -26,7 +26,58 @@ pub struct ContextDesc {
     /// the device has it, for the ray-query traversal (`--traversal`). Off: the context enables
     /// nothing the software CWBVH does not need.
     pub ray_query: bool,
+    /// How kernels read the read-only scene data; None: the device's default
+    /// ([`TexelAccess::default_for`]).
+    pub texel_access: Option<TexelAccess>,
 }
+
+/// How kernels read the read-only scene data (BVH nodes, triangles, materials, emitters, textures,
+/// media): 32-bit texels through a buffer view, either way bit for bit the same values.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum TexelAccess {
+    /// Uniform texel buffers read with `texelFetch`.
+    Sampled,
+    /// Storage texel buffers declared `readonly`, read with `imageLoad`. Mesa's gallivm (lavapipe)
+    /// emits a texel fetch from any format but RGBA8 as a call to a generated sampling function,
+    /// which spills the caller's live vector registers around it (lp_bld_sample_soa.c,
+    /// `lp_build_sample_soa`: `use_tex_func`), and emits an image load inline as a gather
+    /// (`lp_build_img_op_soa`). Needs the storage-texel-buffer format feature for R32, R32G32 and
+    /// R32G32B32A32 UINT and R32 SFLOAT, and shaderStorageImageExtendedFormats (for rg32ui).
+    Storage,
+}
+
+impl TexelAccess {
+    /// The default: storage texel buffers on CPU devices (measured on both lavapipes, README
+    /// "Speed"), uniform texel buffers elsewhere (the texture path GPUs are built around; not
+    /// measured against storage texel buffers on a GPU yet).
+    pub fn default_for(device_type: vk::PhysicalDeviceType) -> TexelAccess {
+        if device_type == vk::PhysicalDeviceType::CPU {
+            TexelAccess::Storage
+        } else {
+            TexelAccess::Sampled
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            TexelAccess::Sampled => "uniform texel buffers (texelFetch)",
+            TexelAccess::Storage => "storage texel buffers (imageLoad)",
+        }
+    }
+
+    /// The shader defines that select it (shaders/common/texels.glsl): every kernel that reads scene
+    /// data is compiled with these, as its buffers are bound to match.
+    pub fn defines(self) -> Vec<(String, String)> {
+        match self {
+            TexelAccess::Sampled => Vec::new(),
+            TexelAccess::Storage => vec![("TEXELS_AS_STORAGE_IMAGES".into(), "1".into())],
+        }
+    }
+}
+
+/// The texel formats of scene data, which storage texel access needs the format feature for.
+pub const SCENE_TEXEL_FORMATS: [vk::Format; 4] =
+    [vk::Format::R32_UINT, vk::Format::R32_SFLOAT, vk::Format::R32G32_UINT, vk::Format::R32G32B32A32_UINT];
 
 /// Messages from the validation layer (warnings and errors), kept for tests to assert on.
 #[derive(Default, Debug)]
@@ -138,6 +189,9 @@ pub struct Limits {
     pub ray_query: bool,
     /// minAccelerationStructureScratchOffsetAlignment (with ray queries).
     pub accel_scratch_alignment: u64,
+    /// How kernels read the read-only scene data (asked for by [`ContextDesc::texel_access`], or the
+    /// device's default).
+    pub texel_access: TexelAccess,
 }
 
 pub struct Context {
@@ -363,6 +417,7 @@ impl Context {
             },
             ray_query: false,
             accel_scratch_alignment: 0,
+            texel_access: TexelAccess::Sampled,
         };
         let mut limits = limits;
 
@@ -411,6 +466,29 @@ impl Context {
                     accel_p.min_acceleration_structure_scratch_offset_alignment.max(1) as u64;
             }
         }
+        // Storage texel access where asked for or the device's default, if the device can.
+        let storage_texels_possible = {
+            let f = unsafe { instance.get_physical_device_features(physical_device) };
+            f.shader_storage_image_extended_formats == vk::TRUE
+                && SCENE_TEXEL_FORMATS.iter().all(|&format| {
+                    let p = unsafe { instance.get_physical_device_format_properties(physical_device, format) };
+                    p.buffer_features.contains(vk::FormatFeatureFlags::STORAGE_TEXEL_BUFFER)
+                })
+        };
+        limits.texel_access = match desc.texel_access {
+            Some(TexelAccess::Storage) if !storage_texels_possible => {
+                destroy_debug(&debug);
+                bail!(
+                    "--texel-access storage: {} lacks storage texel buffers of the scene's texel formats or shaderStorageImageExtendedFormats (use --texel-access sampled)",
+                    info.name
+                );
+            }
+            Some(a) => a,
+            None if storage_texels_possible => TexelAccess::default_for(info.device_type),
+            None => TexelAccess::Sampled,
+        };
+        let enabled_features = vk::PhysicalDeviceFeatures::default()
+            .shader_storage_image_extended_formats(limits.texel_access == TexelAccess::Storage);
         let mut enabled_accel =
             vk::PhysicalDeviceAccelerationStructureFeaturesKHR::default().acceleration_structure(true);
         let mut enabled_rq = vk::PhysicalDeviceRayQueryFeaturesKHR::default().ray_query(true);
@@ -421,7 +499,8 @@ impl Context {
             [vk::DeviceQueueCreateInfo::default().queue_family_index(queue_family).queue_priorities(&priorities)];
         let mut device_info = vk::DeviceCreateInfo::default()
             .queue_create_infos(&queue_info)
-            .enabled_extension_names(&device_extension_names);
+            .enabled_extension_names(&device_extension_names)
+            .enabled_features(&enabled_features);
         if limits.shader_clock {
             device_info = device_info.push_next(&mut enabled_clock);
         }

@@ -1,6 +1,6 @@
 //! A compute pipeline whose descriptor set holds buffers at the binding numbers the shader declares
-//! (each bound as its [`BufferKind`] says: storage, uniform, or uniform texel buffer through a view
-//! this pipeline owns), with one push-constant range. Owns its layout, pool, set, views and module.
+//! (each bound as its [`BufferKind`] says: storage, uniform, or uniform or storage texel buffer through
+//! a view this pipeline owns), with one push-constant range. Owns its layout, pool, set, views and module.
 
 use std::sync::Arc;
 
@@ -8,7 +8,7 @@ use anyhow::{Context as _, Result};
 use ash::vk;
 
 use super::buffer::{Buffer, BufferKind};
-use super::context::Context;
+use super::context::{Context, TexelAccess};
 
 pub struct ComputePipeline {
     ctx: Arc<Context>,
@@ -40,7 +40,8 @@ impl ComputePipeline {
         let descriptor_type = |buf: &Buffer| match buf.kind {
             BufferKind::Storage => Ok(vk::DescriptorType::STORAGE_BUFFER),
             BufferKind::Uniform => Ok(vk::DescriptorType::UNIFORM_BUFFER),
-            BufferKind::Texels(_) => Ok(vk::DescriptorType::UNIFORM_TEXEL_BUFFER),
+            BufferKind::Texels(_, TexelAccess::Sampled) => Ok(vk::DescriptorType::UNIFORM_TEXEL_BUFFER),
+            BufferKind::Texels(_, TexelAccess::Storage) => Ok(vk::DescriptorType::STORAGE_TEXEL_BUFFER),
             BufferKind::AccelerationStructure(_) => Ok(vk::DescriptorType::ACCELERATION_STRUCTURE_KHR),
             BufferKind::Staging => Err(anyhow::anyhow!("pipeline '{name}': staging buffer '{}' bound", buf.name)),
         };
@@ -89,6 +90,7 @@ impl ComputePipeline {
             vk::DescriptorType::STORAGE_BUFFER,
             vk::DescriptorType::UNIFORM_BUFFER,
             vk::DescriptorType::UNIFORM_TEXEL_BUFFER,
+            vk::DescriptorType::STORAGE_TEXEL_BUFFER,
             vk::DescriptorType::ACCELERATION_STRUCTURE_KHR,
         ]
         .into_iter()
@@ -120,7 +122,7 @@ impl ComputePipeline {
         let mut views: Vec<vk::BufferView> = Vec::new();
         let mut view_of = Vec::with_capacity(bindings.len());
         for (_, buf) in bindings {
-            if let BufferKind::Texels(format) = buf.kind {
+            if let BufferKind::Texels(format, _) = buf.kind {
                 let info =
                     vk::BufferViewCreateInfo::default().buffer(buf.raw).format(format).offset(0).range(vk::WHOLE_SIZE);
                 let view = unsafe { device.create_buffer_view(&info, None) }
@@ -150,7 +152,9 @@ impl ComputePipeline {
             .map(|((((b, _), ty), (info, view)), accel)| {
                 let w = vk::WriteDescriptorSet::default().dst_set(set).dst_binding(*b).descriptor_type(*ty);
                 match *ty {
-                    vk::DescriptorType::UNIFORM_TEXEL_BUFFER => w.texel_buffer_view(view),
+                    vk::DescriptorType::UNIFORM_TEXEL_BUFFER | vk::DescriptorType::STORAGE_TEXEL_BUFFER => {
+                        w.texel_buffer_view(view)
+                    }
                     vk::DescriptorType::ACCELERATION_STRUCTURE_KHR => w.descriptor_count(1).push_next(accel),
                     _ => w.buffer_info(info),
                 }
