@@ -38,11 +38,32 @@ fn render_writes_exr_and_png_with_summary() {
         run_ok(&["render", "--res", "24x16", "--spp", "3", "--seed", "9", "--verbose", "-o", exr.to_str().unwrap()]);
     // The box is flat-shaded: its NORMALs are its faces' normals, so no interpolated normals.
     assert!(out.contains("megakernel features: emissive-triangles\n"), "{out}");
+    // lavapipe is a CPU device: its scene data are storage texel buffers unless asked otherwise.
+    assert!(out.contains("scene data: storage texel buffers (imageLoad) (--texel-access auto)\n"), "{out}");
     assert!(out.contains("Msamples/s"), "{out}");
     let img = Image::read_exr(&exr).unwrap();
     assert_eq!((img.width, img.height, img.spp, img.seed), (24, 16, Some(3), Some(9)));
     let png = std::fs::read(dir.join("img.png")).unwrap();
     assert_eq!(&png[1..4], b"PNG");
+
+    // The GPUs' way of reading them, asked for: the same image, bit for bit.
+    let sampled = dir.join("sampled.exr");
+    let out = run_ok(&[
+        "render",
+        "--res",
+        "24x16",
+        "--spp",
+        "3",
+        "--seed",
+        "9",
+        "--verbose",
+        "--texel-access",
+        "sampled",
+        "-o",
+        sampled.to_str().unwrap(),
+    ]);
+    assert!(out.contains("scene data: uniform texel buffers (texelFetch)\n"), "{out}");
+    assert!(Image::read_exr(&sampled).unwrap().pixels == img.pixels, "--texel-access sampled changed the image");
 }
 
 #[test]
