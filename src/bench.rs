@@ -50,6 +50,9 @@ pub struct DeviceReport {
     pub driver_version: String,
     pub vulkan_version: String,
     pub timestamps: bool,
+    /// How the kernel read the scene data: "storage" (storage texel buffers) or "sampled" (uniform
+    /// texel buffers); see `TexelAccess`.
+    pub texel_access: String,
 }
 
 #[derive(Serialize, Debug, Clone)]
@@ -188,6 +191,10 @@ pub fn run(ctx: &Arc<Context>, scene: &Scene, settings: &RenderSettings, opts: &
             driver_version: info.driver_version_string(),
             vulkan_version: info.api_version_string(),
             timestamps: ctx.limits.timestamp_period_ns.is_some(),
+            texel_access: match ctx.limits.texel_access {
+                crate::vk::TexelAccess::Storage => "storage".into(),
+                crate::vk::TexelAccess::Sampled => "sampled".into(),
+            },
         },
         scene: SceneReport {
             name: scene.name.clone(),

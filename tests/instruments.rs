@@ -59,6 +59,7 @@ fn bench_json_has_every_documented_field() {
     assert!(v["scene"]["features"].as_array().unwrap().iter().any(|f| f == "emissive-triangles"));
     assert!(v["scene"]["glsl_compile_ms"].as_f64().unwrap() > 0.0);
     assert!(!v["device"]["name"].as_str().unwrap().is_empty());
+    assert_eq!(v["device"]["texel_access"], "storage", "lavapipe is a CPU device");
     assert!(!v["git_revision"].as_str().unwrap().is_empty());
     // Every camera ray is counted: width * height * spp per frame * frames.
     assert_eq!(v["rays"]["camera"], 32 * 24 * 2 * 6);
