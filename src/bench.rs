@@ -247,8 +247,8 @@ impl BenchReport {
         let mut s = String::new();
         let d = &self.device;
         s += &format!(
-            "device    {} ({}), driver {} {} ({}), Vulkan {}\n",
-            d.name, d.device_type, d.driver_name, d.driver_version, d.driver_info, d.vulkan_version
+            "device    {} ({}), driver {} {} ({}), Vulkan {}; scene data as {} texel buffers\n",
+            d.name, d.device_type, d.driver_name, d.driver_version, d.driver_info, d.vulkan_version, d.texel_access
         );
         let sc = &self.scene;
         s += &format!(
