@@ -3,9 +3,10 @@
 // host binds every such buffer one way for a device (src/vk/context.rs, TexelAccess) and compiles the
 // kernels with the matching define; both ways read the same bits.
 //   TEXELS_AS_STORAGE_IMAGES  readonly storage texel buffers, read with imageLoad (CPU devices: Mesa's
-//                             gallivm emits an image load inline as a gather, but a texel fetch from
-//                             any format other than RGBA8 as a call to a generated sampling function,
-//                             around which the caller's live vector registers are spilled)
+//                             gallivm emits an image load inline, but a texel fetch from any format
+//                             other than RGBA8 as a call to a generated sampling function, around
+//                             which the caller's live vector registers are spilled; both load the
+//                             texels the same way)
 //   (not defined)             uniform texel buffers, read with texelFetch (GPUs)
 // Declare with the texel format of the buffer's view: TEXELS_RGBA32UI(binding) name; and read with
 // texel_load(name, index), which returns a uvec4 (vec4 for TEXELS_R32F) whose unused channels are

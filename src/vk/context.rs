@@ -40,8 +40,8 @@ pub enum TexelAccess {
     /// Storage texel buffers declared `readonly`, read with `imageLoad`. Mesa's gallivm (lavapipe)
     /// emits a texel fetch from any format but RGBA8 as a call to a generated sampling function,
     /// which spills the caller's live vector registers around it (lp_bld_sample_soa.c,
-    /// `lp_build_sample_soa`: `use_tex_func`), and emits an image load inline as a gather
-    /// (`lp_build_img_op_soa`). Needs the storage-texel-buffer format feature for R32, R32G32 and
+    /// `lp_build_sample_soa`: `use_tex_func`), and emits an image load inline, the same per-lane
+    /// loads without the call (`lp_build_img_op_soa`). Needs the storage-texel-buffer format feature for R32, R32G32 and
     /// R32G32B32A32 UINT and R32 SFLOAT, and shaderStorageImageExtendedFormats (for rg32ui).
     Storage,
 }
