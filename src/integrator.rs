@@ -626,7 +626,6 @@ impl PathTracer {
         }
         let mut defines = shaders::megakernel_defines(&features);
         defines.extend(settings.integrator_defines());
-        defines.extend(ctx.limits.texel_access.defines());
         if ctx.info.has_loop_limiter() {
             defines.push(("LOOP_LIMIT_GUARD".into(), "1".into()));
         }
@@ -721,7 +720,7 @@ impl PathTracer {
         } else {
             None
         };
-        let compiled = shaders::compile_with_cache("pathtrace.comp", &defines, settings.shader_cache)?;
+        let compiled = shaders::compile_with_cache(ctx, "pathtrace.comp", &defines, settings.shader_cache)?;
         let mut bindings: Vec<(u32, &Buffer)> = vec![
             (binding::GLOBALS, &globals_buf),
             (binding::BVH_NODES, &gpu.bvh_nodes),

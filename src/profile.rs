@@ -52,20 +52,11 @@ pub fn load_microbenchmarks(ctx: &Arc<Context>, repeats: usize) -> Result<Vec<Lo
     let bytes: &[u8] = bytemuck::cast_slice(&table);
     let ssbo = Buffer::storage_with_data(ctx, "profile table (storage)", bytes)?;
     let ubo = Buffer::uniform_with_data(ctx, "profile table (uniform)", bytes)?;
-    let texels = Buffer::texels_with_access(
-        ctx,
-        "profile table (uniform texels)",
-        bytes,
-        vk::Format::R32G32B32A32_UINT,
-        TexelAccess::Sampled,
-    )?;
-    let storage_texels = Buffer::texels_with_access(
-        ctx,
-        "profile table (storage texels)",
-        bytes,
-        vk::Format::R32G32B32A32_UINT,
-        TexelAccess::Storage,
-    )?;
+    // The table as texels both ways, whichever way the context reads scene data.
+    let table_texels =
+        |name: &str, access| Buffer::texels_with_access(ctx, name, bytes, vk::Format::R32G32B32A32_UINT, access);
+    let texels = table_texels("profile table (uniform texels)", TexelAccess::Sampled)?;
+    let storage_texels = table_texels("profile table (storage texels)", TexelAccess::Storage)?;
     let out = Buffer::storage_zeroed(ctx, "profile result", (GROUPS * 64 * 4) as u64)?;
     let mut rows = Vec::new();
     for divergent in [false, true] {
@@ -75,7 +66,7 @@ pub fn load_microbenchmarks(ctx: &Arc<Context>, repeats: usize) -> Result<Vec<Lo
                 ("LOAD_KIND".to_string(), kind.to_string()),
                 ("INDEX_DIVERGENT".to_string(), (divergent as u32).to_string()),
             ];
-            let compiled = shaders::compile("profile/loads.comp", &defines)?;
+            let compiled = shaders::compile(ctx, "profile/loads.comp", &defines)?;
             let pipeline = ComputePipeline::new(
                 ctx,
                 "profile loads",

@@ -6,6 +6,8 @@ use std::path::PathBuf;
 
 use anyhow::{anyhow, Result};
 
+use crate::vk::Context;
+
 include!(concat!(env!("OUT_DIR"), "/shader_tree.rs"));
 
 /// Workgroup size of the megakernel, passed to the shader as defines (one source of truth).
@@ -159,15 +161,24 @@ pub struct CompiledShader {
     pub compile_time: std::time::Duration,
 }
 
-/// Compile `entry` (a path under shaders/) with `defines` (NAME, value) to SPIR-V, using the disk
-/// cache when the same sources and defines were compiled before.
-pub fn compile(entry: &str, defines: &[(String, String)]) -> Result<CompiledShader> {
-    compile_with_cache(entry, defines, true)
+/// Compile `entry` (a path under shaders/) with `defines` (NAME, value) to SPIR-V for the device of
+/// `ctx`, using the disk cache when the same sources and defines were compiled before. The device's
+/// own defines are added here: how its kernels read the scene data (`TexelAccess::defines`), which
+/// must match the descriptor types its texel buffers are bound with.
+pub fn compile(ctx: &Context, entry: &str, defines: &[(String, String)]) -> Result<CompiledShader> {
+    compile_with_cache(ctx, entry, defines, true)
 }
 
 /// [`compile`], optionally ignoring the cache on read (benchmarks time the real compile).
-pub fn compile_with_cache(entry: &str, defines: &[(String, String)], read_cache: bool) -> Result<CompiledShader> {
+pub fn compile_with_cache(
+    ctx: &Context,
+    entry: &str,
+    defines: &[(String, String)],
+    read_cache: bool,
+) -> Result<CompiledShader> {
     let t0 = std::time::Instant::now();
+    let mut defines = defines.to_vec();
+    defines.extend(ctx.limits.texel_access.defines());
     let main_src = source(entry).ok_or_else(|| anyhow!("no shader entry point '{entry}' in the embedded tree"))?;
 
     // Cache key: every embedded source (includes are resolved from the tree, so this covers them),
@@ -180,7 +191,7 @@ pub fn compile_with_cache(entry: &str, defines: &[(String, String)], read_cache:
         hasher.update(s.as_bytes());
     }
     hasher.update(entry.as_bytes());
-    for (k, v) in defines {
+    for (k, v) in &defines {
         hasher.update(format!("\0{k}={v}").as_bytes());
     }
     let key = hasher.finalize().to_hex();
@@ -199,7 +210,7 @@ pub fn compile_with_cache(entry: &str, defines: &[(String, String)], read_cache:
     options.set_target_env(shaderc::TargetEnv::Vulkan, shaderc::EnvVersion::Vulkan1_2 as u32);
     options.set_optimization_level(shaderc::OptimizationLevel::Performance);
     options.set_warnings_as_errors();
-    for (k, v) in defines {
+    for (k, v) in &defines {
         options.add_macro_definition(k, Some(v));
     }
     options.set_include_callback(|name, _kind, includer, _depth| {

@@ -30,11 +30,12 @@ pub fn trace_rays(ctx: &Arc<Context>, gpu: &GpuScene, rays: &[TestRay], any_hit:
     if rays.len().div_ceil(GROUP) > ctx.limits.max_compute_work_group_count[0] as usize {
         bail!("too many rays for one dispatch");
     }
-    let mut defines = ctx.limits.texel_access.defines();
-    if gpu.accel.is_some() {
-        defines.push((shaders::Feature::RayQuery.define().to_string(), "1".to_string()));
-    }
-    let compiled = shaders::compile("tests/bvh_trace.comp", &defines)?;
+    let defines: Vec<(String, String)> = if gpu.accel.is_some() {
+        vec![(shaders::Feature::RayQuery.define().to_string(), "1".to_string())]
+    } else {
+        Vec::new()
+    };
+    let compiled = shaders::compile(ctx, "tests/bvh_trace.comp", &defines)?;
     let globals = crate::gpu_types::Globals { bvh_root: gpu.bvh_root, ..Default::default() };
     let globals = Buffer::uniform_with_data(ctx, "test globals", bytemuck::bytes_of(&globals))?;
     let input = Buffer::storage_with_data(ctx, "test rays", bytemuck::cast_slice(rays))?;
@@ -126,7 +127,7 @@ pub fn draw_samples_with(
         crate::gpu_types::Globals { params: [seed, gpu.emitter_count, gpu.triangle_count, 0], ..Default::default() };
     let globals = Buffer::uniform_with_data(ctx, "test globals", bytemuck::bytes_of(&globals))?;
     let output = Buffer::storage_zeroed(ctx, "test samples", count as u64 * 16)?;
-    let compiled = shaders::compile("tests/sampling.comp", &ctx.limits.texel_access.defines())?;
+    let compiled = shaders::compile(ctx, "tests/sampling.comp", &[])?;
     let coat_albedo = crate::gpu_scene::coat_albedo_buffer(ctx)?;
     let pipeline = ComputePipeline::new(
         ctx,
@@ -189,7 +190,7 @@ pub fn env_probe(
     let input: Vec<[f32; 4]> = dirs.unwrap_or(&[glam::Vec3::Y]).iter().map(|d| [d.x, d.y, d.z, 0.0]).collect();
     let input = Buffer::storage_with_data(ctx, "test directions", bytemuck::cast_slice(&input))?;
     let output = Buffer::storage_zeroed(ctx, "test samples", count as u64 * 32)?;
-    let compiled = shaders::compile("tests/env_sampling.comp", &ctx.limits.texel_access.defines())?;
+    let compiled = shaders::compile(ctx, "tests/env_sampling.comp", &[])?;
     let pipeline = ComputePipeline::new(
         ctx,
         "env_sampling",
@@ -253,7 +254,7 @@ pub fn sampler_draws(ctx: &Arc<Context>, q: SamplerQuery) -> Result<Vec<[f32; 8]
         bail!("too many samples for one dispatch");
     }
     let output = Buffer::storage_zeroed(ctx, "test samples", count as u64 * 32)?;
-    let compiled = shaders::compile("tests/sampler.comp", &q.sampler.defines())?;
+    let compiled = shaders::compile(ctx, "tests/sampler.comp", &q.sampler.defines())?;
     let pipeline = ComputePipeline::new(ctx, "sampler", &compiled.spirv, &[(binding::TEST_OUT, &output)], 24)?;
     let push: [u32; 6] = [count, q.spp, q.first_pixel, q.seed, q.first_sample, q.skip];
     ctx.one_shot(|cmd| pipeline.record_dispatch(cmd, bytemuck::bytes_of(&push), [groups, 1, 1]))?;
@@ -297,7 +298,7 @@ pub fn light_bvh_samples(
     )?;
     let trails = Buffer::storage_with_data(ctx, "light bit trails", bytemuck::cast_slice(&tree.trails))?;
     let output = Buffer::storage_zeroed(ctx, "test samples", count as u64 * 16)?;
-    let compiled = shaders::compile("tests/light_bvh.comp", &ctx.limits.texel_access.defines())?;
+    let compiled = shaders::compile(ctx, "tests/light_bvh.comp", &[])?;
     let pipeline = ComputePipeline::new(
         ctx,
         "light_bvh",
