@@ -28,9 +28,9 @@ impl Triangle {
     pub fn normal_scaled(&self) -> Vec3 {
         (self.p[1] - self.p[0]).cross(self.p[2] - self.p[0])
     }
-    /// A vertex normal more than 1e-4 rad from the line of the face normal (either side: the
-    /// kernel turns shading normals to the geometric side). Degenerate triangles, never hit, and
-    /// triangles without NORMAL have none.
+    /// Whether a vertex normal lies more than 1e-4 rad from the line of the face normal (either
+    /// side: the kernel turns shading normals to the geometric side). Degenerate triangles, never
+    /// hit, and triangles without NORMAL have none.
     pub fn has_smooth_normals(&self) -> bool {
         // cos(1e-4)^2 = 1 - 1e-8, compared on squares (no square roots).
         const COS2_MIN: f64 = 1.0 - 1e-8;

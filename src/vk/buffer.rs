@@ -137,11 +137,8 @@ impl Buffer {
             );
         }
         // (Buffer::new rounds the size up to 16 bytes, at least one texel of any format used.)
-        let usage = match access {
-            TexelAccess::Sampled => vk::BufferUsageFlags::UNIFORM_TEXEL_BUFFER,
-            TexelAccess::Storage => vk::BufferUsageFlags::STORAGE_TEXEL_BUFFER,
-        };
-        let mut buf = Buffer::device_local_with_data(ctx, name, data, usage | vk::BufferUsageFlags::TRANSFER_SRC)?;
+        let usage = access.buffer_usage() | vk::BufferUsageFlags::TRANSFER_SRC;
+        let mut buf = Buffer::device_local_with_data(ctx, name, data, usage)?;
         buf.kind = BufferKind::Texels(format, access);
         Ok(buf)
     }

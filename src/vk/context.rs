@@ -41,8 +41,9 @@ pub enum TexelAccess {
     /// emits a texel fetch from any format but RGBA8 as a call to a generated sampling function,
     /// which spills the caller's live vector registers around it (lp_bld_sample_soa.c,
     /// `lp_build_sample_soa`: `use_tex_func`), and emits an image load inline, the same per-lane
-    /// loads without the call (`lp_build_img_op_soa`). Needs the storage-texel-buffer format feature for R32, R32G32 and
-    /// R32G32B32A32 UINT and R32 SFLOAT, and shaderStorageImageExtendedFormats (for rg32ui).
+    /// loads without the call (`lp_build_img_op_soa`). Needs the storage-texel-buffer format feature
+    /// for R32, R32G32 and R32G32B32A32 UINT and R32 SFLOAT, and shaderStorageImageExtendedFormats
+    /// (for rg32ui).
     Storage,
 }
 
@@ -62,6 +63,22 @@ impl TexelAccess {
         match self {
             TexelAccess::Sampled => "uniform texel buffers (texelFetch)",
             TexelAccess::Storage => "storage texel buffers (imageLoad)",
+        }
+    }
+
+    /// The usage a texel buffer read this way is created with.
+    pub fn buffer_usage(self) -> vk::BufferUsageFlags {
+        match self {
+            TexelAccess::Sampled => vk::BufferUsageFlags::UNIFORM_TEXEL_BUFFER,
+            TexelAccess::Storage => vk::BufferUsageFlags::STORAGE_TEXEL_BUFFER,
+        }
+    }
+
+    /// The descriptor type a texel buffer read this way is bound with.
+    pub fn descriptor_type(self) -> vk::DescriptorType {
+        match self {
+            TexelAccess::Sampled => vk::DescriptorType::UNIFORM_TEXEL_BUFFER,
+            TexelAccess::Storage => vk::DescriptorType::STORAGE_TEXEL_BUFFER,
         }
     }
 

@@ -8,7 +8,7 @@ use anyhow::{Context as _, Result};
 use ash::vk;
 
 use super::buffer::{Buffer, BufferKind};
-use super::context::{Context, TexelAccess};
+use super::context::Context;
 
 pub struct ComputePipeline {
     ctx: Arc<Context>,
@@ -40,8 +40,7 @@ impl ComputePipeline {
         let descriptor_type = |buf: &Buffer| match buf.kind {
             BufferKind::Storage => Ok(vk::DescriptorType::STORAGE_BUFFER),
             BufferKind::Uniform => Ok(vk::DescriptorType::UNIFORM_BUFFER),
-            BufferKind::Texels(_, TexelAccess::Sampled) => Ok(vk::DescriptorType::UNIFORM_TEXEL_BUFFER),
-            BufferKind::Texels(_, TexelAccess::Storage) => Ok(vk::DescriptorType::STORAGE_TEXEL_BUFFER),
+            BufferKind::Texels(_, access) => Ok(access.descriptor_type()),
             BufferKind::AccelerationStructure(_) => Ok(vk::DescriptorType::ACCELERATION_STRUCTURE_KHR),
             BufferKind::Staging => Err(anyhow::anyhow!("pipeline '{name}': staging buffer '{}' bound", buf.name)),
         };
