@@ -19,32 +19,9 @@ const TIMEOUT: Duration = Duration::from_secs(120);
 // Running the binary
 // ---------------------------------------------------------------------------------------------
 
-/// A fresh, empty folder for one test's inputs and outputs; removed when the test passes, kept (for
-/// a look at the files and the captured output) when it fails.
-struct TestDir(PathBuf);
-
-impl std::ops::Deref for TestDir {
-    type Target = Path;
-    fn deref(&self) -> &Path {
-        &self.0
-    }
-}
-
-impl Drop for TestDir {
-    fn drop(&mut self) {
-        if std::thread::panicking() {
-            eprintln!("test files kept in {}", self.0.display());
-        } else {
-            let _ = std::fs::remove_dir_all(&self.0);
-        }
-    }
-}
-
-fn temp_dir(test: &str) -> TestDir {
-    let dir = std::env::temp_dir().join(format!("ashlight-bad-input-{}-{}-{test}", std::process::id(), unique()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    TestDir(dir)
+/// A fresh, empty folder for one test's inputs and outputs (removed when the test passes).
+fn temp_dir(test: &str) -> common::TestDir {
+    common::temp_dir(&format!("bad-input-{test}"))
 }
 
 struct Run {

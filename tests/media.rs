@@ -473,7 +473,6 @@ fn max_scatter_is_an_estimator_setting_of_the_render_record() {
     let o =
         common::run_ashlight(&["merge", one.to_str().unwrap(), all.to_str().unwrap(), "-o", merged.to_str().unwrap()]);
     assert!(!o.status.success(), "shards with different --max-scatter merged");
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]

@@ -5,7 +5,8 @@ pub mod manifest;
 pub mod media;
 pub mod rng;
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 
 use ashlight::output::Image;
@@ -121,10 +122,42 @@ pub fn mean_and_standard_error(img: &Image) -> ([f64; 3], [f64; 3]) {
     (mean, se)
 }
 
-pub fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("ashlight-test-{name}-{}", std::process::id()));
+/// A fresh scratch folder for one test, removed when the test passes (kept, and its path printed, when
+/// it panics, to look at what the test wrote).
+pub struct TestDir(PathBuf);
+
+impl std::ops::Deref for TestDir {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl AsRef<Path> for TestDir {
+    fn as_ref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl Drop for TestDir {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            eprintln!("test files kept in {}", self.0.display());
+        } else {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+}
+
+/// `ashlight-test-NAME-PID-N` under the system's temp folder (N counts the folders this process made,
+/// so two tests of one binary never share one).
+pub fn temp_dir(name: &str) -> TestDir {
+    static N: AtomicUsize = AtomicUsize::new(0);
+    let n = N.fetch_add(1, Ordering::SeqCst);
+    let d = std::env::temp_dir().join(format!("ashlight-test-{name}-{}-{n}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
-    d
+    TestDir(d)
 }
 
 /// Icosphere of unit radius, `levels` subdivisions, winding facing INWARD (front faces seen from inside).
