@@ -112,13 +112,16 @@ fn glsl_selection_matches_host_pmf_and_bit_trails_chi_square() {
             assert!(d <= 1e-4 * host[e] + 1e-12, "point {k} emitter {e}: GLSL pmf {} vs host {}", s[0], host[e]);
         }
 
-        // Histogram of the chosen emitters, with one more cell for "none chosen".
+        // Histogram of the chosen emitters, each split by the rescaled number into U_BINS cells (that
+        // number places the point on the emitter: it must be uniform and independent of the choice),
+        // with one more cell for "none chosen".
+        const U_BINS: usize = 4;
         let samples = light_bvh_samples(&ctx, &tree, LightBvhRoutine::Select, SAMPLES, 17 + k as u32, p, n).unwrap();
-        let mut observed = vec![0.0; emitters + 1];
+        let mut observed = vec![0.0; emitters * U_BINS + 1];
         for s in &samples {
             let slot = s[0].to_bits();
             if slot == u32::MAX {
-                observed[emitters] += 1.0;
+                observed[emitters * U_BINS] += 1.0;
                 continue;
             }
             assert!((slot as usize) < emitters, "point {k}: slot {slot} out of range");
@@ -126,10 +129,13 @@ fn glsl_selection_matches_host_pmf_and_bit_trails_chi_square() {
             assert_eq!(s[1], s[2], "point {k} emitter {slot}: selection pmf vs bit-trail pmf");
             assert!((s[1] as f64 - host[slot as usize]).abs() <= 1e-4 * host[slot as usize]);
             assert!(host[slot as usize] > 0.0, "point {k}: emitter {slot} chosen where the host pmf is 0");
-            observed[slot as usize] += 1.0;
+            let u = s[3];
+            assert!((0.0..1.0).contains(&u), "point {k}: rescaled number {u} outside [0, 1)");
+            observed[slot as usize * U_BINS + (u * U_BINS as f32) as usize] += 1.0;
         }
-        let mut expected: Vec<f64> = host.iter().map(|q| q * SAMPLES as f64).collect();
+        let mut expected: Vec<f64> = host.iter().flat_map(|q| [q * SAMPLES as f64 / U_BINS as f64; U_BINS]).collect();
         expected.push((1.0 - host_sum).max(0.0) * SAMPLES as f64);
+        assert_eq!(observed.len(), expected.len());
         let (stat, dof, pv) = common::chi_square(&observed, &expected);
         let zero = host.iter().filter(|&&q| q == 0.0).count();
         eprintln!(

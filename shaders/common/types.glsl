@@ -10,6 +10,7 @@
 #define PI 3.14159265358979323846
 #define INV_PI 0.31830988618379067154
 #define FLOAT_INF uintBitsToFloat(0x7f800000u)
+#define ONE_MINUS_EPSILON_F 0.99999994  // the largest float below 1
 #define INVALID_INDEX 0xffffffffu
 
 // Descriptor bindings (set 0). Keep in sync with src/gpu_types.rs::binding.

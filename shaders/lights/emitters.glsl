@@ -27,23 +27,26 @@ struct EmitterSample {
 
 #if defined(FEATURE_EMISSIVE_TRIANGLES) || defined(FEATURE_PUNCTUAL_LIGHTS)
 // One record of the table for shading point ref_p with normal ref_n (pmf e.pmf): in proportion to power
-// (the alias table ignores ref_p and ref_n), or by the light BVH's importance at the point.
-Emitter select_emitter(float u_select, vec3 ref_p, vec3 ref_n) {
+// (the alias table ignores ref_p and ref_n), or by the light BVH's importance at the point. `u` is
+// rescaled to where it fell in the record's share (reuse_choice), for the point on the emitter.
+Emitter select_emitter(inout float u, vec3 ref_p, vec3 ref_n) {
 #ifdef LIGHT_SAMPLER_BVH
     uint slot;
     float pmf;
-    bool found = light_bvh_select(ref_p, ref_n, u_select, slot, pmf);
+    bool found = light_bvh_select(ref_p, ref_n, u, slot, pmf);
     Emitter e = emitter_load(slot);
     e.pmf = found ? pmf : 0.0;  // pdf 0: the caller adds nothing
     return e;
 #else
     uint count = globals.params.y;
     // Alias table: a uniform slot, then keep it with probability q or take its alias.
-    float scaled = u_select * float(count);
+    float scaled = u * float(count);
     uint slot = min(uint(scaled), count - 1u);
     float frac = scaled - float(slot);
     Emitter e = emitter_load(slot);
-    if (!(frac < e.q)) {
+    bool keep = frac < e.q;
+    u = reuse_choice(frac, keep ? 0.0 : e.q, keep ? e.q : 1.0 - e.q);
+    if (!keep) {
         e = emitter_load(e.alias);
     }
     return e;
@@ -74,9 +77,11 @@ EmitterSample sample_triangle_emitter(Emitter e, vec2 u_point) {
     return s;
 }
 
-// A triangle chosen for ref_p, a point uniformly on it (for scenes whose table holds triangles only).
-EmitterSample sample_emitter(float u_select, vec2 u_point, vec3 ref_p, vec3 ref_n) {
-    return sample_triangle_emitter(select_emitter(u_select, ref_p, ref_n), u_point);
+// A triangle chosen for ref_p with u.x, a point uniformly on it with u.x rescaled and u.y (for scenes
+// whose table holds triangles only): the integrator's sequence of steps, for the sampling tests.
+EmitterSample sample_emitter(vec2 u, vec3 ref_p, vec3 ref_n) {
+    Emitter e = select_emitter(u.x, ref_p, ref_n);
+    return sample_triangle_emitter(e, u);
 }
 
 #ifdef USE_MIS

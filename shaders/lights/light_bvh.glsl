@@ -17,11 +17,11 @@
 #ifndef LIGHTS_LIGHT_BVH_GLSL
 #define LIGHTS_LIGHT_BVH_GLSL
 #include "common/bindings.glsl"
+#include "sampling/warp.glsl"
 
 #define LIGHT_BVH_MAX_DEPTH 32u
 #define LIGHT_BVH_LEAF 1u
 #define LIGHT_BVH_TWO_SIDED 2u
-#define ONE_MINUS_EPSILON_F 0.99999994  // the largest float below 1
 
 TEXELS_RGBA32UI(BINDING_LIGHT_BVH_NODES) light_bvh_texels;
 #ifdef USE_MIS
@@ -107,9 +107,10 @@ const uint light_bvh_infinite_slots[LIGHT_BVH_INFINITE_COUNT] = uint[](LIGHT_BVH
 #define LIGHT_BVH_TREE_PROBABILITY 1.0
 #endif
 
-// Choose an emitter slot for shading point p with normal n (zero: none) from one uniform number.
-// Returns false (pmf 0) where no emitter can reach p.
-bool light_bvh_select(vec3 p, vec3 n, float u, out uint slot, out float pmf) {
+// Choose an emitter slot for shading point p with normal n (zero: none) from one uniform number u,
+// rescaled on return to where it fell in the chosen slot's share (reuse_choice). Returns false (pmf 0)
+// where no emitter can reach p.
+bool light_bvh_select(vec3 p, vec3 n, inout float u, out uint slot, out float pmf) {
     uint node = 0u;
     pmf = 1.0;
     slot = 0u;
@@ -117,11 +118,13 @@ bool light_bvh_select(vec3 p, vec3 n, float u, out uint slot, out float pmf) {
     float p_infinite = 1.0 - LIGHT_BVH_TREE_PROBABILITY;
     if (u < p_infinite) {
         uint i = min(uint(u / p_infinite * float(LIGHT_BVH_INFINITE_COUNT)), LIGHT_BVH_INFINITE_COUNT - 1u);
+        u = reuse_choice(u, float(i) * (p_infinite / float(LIGHT_BVH_INFINITE_COUNT)),
+                         p_infinite / float(LIGHT_BVH_INFINITE_COUNT));
         slot = light_bvh_infinite_slots[i];
         pmf = p_infinite / float(LIGHT_BVH_INFINITE_COUNT);
         return true;
     }
-    u = min((u - p_infinite) / LIGHT_BVH_TREE_PROBABILITY, ONE_MINUS_EPSILON_F);
+    u = reuse_choice(u, p_infinite, LIGHT_BVH_TREE_PROBABILITY);
     pmf = LIGHT_BVH_TREE_PROBABILITY;
 #endif
     // The chosen child's node is carried into the next iteration (its texels were read to weigh it):
@@ -142,12 +145,12 @@ bool light_bvh_select(vec3 p, vec3 n, float u, out uint slot, out float pmf) {
         }
         float p0 = c0 / total;
         if (u < p0) {
-            u = min(u / p0, ONE_MINUS_EPSILON_F);
+            u = reuse_choice(u, 0.0, p0);
             pmf *= p0;
             node = node + 1u;
             nd = n0;
         } else {
-            u = min((u - p0) / (1.0 - p0), ONE_MINUS_EPSILON_F);
+            u = reuse_choice(u, p0, 1.0 - p0);
             pmf *= c1 / total;
             node = nd.child;
             nd = n1;

@@ -33,11 +33,11 @@ vec3 medium_light_sample(vec3 p, vec3 d, Medium md, MediumStack stack, vec3 wi, 
 // transmittance, the phase function; MIS against phase sampling with USE_MIS.
 vec3 medium_direct(vec3 p, vec3 d, Medium md, MediumStack stack, inout Rng rng, inout uint shadow_rays,
                    inout uint capped_rays) {
-    float u_select = rng_next(rng);
-    vec2 u_point = rng_next2(rng);
+    vec2 u_point = rng_next2(rng);  // u_point.x also makes the choices (as at surfaces: estimate_direct)
 #if ENV_LIGHT_SAMPLING
     float p_env = light_select_env_probability();
-    if (u_select < p_env) {
+    if (u_point.x < p_env) {
+        u_point.x = reuse_choice(u_point.x, 0.0, p_env);
         EnvSample es = env_sample(rng, u_point);
         if (!(es.pdf > 0.0) || all(equal(es.Le, vec3(0.0)))) {
             return vec3(0.0);
@@ -47,7 +47,7 @@ vec3 medium_direct(vec3 p, vec3 d, Medium md, MediumStack stack, inout Rng rng, 
     }
 #if defined(FEATURE_EMISSIVE_TRIANGLES) || defined(FEATURE_PUNCTUAL_LIGHTS)
     float p_table = 1.0 - p_env;
-    u_select = min((u_select - p_env) / p_table, 0.99999994);  // reused for the emitter choice
+    u_point.x = reuse_choice(u_point.x, p_env, p_table);
 #endif
 #else
     float p_table = 1.0;
@@ -55,7 +55,7 @@ vec3 medium_direct(vec3 p, vec3 d, Medium md, MediumStack stack, inout Rng rng, 
 #if !defined(FEATURE_EMISSIVE_TRIANGLES) && !defined(FEATURE_PUNCTUAL_LIGHTS)
     return vec3(0.0);
 #else
-    Emitter e = select_emitter(u_select, p, vec3(0.0));  // no surface normal here
+    Emitter e = select_emitter(u_point.x, p, vec3(0.0));  // no surface normal here
 #ifdef FEATURE_PUNCTUAL_LIGHTS
     if (emitter_kind(e) != EMITTER_KIND_TRIANGLE) {
         // A delta light: the phase function towards it, its transmittance, no MIS.

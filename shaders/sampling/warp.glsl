@@ -4,6 +4,15 @@
 #define SAMPLING_WARP_GLSL
 #include "common/types.glsl"
 
+// Sample reuse (Mitsuba's DiscreteDistribution::sample_reuse): a uniform u in [0, 1) that chose the
+// outcome owning [lo, lo + width) also says where in that interval it fell, which is again uniform in
+// [0, 1) and independent of the choice. So one 2D sample both chooses and places, and the two stay
+// stratified together. (Each choice spends log2(1 / width) of u's 24 bits.)
+float reuse_choice(float u, float lo, float width) {
+    float r = (u - lo) / width;
+    return r < ONE_MINUS_EPSILON_F ? max(r, 0.0) : ONE_MINUS_EPSILON_F;  // (rounding; NaN at width 0)
+}
+
 // Orthonormal basis around unit n (Duff et al., "Building an Orthonormal Basis, Revisited", JCGT 2017).
 void onb_from_normal(vec3 n, out vec3 t, out vec3 b) {
     float s = n.z >= 0.0 ? 1.0 : -1.0;

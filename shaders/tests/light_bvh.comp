@@ -2,7 +2,8 @@
 // Role: test entry point for the light BVH (lights/light_bvh.glsl, the megakernel's own file) at a
 // fixed shading point (push constants p, n), so tests can compare it with the host's pmf.
 //   mode 0: selection, one per invocation from the invocation's random number:
-//           (emitter slot bits or INVALID_INDEX, selection pmf, light_bvh_pmf of that slot's trail, 0)
+//           (emitter slot bits or INVALID_INDEX, selection pmf, light_bvh_pmf of that slot's trail,
+//           the number rescaled to where it fell in the slot's share: reuse_choice)
 //   mode 1: invocation e < count: (light_bvh_pmf of emitter e's trail, 0, 0, 0)
 // TEST_IN holds the bit trail of every emitter (the megakernel reads them per triangle instead).
 #version 460
@@ -37,9 +38,10 @@ void main() {
         Rng rng = rng_init(i, 0u, test_push.seed);
         uint slot;
         float pmf;
-        bool found = light_bvh_select(p, n, rng_next(rng), slot, pmf);
+        float u = rng_next(rng);
+        bool found = light_bvh_select(p, n, u, slot, pmf);
         float trail_pmf = found ? light_bvh_pmf(p, n, trails[slot]) : 0.0;
-        samples[i] = vec4(uintBitsToFloat(found ? slot : INVALID_INDEX), pmf, trail_pmf, 0.0);
+        samples[i] = vec4(uintBitsToFloat(found ? slot : INVALID_INDEX), pmf, trail_pmf, u);
     } else {
         samples[i] = vec4(light_bvh_pmf(p, n, trails[i]), 0.0, 0.0, 0.0);
     }

@@ -146,9 +146,7 @@ void main() {
                                    rng_next(rng), wi);
         samples[i] = vec4(wi, w.r);
     } else {
-        float u = rng_next(rng);
-        vec2 up = rng_next2(rng);
-        EmitterSample s = sample_emitter(u, up, vec3(0.0), vec3(0.0));
+        EmitterSample s = sample_emitter(rng_next2(rng), vec3(0.0), vec3(0.0));
         // Recover the chosen triangle and the barycentrics of the point by matching the alias table's
         // triangles: the sample carries the point, the test compares it with every emitter.
         uint tri = INVALID_INDEX;
