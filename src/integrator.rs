@@ -374,6 +374,21 @@ pub fn default_dispatch_seconds(info: &crate::vk::DeviceInfo) -> f64 {
     }
 }
 
+/// How much larger than the last one the next dispatch may be. Each dispatch is sized from the last
+/// one's time, scaled linearly; a render starts with one sample per pixel. GPUs: twice, as display
+/// watchdogs end dispatches that overrun. CPU devices have no watchdog, and the linear scaling
+/// errs on the long side there (a small dispatch pays more per sample for its groups' tails and its
+/// submission), so they may grow to the time target at once: with twice, a 64-spp render of the
+/// default scene spent 1 + 2 + 4 + 8 + 16 of its samples in small dispatches (6 dispatches, 3 with
+/// 16 times; README "Speed").
+pub fn max_dispatch_growth(info: &crate::vk::DeviceInfo) -> f64 {
+    if info.device_type == ash::vk::PhysicalDeviceType::CPU {
+        16.0
+    } else {
+        2.0
+    }
+}
+
 /// Samples per pixel of the next dispatch, with `remaining` still to render, `chunk` the size that
 /// meets the time target and `cap` the driver's bound (`chunk <= cap`). The last dispatches are
 /// balanced: what would be left after this one, if less than half of it, joins it (within the cap),
@@ -981,6 +996,7 @@ impl PathTracer {
         let mut chunk = self.dispatch_chunk;
         let mut timings = Vec::new();
         let target_seconds = self.settings.dispatch_seconds.unwrap_or(default_dispatch_seconds(&self.ctx.info));
+        let growth = max_dispatch_growth(&self.ctx.info);
         // Lavapipe: keep the SIMD groups' loop iterations below the driver's limit.
         // Media trace more rays per segment (shadow rays in segments through index-matched
         // boundaries, crossings of them along the path): budget four times the segments.
@@ -1023,10 +1039,10 @@ impl PathTracer {
             t.gpu_seconds = t.gpu_seconds.map(|g| g + lost_gpu);
             t.wall_seconds += lost_wall;
             (lost_gpu, lost_wall) = (0.0, 0.0);
-            // Size the next dispatch to the target time (at most doubling, to stay safe).
+            // Size the next dispatch to the target time (growing at most `growth` times).
             let dt = t.gpu_seconds.unwrap_or(t.wall_seconds).max(1e-6);
             let ideal = (target_seconds * n as f64 / dt).floor().max(1.0);
-            chunk = (ideal.min(2.0 * n as f64).min(65536.0) as u32).clamp(1, cap);
+            chunk = (ideal.min(growth * n as f64).min(65536.0) as u32).clamp(1, cap);
             self.dispatch_chunk = chunk;
             timings.push(t);
             on_progress(self.samples_done);
