@@ -317,9 +317,10 @@ void render_samples(uvec2 pixel, uint pixel_index, uint seed, inout RayCounts co
         if (!found) {
 #ifdef HAS_ENVIRONMENT
             if (depth == 1u) {
-                if (globals.env_dims.z == 0u) {
-                    add_contribution(ps, beta * env_radiance(ray.d), 0u);  // beta: media before the first vertex
-                }
+                // Hidden (--hide-env) by a factor, not an `if` on a uniform alone (see the loop-limit
+                // guard in main); beta: media before the first vertex.
+                float shown = globals.env_dims.z == 0u ? 1.0 : 0.0;
+                add_contribution(ps, beta * env_radiance(ray.d) * shown, 0u);
             } else if (USE_LIGHT_SAMPLING == 0 || ENV_LIGHT_SAMPLING == 0 || specular_prev) {
                 add_contribution(ps, beta * env_radiance(ray.d), depth - 1u);
             }
@@ -504,9 +505,12 @@ void main() {
 
 #ifdef LOOP_LIMIT_GUARD
     // A loop of two iterations whose bound the compiler cannot see: it runs once only if the driver's
-    // loop budget is already spent, i.e. if some loop above was cut short.
+    // loop budget is already spent, i.e. if some loop above was cut short. The bound comes from the
+    // dispatch size (gl_NumWorkGroups.z is 1), not from a uniform: Mesa 22.3's lavapipe specialises a
+    // kernel on uniforms that alone decide a loop bound or an `if` ("inline uniforms") and did so
+    // again at every dispatch, 7-34 ms each here, when this bound read the globals (README "Speed").
     uint sentinel = 0u;
-    for (uint i = 0u; i < 2u + (globals.dims.z >> 31); ++i) {
+    for (uint i = 0u; i < 2u + (gl_NumWorkGroups.z >> 31); ++i) {
         sentinel += 1u;
     }
     if (sentinel != 2u) {

@@ -117,9 +117,13 @@ vec3 direct_light_sample(SurfaceInteraction si, Frame frame, Material m, Lobes l
 vec3 estimate_direct_env(SurfaceInteraction si, Frame frame, Material m, Lobes lobes, vec2 u_point, float p_env,
                          inout Rng rng, inout uint shadow_rays, inout uint capped_rays) {
     EnvSample es = env_sample(rng, u_point);
+#ifdef FEATURE_ENV_MAP
+    // (Not for a constant background: there the test reads uniforms alone, which lavapipe 22.3
+    // specialises the kernel on at every dispatch; see the loop-limit guard in pathtrace.comp.)
     if (!(es.pdf > 0.0) || all(equal(es.Le, vec3(0.0)))) {
         return vec3(0.0);
     }
+#endif
     return direct_light_sample(si, frame, m, lobes, es.wi, es.wi, true, es.Le, es.pdf * p_env, shadow_rays,
                                capped_rays);
 }
