@@ -164,7 +164,9 @@ void render_samples(uvec2 pixel, uint pixel_index, uint seed, inout RayCounts co
 #else
     uint per_segment = 1u;
 #endif
-    uint max_steps = push.sample_count * (max_depth * per_segment + 1u) + 1u;
+    // (The bound also reads gl_NumWorkGroups.z, 1 at run time, so that no uniform decides it alone:
+    // see the loop-limit guard in main.)
+    uint max_steps = push.sample_count * (max_depth * per_segment + 1u) + 1u + (gl_NumWorkGroups.z >> 31u);
     for (uint step = 0u; step < max_steps; ++step) {
         if (tracing) {
             depth += 1u;  // the previous iteration went on to the next segment

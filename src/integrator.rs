@@ -584,6 +584,9 @@ pub struct PathTracer {
     pub features: crate::shaders::FeatureSet,
     pub shader_compile_time: Duration,
     pub shader_from_cache: bool,
+    /// The megakernel's SPIR-V as compiled for this scene, settings and device (tests inspect it:
+    /// `tests/inline_uniforms.rs`).
+    pub kernel_spirv: Vec<u32>,
 }
 
 impl PathTracer {
@@ -831,6 +834,7 @@ impl PathTracer {
             features,
             shader_compile_time: compiled.compile_time,
             shader_from_cache: compiled.from_cache,
+            kernel_spirv: compiled.spirv,
         })
     }
 
