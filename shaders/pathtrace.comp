@@ -116,6 +116,12 @@ bool survive_roulette(inout vec3 beta, float eta_scale, uint depth, uint rr_dept
     return true;
 }
 
+// Zero at run time (gl_NumWorkGroups.z is 1), but not to the compiler. Mesa 22.3's lavapipe
+// specialises a kernel on uniforms that alone decide a loop bound or an `if` ("inline uniforms") and
+// did so again at every dispatch, 7-48 ms each here (README "Speed"); a bound that adds this is no
+// longer decided by uniforms alone (tests/inline_uniforms.rs).
+uint opaque_zero() { return gl_NumWorkGroups.z >> 31u; }
+
 // Unidirectional path tracing with next-event estimation (the lecture's iterative form).
 // Path length convention (Mitsuba's max_depth): `depth` is the index of the path segment being traced,
 // the camera ray being segment 1, so max_depth = 1 shows emitters only and 2 is direct lighting.
@@ -164,9 +170,7 @@ void render_samples(uvec2 pixel, uint pixel_index, uint seed, inout RayCounts co
 #else
     uint per_segment = 1u;
 #endif
-    // (The bound also reads gl_NumWorkGroups.z, 1 at run time, so that no uniform decides it alone:
-    // see the loop-limit guard in main.)
-    uint max_steps = push.sample_count * (max_depth * per_segment + 1u) + 1u + (gl_NumWorkGroups.z >> 31u);
+    uint max_steps = push.sample_count * (max_depth * per_segment + 1u) + 1u + opaque_zero();
     for (uint step = 0u; step < max_steps; ++step) {
         if (tracing) {
             depth += 1u;  // the previous iteration went on to the next segment
@@ -319,8 +323,8 @@ void render_samples(uvec2 pixel, uint pixel_index, uint seed, inout RayCounts co
         if (!found) {
 #ifdef HAS_ENVIRONMENT
             if (depth == 1u) {
-                // Hidden (--hide-env) by a factor, not an `if` on a uniform alone (see the loop-limit
-                // guard in main); beta: media before the first vertex.
+                // Hidden (--hide-env) by a factor, not an `if` on a uniform alone (see opaque_zero);
+                // beta: media before the first vertex.
                 float shown = globals.env_dims.z == 0u ? 1.0 : 0.0;
                 add_contribution(ps, beta * env_radiance(ray.d) * shown, 0u);
             } else if (USE_LIGHT_SAMPLING == 0 || ENV_LIGHT_SAMPLING == 0 || specular_prev) {
@@ -507,12 +511,9 @@ void main() {
 
 #ifdef LOOP_LIMIT_GUARD
     // A loop of two iterations whose bound the compiler cannot see: it runs once only if the driver's
-    // loop budget is already spent, i.e. if some loop above was cut short. The bound comes from the
-    // dispatch size (gl_NumWorkGroups.z is 1), not from a uniform: Mesa 22.3's lavapipe specialises a
-    // kernel on uniforms that alone decide a loop bound or an `if` ("inline uniforms") and did so
-    // again at every dispatch, 7-34 ms each here, when this bound read the globals (README "Speed").
+    // loop budget is already spent, i.e. if some loop above was cut short.
     uint sentinel = 0u;
-    for (uint i = 0u; i < 2u + (gl_NumWorkGroups.z >> 31); ++i) {
+    for (uint i = 0u; i < 2u + opaque_zero(); ++i) {
         sentinel += 1u;
     }
     if (sentinel != 2u) {

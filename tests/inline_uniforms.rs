@@ -26,7 +26,7 @@
 
 mod common;
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::process::Command;
 
 use ashlight::gpu_scene::GpuScene;
@@ -94,12 +94,12 @@ fn parse(spirv: &[u32]) -> Vec<Inst> {
 fn uniform_only_branches(spirv: &[u32]) -> Vec<u32> {
     let insts = parse(spirv);
     let mut storage: HashMap<u32, u32> = HashMap::new(); // pointer id -> storage class
-    let mut constants: HashMap<u32, ()> = HashMap::new();
+    let mut constants: HashSet<u32> = HashSet::new();
     let mut value: HashMap<u32, Value> = HashMap::new();
     for inst in &insts {
         match inst.op {
             OP_CONSTANT_TRUE..=OP_SPEC_CONSTANT_OP => {
-                constants.insert(inst.words[1], ());
+                constants.insert(inst.words[1]);
                 value.insert(inst.words[1], Value { pure: true, uniform: false });
             }
             OP_VARIABLE => {
@@ -146,13 +146,11 @@ fn uniform_only_branches(spirv: &[u32]) -> Vec<u32> {
                 let incoming: Vec<u32> = w[2..].chunks(2).map(|p| p[0]).collect();
                 let phi = w[1];
                 let is_step = |id: u32| match steps.get(&id) {
-                    Some(&(a, b)) => {
-                        (a == phi && constants.contains_key(&b)) || (b == phi && constants.contains_key(&a))
-                    }
+                    Some(&(a, b)) => (a == phi && constants.contains(&b)) || (b == phi && constants.contains(&a)),
                     None => false,
                 };
                 let counter = incoming.len() == 2
-                    && incoming.iter().any(|id| constants.contains_key(id))
+                    && incoming.iter().any(|id| constants.contains(id))
                     && incoming.iter().any(|&id| is_step(id));
                 Some((phi, Value { pure: counter, uniform: false }))
             }
@@ -164,7 +162,7 @@ fn uniform_only_branches(spirv: &[u32]) -> Vec<u32> {
             _ => None,
         };
         if let Some((id, v)) = result {
-            if !constants.contains_key(&id) {
+            if !constants.contains(&id) {
                 value.insert(id, v);
             }
         }

@@ -117,13 +117,9 @@ vec3 direct_light_sample(SurfaceInteraction si, Frame frame, Material m, Lobes l
 vec3 estimate_direct_env(SurfaceInteraction si, Frame frame, Material m, Lobes lobes, vec2 u_point, float p_env,
                          inout Rng rng, inout uint shadow_rays, inout uint capped_rays) {
     EnvSample es = env_sample(rng, u_point);
-#ifdef FEATURE_ENV_MAP
-    // (Not for a constant background: there the test reads uniforms alone, which lavapipe 22.3
-    // specialises the kernel on at every dispatch; see the loop-limit guard in pathtrace.comp.)
-    if (!(es.pdf > 0.0) || all(equal(es.Le, vec3(0.0)))) {
+    if (!env_sample_carries_light(es)) {
         return vec3(0.0);
     }
-#endif
     return direct_light_sample(si, frame, m, lobes, es.wi, es.wi, true, es.Le, es.pdf * p_env, shadow_rays,
                                capped_rays);
 }
@@ -181,7 +177,7 @@ vec3 direct_from_punctual(SurfaceInteraction si, Frame frame, Material m, Lobes 
 // p_env (where it is light-sampled), else a record of the emitter table, and is rescaled after each
 // choice (reuse_choice) to place the point on the chosen light with the second. So the choice and the
 // point are stratified together: over the two triangles of a quad light, the Sobol' points stay one
-// net instead of two random halves of it (default scene: relMSE 0.00223 -> 0.00218 at 64 spp).
+// net instead of two random halves of it (default scene: relMSE 0.00223 -> 0.00217 at 64 spp).
 vec3 estimate_direct(SurfaceInteraction si, Frame frame, Material m, Lobes lobes, inout Rng rng,
                      inout uint shadow_rays, inout uint capped_rays) {
     vec2 u_point = rng_next2(rng);

@@ -131,6 +131,18 @@ EnvSample env_sample(inout Rng rng, vec2 u) {
 }
 #endif
 
+// Whether an environment sample can carry light (a positive pdf, some radiance): callers skip its
+// shadow ray otherwise. Always true for a constant background, whose host never compiles a black one
+// in: there the test would read uniforms alone, which Mesa 22.3's lavapipe specialises the kernel on
+// at every dispatch (see opaque_zero in pathtrace.comp).
+bool env_sample_carries_light(EnvSample s) {
+#ifdef FEATURE_ENV_MAP
+    return s.pdf > 0.0 && any(notEqual(s.Le, vec3(0.0)));
+#else
+    return true;
+#endif
+}
+
 // Light selection between the environment and the emitter table, kept in this one function (a light
 // BVH will replace it): the environment with the probability the host computed from the powers
 // (src/lights.rs env_selection_probability), 1 without an emitter table.

@@ -118,10 +118,9 @@ bool light_bvh_select(vec3 p, vec3 n, inout float u, out uint slot, out float pm
     float p_infinite = 1.0 - LIGHT_BVH_TREE_PROBABILITY;
     if (u < p_infinite) {
         uint i = min(uint(u / p_infinite * float(LIGHT_BVH_INFINITE_COUNT)), LIGHT_BVH_INFINITE_COUNT - 1u);
-        u = reuse_choice(u, float(i) * (p_infinite / float(LIGHT_BVH_INFINITE_COUNT)),
-                         p_infinite / float(LIGHT_BVH_INFINITE_COUNT));
+        pmf = p_infinite / float(LIGHT_BVH_INFINITE_COUNT);  // each infinite light's share
+        u = reuse_choice(u, float(i) * pmf, pmf);
         slot = light_bvh_infinite_slots[i];
-        pmf = p_infinite / float(LIGHT_BVH_INFINITE_COUNT);
         return true;
     }
     u = reuse_choice(u, p_infinite, LIGHT_BVH_TREE_PROBABILITY);

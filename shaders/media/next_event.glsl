@@ -39,11 +39,9 @@ vec3 medium_direct(vec3 p, vec3 d, Medium md, MediumStack stack, inout Rng rng, 
     if (u_point.x < p_env) {
         u_point.x = reuse_choice(u_point.x, 0.0, p_env);
         EnvSample es = env_sample(rng, u_point);
-#ifdef FEATURE_ENV_MAP
-        if (!(es.pdf > 0.0) || all(equal(es.Le, vec3(0.0)))) {  // (see estimate_direct_env)
+        if (!env_sample_carries_light(es)) {
             return vec3(0.0);
         }
-#endif
         return medium_light_sample(p, d, md, stack, es.wi, p + es.wi * SHADOW_FAR, es.Le, es.pdf * p_env,
                                    shadow_rays, capped_rays);
     }
