@@ -62,6 +62,7 @@ pub struct SceneReport {
     pub emissive_triangles: usize,
     pub materials: usize,
     pub bvh_nodes: usize,
+    pub bvh_references: usize,
     pub bvh_build_ms: f64,
     pub device_bytes: u64,
     /// Each scene buffer on the device.
@@ -202,6 +203,7 @@ pub fn run(ctx: &Arc<Context>, scene: &Scene, settings: &RenderSettings, opts: &
             emissive_triangles: gpu.stats.emissive_triangles,
             materials: gpu.stats.materials,
             bvh_nodes: gpu.stats.bvh_nodes,
+            bvh_references: gpu.stats.bvh_references,
             bvh_build_ms: gpu.stats.bvh_build_time.as_secs_f64() * 1e3,
             device_bytes: gpu.stats.device_bytes,
             device_buffers: gpu.buffer_sizes().into_iter().map(|(name, bytes)| BufferReport { name, bytes }).collect(),
@@ -252,11 +254,12 @@ impl BenchReport {
         );
         let sc = &self.scene;
         s += &format!(
-            "scene     {}: {} triangles ({} emissive), {} BVH nodes built in {:.1} ms; features {}\n",
+            "scene     {}: {} triangles ({} emissive), {} BVH nodes over {} triangle references built in {:.1} ms; features {}\n",
             sc.name,
             sc.triangles,
             sc.emissive_triangles,
             sc.bvh_nodes,
+            sc.bvh_references,
             sc.bvh_build_ms,
             if sc.features.is_empty() { "(none)".to_string() } else { sc.features.join(", ") }
         );

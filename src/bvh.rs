@@ -1,6 +1,12 @@
 //! The acceleration structure: an obvhs CWBVH over all world-space triangles. Triangles are reordered
 //! by `primitive_indices`, so a leaf's triangle offset indexes the uploaded triangle array directly.
 //! obvhs's own CPU traversal is the GPU traversal's twin in tests.
+//!
+//! Built with spatial splits (obvhs `pre_split`): a triangle much larger than the scene's average is
+//! given several tight boxes, one BVH reference each, so rays that pass near a large wall or floor
+//! no longer enter its one loose box. Each reference is a slot of its own in the uploaded arrays (a
+//! CWBVH leaf addresses its triangles as a contiguous range), so such a triangle is stored once per
+//! slot; everything that counts triangles as lights uses its first slot only (`first_slots`).
 
 use std::time::{Duration, Instant};
 
@@ -13,7 +19,8 @@ use crate::scene::Triangle;
 
 pub struct SceneBvh {
     pub cwbvh: CwBvh,
-    /// `order[slot]` = index of the scene triangle stored at BVH slot `slot`.
+    /// `order[slot]` = index of the scene triangle stored at BVH slot `slot`. A triangle that spatial
+    /// splits gave several references has several slots.
     pub order: Vec<u32>,
     /// obvhs triangles in BVH order (for the CPU twin traversal).
     pub tris: Vec<obvhs::triangle::Triangle>,
@@ -28,12 +35,17 @@ impl SceneBvh {
             .map(|t| obvhs::triangle::Triangle { v0: t.p[0].into(), v1: t.p[1].into(), v2: t.p[2].into() })
             .collect();
         let mut core = Duration::ZERO;
-        let cwbvh = build_cwbvh_from_tris(&input, BvhBuildParams::medium_build(), &mut core);
-        // Without spatial splits (medium_build), primitive_indices is a permutation of the triangles.
-        debug_assert!(!cwbvh.uses_spatial_splits);
+        let params = BvhBuildParams { pre_split: true, ..BvhBuildParams::medium_build() };
+        let cwbvh = build_cwbvh_from_tris(&input, params, &mut core);
         let order = cwbvh.primitive_indices.clone();
         let tris = order.iter().map(|&i| input[i as usize]).collect();
         SceneBvh { cwbvh, order, tris, build_time: t0.elapsed() }
+    }
+
+    /// For each scene triangle, the first slot that holds it: the one light tables refer to (a triangle
+    /// is one emitter however many references spatial splits gave it).
+    pub fn first_slots(&self, triangle_count: usize) -> Vec<u32> {
+        first_slots(&self.order, triangle_count)
     }
 
     /// CPU closest hit: (t, BVH slot) or None.
@@ -51,4 +63,14 @@ impl SceneBvh {
     pub fn node_bytes(&self) -> &[u8] {
         bytemuck::cast_slice(&self.cwbvh.nodes)
     }
+}
+
+/// For each of `triangle_count` scene triangles, the first slot of `order` holding it (u32::MAX for
+/// none).
+pub fn first_slots(order: &[u32], triangle_count: usize) -> Vec<u32> {
+    let mut first = vec![u32::MAX; triangle_count];
+    for (slot, &orig) in order.iter().enumerate().rev() {
+        first[orig as usize] = slot as u32;
+    }
+    first
 }

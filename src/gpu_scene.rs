@@ -48,6 +48,9 @@ pub struct SceneStats {
     pub emissive_triangles: usize,
     pub materials: usize,
     pub bvh_nodes: usize,
+    /// Triangle references in the BVH's leaves: the triangles, plus the extra references spatial
+    /// splits gave large triangles.
+    pub bvh_references: usize,
     pub bvh_build_time: Duration,
     pub device_bytes: u64,
 }
@@ -65,12 +68,14 @@ pub struct GpuScene {
     pub emitter_count: u32,
     /// With punctual lights in the emitter table: the lights (GpuPunctualLight).
     pub punctual_lights: Option<Buffer>,
+    /// Scene triangles, and BVH slots (references: more where spatial splits split triangles).
     pub triangle_count: u32,
+    pub slot_count: u32,
     /// With textures: the texture table, the texels, and TEXCOORD_0 per triangle vertex.
     pub textures: Option<(Option<Buffer>, Buffer, Buffer, Buffer)>,
     /// With the dielectric coat: its albedo tables (src/bsdf_tables/).
     pub coat_albedo: Option<Buffer>,
-    /// Light-selection probability of each triangle (BVH order), for MIS; kept on the host and
+    /// Light-selection probability of each BVH slot's triangle, for MIS; kept on the host and
     /// uploaded only by integrators that need it.
     pub light_pmf_per_triangle: Vec<f32>,
     /// With the ray-query traversal (the context has ray queries enabled): the driver's acceleration
@@ -86,6 +91,8 @@ pub struct GpuScene {
     /// None for an infinite (directional) light, which is chosen beside the tree.
     pub light_bounds: Vec<Option<crate::light_bvh::LightBounds>>,
     pub emitter_triangles: Vec<u32>,
+    /// Per BVH slot: the emitter-table index of its triangle, u32::MAX where it does not emit.
+    pub emitter_of_slot: Vec<u32>,
 }
 
 /// The features the scene needs, and the BVH over it (built once, used for upload and tests).
@@ -374,10 +381,15 @@ impl GpuScene {
                 .map(|(t, a, b, c)| t.as_ref().map(|t| t.size).unwrap_or(0) + a.size + b.size + c.size)
                 .unwrap_or(0)
             + accel.as_ref().map(|a| a.device_bytes).unwrap_or(0);
-        let mut light_pmf_per_triangle = vec![0f32; bvh.order.len()];
-        for e in emitters.iter().filter(|e| is_triangle_record(e)) {
-            light_pmf_per_triangle[e.tri as usize] = e.pmf;
+        // Every slot of an emissive triangle (several where spatial splits gave it several references)
+        // names its one emitter record, so a BSDF-sampled hit on any of them is weighed alike.
+        let mut emitter_of_triangle = vec![u32::MAX; scene.triangles.len()];
+        for (i, e) in emitters.iter().enumerate().filter(|(_, e)| is_triangle_record(e)) {
+            emitter_of_triangle[bvh.order[e.tri as usize] as usize] = i as u32;
         }
+        let emitter_of_slot: Vec<u32> = bvh.order.iter().map(|&orig| emitter_of_triangle[orig as usize]).collect();
+        let light_pmf_per_triangle: Vec<f32> =
+            emitter_of_slot.iter().map(|&e| if e == u32::MAX { 0.0 } else { emitters[e as usize].pmf }).collect();
         // None for the lights outside the light BVH's tree (directional).
         let light_bounds = crate::light_bvh::emitter_light_bounds(scene, &bvh.order, &emitters);
         Ok(GpuScene {
@@ -385,6 +397,7 @@ impl GpuScene {
             env_params,
             light_bounds,
             emitter_triangles: emitters.iter().map(|e| e.tri).collect(),
+            emitter_of_slot,
             textures,
             coat_albedo,
             light_pmf_per_triangle,
@@ -394,6 +407,7 @@ impl GpuScene {
                 emissive_triangles: emitters.iter().filter(|e| is_triangle_record(e)).count(),
                 materials: scene.materials.len(),
                 bvh_nodes: bvh.cwbvh.nodes.len(),
+                bvh_references: bvh.order.len(),
                 bvh_build_time: bvh.build_time,
                 device_bytes,
             },
@@ -407,6 +421,7 @@ impl GpuScene {
             emitters: emitters_buf,
             punctual_lights: punctual_lights_buf,
             triangle_count: scene.triangles.len() as u32,
+            slot_count: bvh.order.len() as u32,
         })
     }
 }

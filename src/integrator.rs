@@ -718,13 +718,13 @@ impl PathTracer {
                 vk::Format::R32G32B32A32_UINT,
             )?;
             let trails = if strategy == Strategy::Mis {
-                let mut per_tri = vec![0u32; gpu.triangle_count as usize];
-                // (Punctual records have no triangle and no MIS: delta lights.)
-                for (e, &tri) in gpu.emitter_triangles.iter().enumerate() {
-                    if tri >> crate::gpu_types::EMITTER_KIND_SHIFT == crate::gpu_types::EMITTER_KIND_TRIANGLE {
-                        per_tri[tri as usize] = tree.trails[e];
-                    }
-                }
+                // Every slot of an emissive triangle gets its emitter's trail. (Punctual records have
+                // no triangle and no MIS: delta lights.)
+                let per_tri: Vec<u32> = gpu
+                    .emitter_of_slot
+                    .iter()
+                    .map(|&e| if e == u32::MAX { 0 } else { tree.trails[e as usize] })
+                    .collect();
                 Some(Buffer::texels_with_data(
                     ctx,
                     "triangle light bit trails",

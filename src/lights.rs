@@ -54,7 +54,12 @@ pub fn triangle_power(scene: &Scene, t: &crate::scene::Triangle) -> f64 {
 pub fn build_emitters(scene: &Scene, bvh_order: &[u32]) -> Vec<GpuEmitter> {
     let mut slots = Vec::new();
     let mut weights = Vec::new();
+    // A triangle with several BVH slots (spatial splits) is one emitter, at its first slot.
+    let first = crate::bvh::first_slots(bvh_order, scene.triangles.len());
     for (slot, &orig) in bvh_order.iter().enumerate() {
+        if first[orig as usize] != slot as u32 {
+            continue;
+        }
         let t = &scene.triangles[orig as usize];
         let m = &scene.materials[t.material as usize];
         if !m.is_emissive() {

@@ -829,11 +829,12 @@ fn render(a: RenderArgs) -> Result<()> {
     if a.verbose {
         eprintln!("device: {}", ctx.info);
         eprintln!(
-            "scene: {} triangles ({} emissive), {} materials, {} BVH nodes built in {:.1} ms, {:.2} MiB on the device",
+            "scene: {} triangles ({} emissive), {} materials, {} BVH nodes over {} triangle references built in {:.1} ms, {:.2} MiB on the device",
             gpu.stats.triangles,
             gpu.stats.emissive_triangles,
             gpu.stats.materials,
             gpu.stats.bvh_nodes,
+            gpu.stats.bvh_references,
             gpu.stats.bvh_build_time.as_secs_f64() * 1e3,
             gpu.stats.device_bytes as f64 / (1 << 20) as f64
         );

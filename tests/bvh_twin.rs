@@ -10,7 +10,7 @@
 //! sphere in random directions (mostly misses). Criteria:
 //! - hit/miss identical, except at most 1e-4 of the rays (grazing rays at triangle edges, where the
 //!   GPU's fused multiply-adds and the CPU's SSE code may round a sign test differently);
-//! - where both hit: t within 1e-4 relative, and the same triangle, except where the two triangles
+//! - where both hit: t within 1e-4 relative, and the same scene triangle, except where the two triangles
 //!   are hit at the same t (a shared edge or vertex); those count against the same 1e-4 budget;
 //! - any-hit queries agree with closest-hit on hit/miss (same budget), and no ray hits the loop caps.
 
@@ -185,7 +185,9 @@ fn check_traversal(ctx: &Arc<Context>, scene: &Scene) {
                 let rel = (t - g.t).abs() / t.abs().max(1e-30);
                 if rel > 1e-4 {
                     t_bad += 1;
-                } else if tri != gtri {
+                } else if bvh.order[tri as usize] != bvh.order[gtri as usize] {
+                    // (Compared as scene triangles: a triangle split by spatial splits has several
+                    // slots, all at the same t, and the driver's ray query may report any of them.)
                     tri_same_t += 1;
                 }
             }
@@ -195,9 +197,11 @@ fn check_traversal(ctx: &Arc<Context>, scene: &Scene) {
     }
     let n = rays.len() as f64;
     eprintln!(
-        "{} ({}): {} rays, {hits} hits: hit/miss mismatches {hit_miss}, t mismatches {t_bad}, other triangle at equal t {tri_same_t}, any-hit disagreements {any_bad}, capped {capped}",
+        "{} ({}, {} triangles in {} BVH slots): {} rays, {hits} hits: hit/miss mismatches {hit_miss}, t mismatches {t_bad}, other triangle at equal t {tri_same_t}, any-hit disagreements {any_bad}, capped {capped}",
         scene.name,
         if gpu.accel.is_some() { "ray queries" } else { "CWBVH" },
+        scene.triangles.len(),
+        bvh.order.len(),
         rays.len()
     );
     assert!(hits as f64 > 0.3 * n, "the ray families should hit often ({hits} hits)");

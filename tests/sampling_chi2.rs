@@ -155,8 +155,19 @@ fn emitter_selection_and_uniform_triangle_points_chi_square() {
         cells[slot as usize][k.min(grid * grid - 1)] += 1.0;
     }
     let n = SAMPLES as f64;
-    let expected: Vec<f64> =
-        (0..slots).map(|slot| n * power(&scene.triangles[bvh.order[slot] as usize]) / total).collect();
+    // A triangle is chosen at its first slot only (one emitter however many BVH slots spatial splits
+    // gave it).
+    let first = bvh.first_slots(scene.triangles.len());
+    let expected: Vec<f64> = (0..slots)
+        .map(|slot| {
+            let orig = bvh.order[slot] as usize;
+            if first[orig] as usize == slot {
+                n * power(&scene.triangles[orig]) / total
+            } else {
+                0.0
+            }
+        })
+        .collect();
     let (stat, dof, p) = common::chi_square(&chosen, &expected);
     eprintln!("emitter choice: chi2 {stat:.2} with {dof} dof, p = {p:.4}");
     assert!(p > alpha(), "emitter selection fails the chi-square test: p = {p}");
