@@ -126,24 +126,39 @@ vec3 estimate_direct_env(SurfaceInteraction si, Frame frame, Material m, Lobes l
 #endif
 
 #ifdef FEATURE_EMISSIVE_TRIANGLES
+// The unit direction wi from x to the point `ls` on an emissive triangle, and the sample's solid-angle
+// density (the area density converted, times p_choice, the probability of having chosen the emitter
+// table among the lights): false where no light arrives (x on the light, a zero density, the back of
+// the one-sided emitter).
+bool triangle_light_direction(EmitterSample ls, vec3 x, float p_choice, out vec3 wi, out float pdf) {
+    vec3 to_light = ls.p - x;
+    float dist2 = dot(to_light, to_light);
+    wi = vec3(0.0);
+    pdf = 0.0;
+    if (!(dist2 > 0.0) || !(ls.pdf_area > 0.0)) {
+        return false;
+    }
+    wi = to_light / sqrt(dist2);
+    float cos_light = dot(ls.n, -wi);
+    if (cos_light <= 0.0) {
+        return false;  // back of a one-sided emitter
+    }
+    pdf = ls.pdf_area * dist2 / cos_light * p_choice;
+    return true;
+}
+
 // Direct light from the point `ls` on an emissive triangle; the emitter table was chosen with
 // probability p_table among the lights (1 without a sampled environment).
 vec3 direct_from_triangle(SurfaceInteraction si, Frame frame, Material m, Lobes lobes, EmitterSample ls,
                           float p_table, inout uint shadow_rays, inout uint capped_rays) {
-    vec3 to_light = ls.p - si.p;
-    float dist2 = dot(to_light, to_light);
-    if (!(dist2 > 0.0) || !(ls.pdf_area > 0.0)) {
+    vec3 wi;
+    float pdf;
+    if (!triangle_light_direction(ls, si.p, p_table, wi, pdf)) {
         return vec3(0.0);
     }
-    float dist = sqrt(dist2);
-    vec3 wi = to_light / dist;
-    float cos_light = dot(ls.n, -wi);
-    if (cos_light <= 0.0) {
-        return vec3(0.0);  // back of a one-sided emitter
-    }
     // The shadow ray ends at the light's offset point, so neither surface occludes itself.
-    return direct_light_sample(si, frame, m, lobes, wi, spawn_origin(ls.p, ls.n), false, ls.Le,
-                               ls.pdf_area * dist2 / cos_light * p_table, shadow_rays, capped_rays);
+    return direct_light_sample(si, frame, m, lobes, wi, spawn_origin(ls.p, ls.n), false, ls.Le, pdf, shadow_rays,
+                               capped_rays);
 }
 #endif
 
@@ -173,37 +188,63 @@ vec3 direct_from_punctual(SurfaceInteraction si, Frame frame, Material m, Lobes 
 #endif
 
 #if defined(FEATURE_EMISSIVE_TRIANGLES) || defined(FEATURE_PUNCTUAL_LIGHTS) || ENV_LIGHT_SAMPLING
-// One light sample from one 2D number: its first dimension chooses the environment with probability
-// p_env (where it is light-sampled), else a record of the emitter table, and is rescaled after each
-// choice (reuse_choice) to place the point on the chosen light with the second. So the choice and the
-// point are stratified together: over the two triangles of a quad light, the Sobol' points stay one
-// net instead of two random halves of it (default scene: relMSE 0.00223 -> 0.00217 at 64 spp).
-vec3 estimate_direct(SurfaceInteraction si, Frame frame, Material m, Lobes lobes, inout Rng rng,
-                     inout uint shadow_rays, inout uint capped_rays) {
-    vec2 u_point = rng_next2(rng);
-    float p_table = 1.0;
+// Which light one light sample comes from, chosen with the first dimension of its 2D number u: the
+// environment with probability p_env (where it is light-sampled), else a record of the emitter table
+// (for the shading point ref_p with normal ref_n; a zero normal at a medium vertex). u.x is rescaled
+// after each choice (reuse_choice) to place the point on the chosen light with u.y, so the choice and
+// the point are stratified together: over the two triangles of a quad light, the Sobol' points stay
+// one net instead of two random halves of it (default scene: relMSE 0.00223 -> 0.00217 at 64 spp).
+// Shared by next-event estimation at surfaces (estimate_direct) and in media (medium_direct).
+struct LightChoice {
+    bool env;  // the environment (only where ENV_LIGHT_SAMPLING)
+    float p;   // the probability of that choice: p_env, or 1 - p_env for the table (its record's pmf apart)
+#if defined(FEATURE_EMISSIVE_TRIANGLES) || defined(FEATURE_PUNCTUAL_LIGHTS)
+    Emitter e;  // the table's record, where not env
+#endif
+};
+
+LightChoice choose_light(inout vec2 u, vec3 ref_p, vec3 ref_n) {
+    LightChoice c;
+    c.env = false;
+    c.p = 1.0;
 #if ENV_LIGHT_SAMPLING
     float p_env = light_select_env_probability();
-    if (u_point.x < p_env) {
-        u_point.x = reuse_choice(u_point.x, 0.0, p_env);
-        return estimate_direct_env(si, frame, m, lobes, u_point, p_env, rng, shadow_rays, capped_rays);
+    if (u.x < p_env) {
+        u.x = reuse_choice(u.x, 0.0, p_env);
+        c.env = true;
+        c.p = p_env;
+        return c;
     }
-    p_table = 1.0 - p_env;
-    u_point.x = reuse_choice(u_point.x, p_env, p_table);
+    c.p = 1.0 - p_env;
+    u.x = reuse_choice(u.x, p_env, c.p);
 #endif
 #if defined(FEATURE_EMISSIVE_TRIANGLES) || defined(FEATURE_PUNCTUAL_LIGHTS)
-    Emitter e = select_emitter(u_point.x, si.p, si.ns);
+    c.e = select_emitter(u.x, ref_p, ref_n);
+#endif
+    return c;
+}
+
+// Direct light at a surface point from one light sample (one 2D number: choose_light).
+vec3 estimate_direct(SurfaceInteraction si, Frame frame, Material m, Lobes lobes, inout Rng rng,
+                     inout uint shadow_rays, inout uint capped_rays) {
+    vec2 u = rng_next2(rng);
+    LightChoice c = choose_light(u, si.p, si.ns);
+#if ENV_LIGHT_SAMPLING
+    if (c.env) {
+        return estimate_direct_env(si, frame, m, lobes, u, c.p, rng, shadow_rays, capped_rays);
+    }
+#endif
 #ifdef FEATURE_PUNCTUAL_LIGHTS
-    if (emitter_kind(e) != EMITTER_KIND_TRIANGLE) {
-        return direct_from_punctual(si, frame, m, lobes, e, p_table, shadow_rays, capped_rays);
+    if (emitter_kind(c.e) != EMITTER_KIND_TRIANGLE) {
+        return direct_from_punctual(si, frame, m, lobes, c.e, c.p, shadow_rays, capped_rays);
     }
 #endif
 #ifdef FEATURE_EMISSIVE_TRIANGLES
-    return direct_from_triangle(si, frame, m, lobes, sample_triangle_emitter(e, u_point), p_table, shadow_rays,
+    return direct_from_triangle(si, frame, m, lobes, sample_triangle_emitter(c.e, u), c.p, shadow_rays,
                                 capped_rays);
-#endif
-#endif
+#else
     return vec3(0.0);
+#endif
 }
 #endif
 

@@ -29,62 +29,44 @@ vec3 medium_light_sample(vec3 p, vec3 d, Medium md, MediumStack stack, vec3 wi, 
 }
 
 // Next-event estimation at a scattering vertex p in medium `med`, reached along direction d: one
-// light sample (the environment with probability p_env, as at surfaces, else an emitter), its
-// transmittance, the phase function; MIS against phase sampling with USE_MIS.
+// light sample (one 2D number, chosen as at surfaces: choose_light, with no normal), its transmittance,
+// the phase function; MIS against phase sampling with USE_MIS.
 vec3 medium_direct(vec3 p, vec3 d, Medium md, MediumStack stack, inout Rng rng, inout uint shadow_rays,
                    inout uint capped_rays) {
-    vec2 u_point = rng_next2(rng);  // u_point.x also makes the choices (as at surfaces: estimate_direct)
+    vec2 u = rng_next2(rng);
+    LightChoice c = choose_light(u, p, vec3(0.0));
 #if ENV_LIGHT_SAMPLING
-    float p_env = light_select_env_probability();
-    if (u_point.x < p_env) {
-        u_point.x = reuse_choice(u_point.x, 0.0, p_env);
-        EnvSample es = env_sample(rng, u_point);
+    if (c.env) {
+        EnvSample es = env_sample(rng, u);
         if (!env_sample_carries_light(es)) {
             return vec3(0.0);
         }
-        return medium_light_sample(p, d, md, stack, es.wi, p + es.wi * SHADOW_FAR, es.Le, es.pdf * p_env,
-                                   shadow_rays, capped_rays);
+        return medium_light_sample(p, d, md, stack, es.wi, p + es.wi * SHADOW_FAR, es.Le, es.pdf * c.p, shadow_rays,
+                                   capped_rays);
     }
-#if defined(FEATURE_EMISSIVE_TRIANGLES) || defined(FEATURE_PUNCTUAL_LIGHTS)
-    float p_table = 1.0 - p_env;
-    u_point.x = reuse_choice(u_point.x, p_env, p_table);
 #endif
-#else
-    float p_table = 1.0;
-#endif
-#if !defined(FEATURE_EMISSIVE_TRIANGLES) && !defined(FEATURE_PUNCTUAL_LIGHTS)
-    return vec3(0.0);
-#else
-    Emitter e = select_emitter(u_point.x, p, vec3(0.0));  // no surface normal here
 #ifdef FEATURE_PUNCTUAL_LIGHTS
-    if (emitter_kind(e) != EMITTER_KIND_TRIANGLE) {
+    if (emitter_kind(c.e) != EMITTER_KIND_TRIANGLE) {
         // A delta light: the phase function towards it, its transmittance, no MIS.
-        PunctualSample ps = punctual_sample(e, p);
-        if (!(max3(ps.Li) > 0.0) || !(e.pmf > 0.0)) {
+        PunctualSample ps = punctual_sample(c.e, p);
+        if (!(max3(ps.Li) > 0.0) || !(c.e.pmf > 0.0)) {
             return vec3(0.0);
         }
         vec3 target = isinf(ps.dist) ? p + ps.wi * SHADOW_FAR : p + ps.wi * ps.dist;
         vec3 tr = media_transmittance(p, target, stack, shadow_rays, capped_rays);
-        return tr * ps.Li * (phase_eval(md.phase, md.g, dot(d, ps.wi)) / (e.pmf * p_table));
+        return tr * ps.Li * (phase_eval(md.phase, md.g, dot(d, ps.wi)) / (c.e.pmf * c.p));
     }
 #endif
-#ifndef FEATURE_EMISSIVE_TRIANGLES
-    return vec3(0.0);
+#ifdef FEATURE_EMISSIVE_TRIANGLES
+    EmitterSample ls = sample_triangle_emitter(c.e, u);
+    vec3 wi;
+    float pdf;
+    if (!triangle_light_direction(ls, p, c.p, wi, pdf)) {
+        return vec3(0.0);
+    }
+    return medium_light_sample(p, d, md, stack, wi, spawn_origin(ls.p, ls.n), ls.Le, pdf, shadow_rays, capped_rays);
 #else
-    EmitterSample ls = sample_triangle_emitter(e, u_point);
-    vec3 to_light = ls.p - p;
-    float dist2 = dot(to_light, to_light);
-    if (!(dist2 > 0.0) || !(ls.pdf_area > 0.0)) {
-        return vec3(0.0);
-    }
-    vec3 wi = to_light * inversesqrt(dist2);
-    float cos_light = dot(ls.n, -wi);
-    if (cos_light <= 0.0) {
-        return vec3(0.0);
-    }
-    return medium_light_sample(p, d, md, stack, wi, spawn_origin(ls.p, ls.n), ls.Le,
-                               ls.pdf_area * dist2 / cos_light * p_table, shadow_rays, capped_rays);
-#endif
+    return vec3(0.0);
 #endif
 }
 #endif
