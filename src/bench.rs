@@ -70,6 +70,7 @@ pub struct SceneReport {
     pub features: Vec<String>,
     pub glsl_compile_ms: f64,
     pub pipeline_creation_ms: f64,
+    pub driver_warm_up_ms: f64,
 }
 
 #[derive(Serialize, Debug, Clone)]
@@ -210,6 +211,7 @@ pub fn run(ctx: &Arc<Context>, scene: &Scene, settings: &RenderSettings, opts: &
             features: pt.features.iter().map(|f| f.name().to_string()).collect(),
             glsl_compile_ms: pt.shader_compile_time.as_secs_f64() * 1e3,
             pipeline_creation_ms: pt.pipeline_creation_time().as_secs_f64() * 1e3,
+            driver_warm_up_ms: pt.driver_warm_up_time.as_secs_f64() * 1e3,
         },
         settings: SettingsReport {
             width: settings.width,
@@ -264,8 +266,8 @@ impl BenchReport {
             if sc.features.is_empty() { "(none)".to_string() } else { sc.features.join(", ") }
         );
         s += &format!(
-            "shaders   GLSL compile {:.1} ms, pipeline creation {:.1} ms\n",
-            sc.glsl_compile_ms, sc.pipeline_creation_ms
+            "shaders   GLSL compile {:.1} ms, pipeline creation {:.1} ms, first (empty) dispatch {:.1} ms\n",
+            sc.glsl_compile_ms, sc.pipeline_creation_ms, sc.driver_warm_up_ms
         );
         let st = &self.settings;
         s += &format!(

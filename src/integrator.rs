@@ -584,6 +584,9 @@ pub struct PathTracer {
     pub features: crate::shaders::FeatureSet,
     pub shader_compile_time: Duration,
     pub shader_from_cache: bool,
+    /// The dispatch of one workgroup with no samples that `new` runs, so that a driver compiling the
+    /// kernel at its first launch does it there.
+    pub driver_warm_up_time: Duration,
     /// The megakernel's SPIR-V as compiled for this scene, settings and device (tests inspect it:
     /// `tests/inline_uniforms.rs`).
     pub kernel_spirv: Vec<u32>,
@@ -806,6 +809,15 @@ impl PathTracer {
         }
         let pipeline =
             ComputePipeline::new(ctx, "pathtrace", &compiled.spirv, &bindings, std::mem::size_of::<PathPush>() as u32)?;
+        // Some drivers compile a kernel when it is first dispatched, not when its pipeline is created:
+        // llvmpipe builds its shader variants at launch, about 0.3 s for this megakernel with a cold
+        // Mesa shader cache. The first dispatch would then carry the compile in its time, and the next
+        // one be sized from it. One workgroup with no samples compiles it here instead: it reads its
+        // 64 pixels' sums and writes them back unchanged.
+        let t_warm = Instant::now();
+        let no_samples = PathPush { sample_base: 0, sample_count: 0 };
+        ctx.one_shot(|cmd| pipeline.record_dispatch(cmd, bytemuck::bytes_of(&no_samples), [1, 1, 1]))?;
+        let driver_warm_up_time = t_warm.elapsed();
         let cmd = ctx.allocate_command_buffer()?;
         let fence = unsafe { ctx.device.create_fence(&vk::FenceCreateInfo::default(), None)? };
         Ok(PathTracer {
@@ -834,6 +846,7 @@ impl PathTracer {
             features,
             shader_compile_time: compiled.compile_time,
             shader_from_cache: compiled.from_cache,
+            driver_warm_up_time,
             kernel_spirv: compiled.spirv,
         })
     }

@@ -888,10 +888,11 @@ fn render(a: RenderArgs) -> Result<()> {
             ashlight::integrator::PATH_REGENERATION_MAX_TRIANGLES
         );
         eprintln!(
-            "shader: {} in {:.1} ms, pipeline created in {:.1} ms",
+            "shader: {} in {:.1} ms, pipeline created in {:.1} ms, first (empty) dispatch {:.1} ms (drivers that compile at first launch do it there)",
             if pt.shader_from_cache { "SPIR-V from cache" } else { "compiled" },
             pt.shader_compile_time.as_secs_f64() * 1e3,
-            pt.pipeline_creation_time().as_secs_f64() * 1e3
+            pt.pipeline_creation_time().as_secs_f64() * 1e3,
+            pt.driver_warm_up_time.as_secs_f64() * 1e3
         );
         let ms = |d: std::time::Duration| d.as_secs_f64() * 1e3;
         eprintln!(
