@@ -68,8 +68,10 @@ pub struct GpuScene {
     pub emitter_count: u32,
     /// With punctual lights in the emitter table: the lights (GpuPunctualLight).
     pub punctual_lights: Option<Buffer>,
-    /// Scene triangles, and BVH slots (references: more where spatial splits split triangles).
+    /// Scene triangles.
     pub triangle_count: u32,
+    /// BVH slots: one per triangle reference, more than `triangle_count` where spatial splits gave a
+    /// triangle several.
     pub slot_count: u32,
     /// With textures: the texture table, the texels, and TEXCOORD_0 per triangle vertex.
     pub textures: Option<(Option<Buffer>, Buffer, Buffer, Buffer)>,

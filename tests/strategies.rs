@@ -61,27 +61,7 @@ fn strategies_agree_and_mis_is_never_much_worse_than_the_better_one() {
         plates.iter().map(|p| p.len()).collect::<Vec<_>>()
     );
 
-    let n = (w * h) as f64;
-    let stats: Vec<([f64; 3], [f64; 3])> = renders
-        .iter()
-        .map(|(_, r)| {
-            let var = &r.aov.as_ref().unwrap().variance;
-            let se = [0, 1, 2].map(|c| var.iter().map(|p| p[c] as f64).sum::<f64>().sqrt() / n);
-            (r.image.mean(), se)
-        })
-        .collect();
-    for i in 0..3 {
-        for j in i + 1..3 {
-            for c in 0..3 {
-                let z = (stats[i].0[c] - stats[j].0[c]) / (stats[i].1[c].powi(2) + stats[j].1[c].powi(2)).sqrt();
-                eprintln!(
-                    "{:?} vs {:?} channel {c}: {:.6} vs {:.6}, z {z:+.2}",
-                    renders[i].0, renders[j].0, stats[i].0[c], stats[j].0[c]
-                );
-                assert!(z.abs() < 5.0, "{:?} and {:?} disagree: z = {z}", renders[i].0, renders[j].0);
-            }
-        }
-    }
+    common::assert_image_means_agree(&renders);
     for (p, pixels) in plates.iter().enumerate() {
         let v: Vec<f64> = renders
             .iter()

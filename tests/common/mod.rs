@@ -122,6 +122,34 @@ pub fn mean_and_standard_error(img: &Image) -> ([f64; 3], [f64; 3]) {
     (mean, se)
 }
 
+/// Renders of one scene by several estimators (strategies, ...) estimate the same image: their image
+/// means agree pairwise within 5 combined standard errors per channel, each standard error from the
+/// render's variance layer (`aov: true`; the image mean's variance is the sum of the pixel means'
+/// variances over the pixel count squared).
+pub fn assert_image_means_agree<L: std::fmt::Debug>(renders: &[(L, ashlight::integrator::RenderResult)]) {
+    let stats: Vec<([f64; 3], [f64; 3])> = renders
+        .iter()
+        .map(|(_, r)| {
+            let var = &r.aov.as_ref().expect("the renders need their variance layer (aov)").variance;
+            let n = var.len() as f64;
+            let se = [0, 1, 2].map(|c| var.iter().map(|p| p[c] as f64).sum::<f64>().sqrt() / n);
+            (r.image.mean(), se)
+        })
+        .collect();
+    for i in 0..renders.len() {
+        for j in i + 1..renders.len() {
+            for c in 0..3 {
+                let z = (stats[i].0[c] - stats[j].0[c]) / (stats[i].1[c].powi(2) + stats[j].1[c].powi(2)).sqrt();
+                eprintln!(
+                    "{:?} vs {:?} channel {c}: {:.6} vs {:.6}, z {z:+.2}",
+                    renders[i].0, renders[j].0, stats[i].0[c], stats[j].0[c]
+                );
+                assert!(z.abs() < 5.0, "{:?} and {:?} disagree: z = {z}", renders[i].0, renders[j].0);
+            }
+        }
+    }
+}
+
 /// A fresh scratch folder for one test, removed when the test passes (kept, and its path printed, when
 /// it panics, to look at what the test wrote).
 pub struct TestDir(PathBuf);
