@@ -86,12 +86,15 @@ uint bvh_intersect_node_data(uvec4 q0, uvec4 q1, uvec4 q2, uvec4 q3, uvec4 q4, v
         vec4 t_exit = bvh_min(bvh_min(tx1, ty1), bvh_min(tz1, vec4(tmax)));
         bvec4 hit = lessThanEqual(t_enter, t_exit);
 
-        uint meta_word = h == 0u ? q1.z : q1.w;
-        uvec4 meta = uvec4(meta_word, meta_word >> 8, meta_word >> 16, meta_word >> 24) & 0xffu;
-        // Inner children have meta 0b001xxxxx with xxxxx = 24 + slot: bits 3 and 4 both set.
-        bvec4 inner = notEqual((meta & (meta << 1u)) & 0x10u, uvec4(0u));
-        uvec4 bit_index = mix(meta & 0x1fu, (meta ^ (oct_inv4 & 0xffu)) & 0x1fu, inner);
-        uvec4 child_bits = mix(uvec4(0u), (meta >> 5u) & 7u, hit);
+        // The four children's meta bytes decoded a word at a time (Ylitie et al.'s byte-parallel form):
+        // inner children have meta 0b001xxxxx with xxxxx = 24 + slot (bits 3 and 4 both set), and
+        // their bit index is xor-ed with the octant; a child's bits are meta >> 5.
+        uint meta4 = h == 0u ? q1.z : q1.w;
+        uint inner4 = ((meta4 & (meta4 << 1u)) & 0x10101010u) >> 4u;  // 1 in each inner child's byte
+        uint bit_index4 = (meta4 ^ (oct_inv4 & (inner4 * 7u))) & 0x1f1f1f1fu;
+        uint child_bits4 = (meta4 >> 5u) & 0x07070707u;
+        uvec4 bit_index = (uvec4(bit_index4) >> uvec4(0u, 8u, 16u, 24u)) & 0xffu;
+        uvec4 child_bits = mix(uvec4(0u), (uvec4(child_bits4) >> uvec4(0u, 8u, 16u, 24u)) & 0xffu, hit);
         uvec4 bits = child_bits << bit_index;
         hitmask |= bits.x | bits.y | bits.z | bits.w;
     }
@@ -100,9 +103,9 @@ uint bvh_intersect_node_data(uvec4 q0, uvec4 q1, uvec4 q2, uvec4 q3, uvec4 q4, v
 
 uint bvh_intersect_node(uint node, vec3 o, vec3 inv_d, float tmin, float tmax, uint oct_inv4,
                         out uint child_base, out uint prim_base, out uint imask) {
-    return bvh_intersect_node_data(bvh_node_texel(5u * node + 0u), bvh_node_texel(5u * node + 1u),
-                                   bvh_node_texel(5u * node + 2u), bvh_node_texel(5u * node + 3u),
-                                   bvh_node_texel(5u * node + 4u), o, inv_d, tmin, tmax, oct_inv4, child_base,
+    uint i = texel_index5(node);
+    return bvh_intersect_node_data(bvh_node_texel(i), bvh_node_texel(i + 1u), bvh_node_texel(i + 2u),
+                                   bvh_node_texel(i + 3u), bvh_node_texel(i + 4u), o, inv_d, tmin, tmax, oct_inv4, child_base,
                                    prim_base, imask);
 }
 

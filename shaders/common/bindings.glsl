@@ -24,7 +24,7 @@ layout(std140, set = 0, binding = BINDING_GLOBALS) uniform GlobalsBuf { Globals 
 #ifdef FEATURE_VERTEX_NORMALS
 // Shading normal per triangle vertex (xyz), 3 per triangle (BVH order).
 TEXELS_RGBA32UI(BINDING_TRI_NORMALS) tri_normals;
-vec3 tri_normal(uint tri, uint k) { return uintBitsToFloat(texel_load(tri_normals, 3u * tri + k).xyz); }
+vec3 tri_normal(uint tri, uint k) { return uintBitsToFloat(texel_load(tri_normals, texel_index3(tri) + k).xyz); }
 #endif
 // MATERIAL_TEXELS RGBA32UI texels per material, in the order of struct Material.
 TEXELS_RGBA32UI(BINDING_MATERIALS) material_texels;

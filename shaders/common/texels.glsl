@@ -28,4 +28,11 @@
 #define texel_load(buf, i) texelFetch(buf, int(i))
 #endif
 
+// The first texel of record i of 3 (or 5) texels: 3i (5i) by a shift and an add, through a shift count
+// the compiler cannot see (gl_NumWorkGroups.z is 1, so the count is 1 or 2 at run time). A multiply by
+// the constant is what LLVM makes of 3u * i, or of (i << 1) + i: vpmulld, whose 10-cycle latency sits
+// at the head of every per-lane load chain (the triangle loop's vertex loads, a node visit's).
+uint texel_index3(uint i) { return (i << (1u + (gl_NumWorkGroups.z >> 31u))) + i; }
+uint texel_index5(uint i) { return (i << (2u + (gl_NumWorkGroups.z >> 31u))) + i; }
+
 #endif

@@ -31,8 +31,8 @@ float intersect_triangle(vec3 v0, vec3 v1, vec3 v2, Ray r, out vec2 bary) {
     return FLOAT_INF;
 }
 
-vec3 tri_vertex(uint tri, uint k) { return uintBitsToFloat(tri_vert_texel(3u * tri + k).xyz); }
-uint tri_material(uint tri) { return tri_vert_texel(3u * tri).w; }
+vec3 tri_vertex(uint tri, uint k) { return uintBitsToFloat(tri_vert_texel(texel_index3(tri) + k).xyz); }
+uint tri_material(uint tri) { return tri_vert_texel(texel_index3(tri)).w; }
 
 // Unnormalised geometric normal by the glTF winding (counter-clockwise front faces); |n| = 2 * area.
 vec3 tri_geometric_normal_scaled(uint tri) {
