@@ -67,6 +67,17 @@
 #endif
 layout(local_size_x = WORKGROUP_SIZE_X, local_size_y = WORKGROUP_SIZE_Y, local_size_z = 1) in;
 
+// Draw-ahead (sampling/rng.glsl): where a path segment takes a known number of draws at most: a light
+// sample, the BSDF sample (with the lobe choice where a material has several lobes), roulette. Media
+// and environment maps take more, and a varying number.
+#if defined(SAMPLER_SOBOL) && !defined(FEATURE_MEDIA) && !defined(FEATURE_ENV_MAP) && !defined(FEATURE_BACKGROUND) && \
+    !defined(RNG_NO_DRAW_AHEAD)
+#if defined(FEATURE_SPECULAR) || defined(FEATURE_MICROFACET) || defined(FEATURE_ROUGH_GLASS) || defined(FEATURE_COAT)
+#define RNG_DRAW_AHEAD 4
+#else
+#define RNG_DRAW_AHEAD 3
+#endif
+#endif
 #define GLOBALS_PRIVATE_COPY 1  // main() copies the globals first (common/bindings.glsl)
 #include "common/bindings.glsl"
 #include "integrator/profile.glsl"
@@ -202,7 +213,7 @@ void render_samples(uvec2 pixel, uint pixel_index, uint seed, inout RayCounts co
             }
             // ---- A new path: sample s of the pixel ----
             rng = rng_init(pixel_index, push.sample_base + s, seed);
-            ray = camera_ray(globals, pixel, rng_next2(rng));
+            ray = camera_ray(globals, pixel, rng_next2_now(rng));
             ps = path_sample_init();
             beta = vec3(1.0);
             pdf_bsdf_prev = 0.0;
@@ -230,6 +241,9 @@ void render_samples(uvec2 pixel, uint pixel_index, uint seed, inout RayCounts co
             s += 1u;
             traced = true;
         }
+#ifdef RNG_DRAW_AHEAD
+        rng_draw_ahead(rng);  // the segment's draws, before its traversal (sampling/rng.glsl)
+#endif
         Hit hit;
         bool capped;
         PROFILE_START(t_trace);

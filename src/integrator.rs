@@ -146,6 +146,10 @@ pub struct RenderSettings {
     /// Path regeneration on or off (None: on below [`PATH_REGENERATION_MAX_TRIANGLES`]); the image is
     /// the same either way, only the time differs.
     pub path_regeneration: Option<bool>,
+    /// Draw a path segment's random numbers before its traversal, where the kernel knows how many it
+    /// takes (shaders/sampling/rng.glsl, RNG_DRAW_AHEAD); off computes each where it is used. The
+    /// numbers, and so the image, are the same either way (a switch for tests).
+    pub draw_ahead: bool,
 }
 
 /// How the random numbers of a pixel's samples are drawn (shaders/sampling/rng.glsl). Both are keyed by
@@ -259,6 +263,7 @@ impl Default for RenderSettings {
             majorant_loosen: 1.0,
             sampler: Sampler::Sobol,
             path_regeneration: None,
+            draw_ahead: true,
         }
     }
 }
@@ -653,6 +658,9 @@ impl PathTracer {
         let path_regeneration =
             settings.path_regeneration.unwrap_or(gpu.triangle_count < PATH_REGENERATION_MAX_TRIANGLES);
         defines.push(("PATH_REGENERATION".into(), (path_regeneration as u32).to_string()));
+        if !settings.draw_ahead {
+            defines.push(("RNG_NO_DRAW_AHEAD".into(), "1".into()));
+        }
         // Media: the table with the interiors the camera is in, found here where the camera is known.
         let media = if features.contains(&Feature::Media) {
             if settings.max_scatter != u32::MAX {

@@ -131,6 +131,41 @@ fn path_regeneration_on_and_off_render_the_same_image() {
     common::assert_no_validation_messages(&ctx);
 }
 
+/// Draw-ahead (a path segment's random numbers computed before its traversal, selected where they are
+/// used) returns the numbers computed on the spot would: bit-identical images, layers and counters,
+/// on scenes whose segments take each number of draws it covers: a light sample, a BSDF sample and
+/// roulette (the default scene); MIS with several lobes (the Veach scene: a lobe choice too, four
+/// draws); mirrors and glass, where delta vertices skip the light sample (path tracing and Whitted).
+#[test]
+fn draw_ahead_on_and_off_render_the_same_image() {
+    let ctx = common::validated_context();
+    let load = |rel: &str| ashlight::scene::load_gltf(&common::repo_root().join(rel), &LoadOptions::default()).unwrap();
+    let base = RenderSettings { width: 24, height: 24, spp: 12, seed: 6, aov: true, ..Default::default() };
+    let cases = [
+        ("default", default_scene(&LoadOptions::default()).unwrap(), base.clone()),
+        (
+            "veach, MIS",
+            load("assets/veach/veach.gltf"),
+            RenderSettings { strategy: ashlight::integrator::Strategy::Mis, ..base.clone() },
+        ),
+        ("mirror and glass", load("assets/specular/cornell_mirror_glass.gltf"), base.clone()),
+        (
+            "mirror and glass, Whitted",
+            load("assets/specular/cornell_mirror_glass.gltf"),
+            RenderSettings { integrator: ashlight::integrator::Integrator::Whitted, ..base.clone() },
+        ),
+    ];
+    for (name, scene, settings) in cases {
+        let on = render_scene(&ctx, &scene, &settings).unwrap();
+        let off = render_scene(&ctx, &scene, &RenderSettings { draw_ahead: false, ..settings }).unwrap();
+        assert!(on.image.pixels == off.image.pixels, "{name}: the images differ");
+        let (a, b) = (on.aov.unwrap(), off.aov.unwrap());
+        assert!(a.variance == b.variance && a.bounce == b.bounce, "{name}: the layers differ");
+        assert_eq!(on.counters.total_rays(), off.counters.total_rays(), "{name}");
+    }
+    common::assert_no_validation_messages(&ctx);
+}
+
 /// The read-only scene data reach the kernel as uniform texel buffers (texelFetch; GPUs) or as
 /// readonly storage texel buffers (imageLoad; CPU devices, the default here): the same bits either
 /// way, so bit-identical images and counters. The scenes between them bind every scene buffer but the

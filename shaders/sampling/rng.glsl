@@ -23,10 +23,26 @@ uvec4 pcg4d(uvec4 v) {
 
 struct Rng {
     uvec4 key;  // (pixel index, sample index, next dimension, seed)
+#ifdef RNG_DRAW_AHEAD
+    uint ahead;       // the draw number of a0 (rng_draw_ahead)
+    vec2 a0, a1, a2;  // draws ahead, ahead + 1, ahead + 2
+#if RNG_DRAW_AHEAD > 3
+    vec2 a3;          // and ahead + 3
+#endif
+#endif
 };
 
 Rng rng_init(uint pixel, uint sample_index, uint seed) {
-    return Rng(uvec4(pixel, sample_index, 0u, seed));
+    Rng rng;
+    rng.key = uvec4(pixel, sample_index, 0u, seed);
+#ifdef RNG_DRAW_AHEAD
+    rng.ahead = 0u;
+    rng.a0 = rng.a1 = rng.a2 = vec2(0.0);
+#if RNG_DRAW_AHEAD > 3
+    rng.a3 = vec2(0.0);
+#endif
+#endif
+    return rng;
 }
 
 // 32 uniform bits (for choices among more than 2^24 items): always the hash, in both samplers.
@@ -70,9 +86,11 @@ uint sobol_dim1_reversed(uint i) {
     return i;
 }
 
-// The draw's seeds: index shuffle, then one Owen seed per coordinate.
+// The seeds of draw `draw` of a pixel's samples: index shuffle, then one Owen seed per coordinate.
+uvec4 sobol_seeds(uint pixel, uint draw, uint seed) { return pcg4d(uvec4(pixel, draw, seed, 0x9e3779b9u)); }
+
 uvec4 sobol_draw_seeds(inout Rng rng) {
-    uvec4 h = pcg4d(uvec4(rng.key.x, rng.key.z, rng.key.w, 0x9e3779b9u));
+    uvec4 h = sobol_seeds(rng.key.x, rng.key.z, rng.key.w);
     rng.key.z += 1u;
     return h;
 }
@@ -86,18 +104,49 @@ uint sobol_index(uint sample_index, uint seed) {
 
 // Sobol' dimension 0 of index i is bitfieldReverse(i) (van der Corput); Owen-scrambled it is
 // bitfieldReverse(owen_hash(i)), and dimension 1 likewise from sobol_dim1_reversed(i).
-float rng_next(inout Rng rng) {
-    uvec4 h = sobol_draw_seeds(rng);
-    uint i = sobol_index(rng.key.y, h.x);
-    return float(bitfieldReverse(owen_hash(i, h.y)) >> 8) * (1.0 / 16777216.0);
-}
-
-vec2 rng_next2(inout Rng rng) {
-    uvec4 h = sobol_draw_seeds(rng);
-    uint i = sobol_index(rng.key.y, h.x);
+// A 2D draw of sample `sample_index` with the draw's seeds h; a 1D draw is its first coordinate.
+vec2 sobol_draw2(uint sample_index, uvec4 h) {
+    uint i = sobol_index(sample_index, h.x);
     uvec2 v = bitfieldReverse(uvec2(owen_hash(i, h.y), owen_hash(sobol_dim1_reversed(i), h.z)));
     return vec2(v >> 8u) * (1.0 / 16777216.0);
 }
+
+// The next draw computed here and now, also under RNG_DRAW_AHEAD (a sample's first draw).
+vec2 rng_next2_now(inout Rng rng) {
+    return sobol_draw2(rng.key.y, sobol_draw_seeds(rng));
+}
+
+#ifdef RNG_DRAW_AHEAD
+// Draw-ahead: a draw is a pure function of (pixel, sample, draw number, seed), so the draws a path
+// segment will take can be computed before its traversal, where their hash chains (pcg4d ten
+// multiplies deep, then two Owen scramblings four each) overlap with it, instead of heading the chains
+// that lead to the next rays. rng_draw_ahead computes the next RNG_DRAW_AHEAD draws (3 or 4), and the
+// draws that follow are selected from them: the same numbers, to the bit, as computed on the spot. The
+// kernel defines RNG_DRAW_AHEAD only where a segment takes no more draws than that (pathtrace.comp).
+void rng_draw_ahead(inout Rng rng) {
+    rng.ahead = rng.key.z;
+    rng.a0 = sobol_draw2(rng.key.y, sobol_seeds(rng.key.x, rng.key.z, rng.key.w));
+    rng.a1 = sobol_draw2(rng.key.y, sobol_seeds(rng.key.x, rng.key.z + 1u, rng.key.w));
+    rng.a2 = sobol_draw2(rng.key.y, sobol_seeds(rng.key.x, rng.key.z + 2u, rng.key.w));
+#if RNG_DRAW_AHEAD > 3
+    rng.a3 = sobol_draw2(rng.key.y, sobol_seeds(rng.key.x, rng.key.z + 3u, rng.key.w));
+#endif
+}
+
+vec2 rng_next2(inout Rng rng) {
+    uint k = rng.key.z - rng.ahead;
+    rng.key.z += 1u;
+#if RNG_DRAW_AHEAD > 3
+    return k == 0u ? rng.a0 : (k == 1u ? rng.a1 : (k == 2u ? rng.a2 : rng.a3));
+#else
+    return k == 0u ? rng.a0 : (k == 1u ? rng.a1 : rng.a2);
+#endif
+}
+#else
+vec2 rng_next2(inout Rng rng) { return rng_next2_now(rng); }
+#endif
+
+float rng_next(inout Rng rng) { return rng_next2(rng).x; }
 #else
 // Independent samples. Uniform in [0, 1): the top 24 bits of the hash, so 1.0 is never returned.
 float rng_next(inout Rng rng) {
@@ -111,6 +160,8 @@ vec2 rng_next2(inout Rng rng) {
     float b = rng_next(rng);
     return vec2(a, b);
 }
+
+vec2 rng_next2_now(inout Rng rng) { return rng_next2(rng); }
 #endif
 
 #endif
