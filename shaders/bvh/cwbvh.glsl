@@ -127,22 +127,23 @@ uvec4 bvh_root_texel(uint k) {
 // each time the loop is entered.
 bool bvh_test_triangles(inout uvec2 tri_group, inout Ray rr, inout Hit hit, bool any_hit) {
     do {
-        if (tri_group.y != 0u) {
-            PROFILE_COUNT(PROFILE_TRI_TESTS);
-            PROFILE_COUNT_GROUP(PROFILE_TRI_ITERATIONS);
-            uint local = uint(findMSB(tri_group.y));
-            tri_group.y &= ~(1u << local);
-            uint tri = tri_group.x + local;
-            vec2 bary;
-            float t = intersect_triangle(tri_vertex(tri, 0u), tri_vertex(tri, 1u), tri_vertex(tri, 2u), rr, bary);
-            if (t < rr.tmax) {
-                rr.tmax = t;
-                hit.t = t;
-                hit.tri = tri;
-                hit.bary = bary;
-                if (any_hit) {
-                    return true;
-                }
+        // Lanes without triangles (tri_group.y == 0) test triangle 0 of the group and ignore it: no
+        // `if` around the test, whose execution mask every assignment in it would be blended with.
+        bool has = tri_group.y != 0u;
+        PROFILE_COUNT_IF(has, PROFILE_TRI_TESTS);
+        PROFILE_COUNT_GROUP(PROFILE_TRI_ITERATIONS);
+        uint local = uint(findMSB(tri_group.y)) & 31u;  // findMSB(0) = -1: bit 31, never set there
+        tri_group.y &= ~(1u << local);
+        uint tri = has ? tri_group.x + local : 0u;
+        vec2 bary;
+        float t = intersect_triangle(tri_vertex(tri, 0u), tri_vertex(tri, 1u), tri_vertex(tri, 2u), rr, bary);
+        if (has && t < rr.tmax) {
+            rr.tmax = t;
+            hit.t = t;
+            hit.tri = tri;
+            hit.bary = bary;
+            if (any_hit) {
+                return true;
             }
         }
     } while (tri_group.y != 0u);

@@ -39,11 +39,13 @@ void profile_store(uint pixel_index) {
     }
 }
 #define PROFILE_COUNT(section) profile_ticks[section] += 1u
+#define PROFILE_COUNT_IF(cond, section) if (cond) { profile_ticks[section] += 1u; }
 #define PROFILE_COUNT_GROUP(section) if (subgroupElect()) { profile_ticks[section] += 1u; }
 #define PROFILE_START(v) uvec2 v = clock2x32ARB()
 #define PROFILE_STOP(v, section) profile_ticks[section] += clock2x32ARB().x - v.x
 #else
 #define PROFILE_COUNT(section)
+#define PROFILE_COUNT_IF(cond, section)
 #define PROFILE_COUNT_GROUP(section)
 #define PROFILE_START(v)
 #define PROFILE_STOP(v, section)
