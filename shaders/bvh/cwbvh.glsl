@@ -185,31 +185,34 @@ bool bvh_trace(Ray r, bool any_hit, out Hit hit, out bool capped) {
     if (bvh_test_triangles(tri_group, rr, hit, any_hit)) {
         return true;
     }
+    if ((node_group.y & 0xff000000u) == 0u) {
+        return hit.tri != INVALID_INDEX;  // no inner child of the root hit
+    }
+    // Each iteration starts with a node group that has children left (the root's, or one popped: only
+    // groups with children left are pushed), so the visit needs no `if` (whose mask every assignment
+    // in it would be blended with).
     for (uint step = 0u; step < MAX_TRAVERSAL_STEPS; ++step) {
         PROFILE_COUNT_GROUP(PROFILE_NODE_ITERATIONS);
+        // Visit the next hit child of the current node group.
+        PROFILE_COUNT(PROFILE_NODE_VISITS);
+        uint hits_imask = node_group.y;
+        uint child_offset = uint(findMSB(hits_imask));
+        node_group.y &= ~(1u << child_offset);
         if ((node_group.y & 0xff000000u) != 0u) {
-            // Visit the next hit child of the current node group.
-            PROFILE_COUNT(PROFILE_NODE_VISITS);
-            uint hits_imask = node_group.y;
-            uint child_offset = uint(findMSB(hits_imask));
-            node_group.y &= ~(1u << child_offset);
-            if ((node_group.y & 0xff000000u) != 0u) {
-                if (sp == uint(BVH_STACK_SIZE)) {
-                    capped = true;
-                    return hit.tri != INVALID_INDEX;
-                }
-                stack[sp++] = node_group;
+            if (sp == uint(BVH_STACK_SIZE)) {
+                capped = true;
+                return hit.tri != INVALID_INDEX;
             }
-            uint slot = (child_offset - 24u) ^ (oct_inv4 & 0xffu);
-            uint relative = uint(bitCount(hits_imask & ~(0xffffffffu << slot)));
-            uint node = node_group.x + relative;
-
-            uint child_base, prim_base, imask;
-            uint hitmask = bvh_intersect_node(node, rr.o, inv_d, rr.tmin, rr.tmax, oct_inv4,
-                                              child_base, prim_base, imask);
-            node_group = uvec2(child_base, (hitmask & 0xff000000u) | imask);
-            tri_group = uvec2(prim_base, hitmask & 0x00ffffffu);
+            stack[sp++] = node_group;
         }
+        uint slot = (child_offset - 24u) ^ (oct_inv4 & 0xffu);
+        uint relative = uint(bitCount(hits_imask & ~(0xffffffffu << slot)));
+        uint node = node_group.x + relative;
+
+        uint child_base, prim_base, imask;
+        uint hitmask = bvh_intersect_node(node, rr.o, inv_d, rr.tmin, rr.tmax, oct_inv4, child_base, prim_base, imask);
+        node_group = uvec2(child_base, (hitmask & 0xff000000u) | imask);
+        tri_group = uvec2(prim_base, hitmask & 0x00ffffffu);
         if (bvh_test_triangles(tri_group, rr, hit, any_hit)) {
             return true;
         }
