@@ -105,8 +105,8 @@ uint bvh_intersect_node(uint node, vec3 o, vec3 inv_d, float tmin, float tmax, u
                         out uint child_base, out uint prim_base, out uint imask) {
     uint i = texel_index5(node);
     return bvh_intersect_node_data(bvh_node_texel(i), bvh_node_texel(i + 1u), bvh_node_texel(i + 2u),
-                                   bvh_node_texel(i + 3u), bvh_node_texel(i + 4u), o, inv_d, tmin, tmax, oct_inv4, child_base,
-                                   prim_base, imask);
+                                   bvh_node_texel(i + 3u), bvh_node_texel(i + 4u), o, inv_d, tmin, tmax, oct_inv4,
+                                   child_base, prim_base, imask);
 }
 
 // The root node's texel k. Every ray visits the root, so the megakernel keeps a copy in its uniform
