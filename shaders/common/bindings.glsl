@@ -96,11 +96,11 @@ uvec4 texture_info(uint t) { return texel_load(texture_table, t); }
 uint texture_texel(uint i) { return texel_load(texture_texels, i).x; }
 // TEXCOORD_0 per triangle vertex, 3 per triangle (BVH order).
 TEXELS_RG32UI(BINDING_TRI_UVS) tri_uv_texels;
-vec2 tri_uv(uint tri, uint k) { return uintBitsToFloat(texel_load(tri_uv_texels, 3u * tri + k).xy); }
+vec2 tri_uv(uint tri, uint k) { return uintBitsToFloat(texel_load(tri_uv_texels, texel_index3(tri) + k).xy); }
 #ifdef FEATURE_NORMAL_MAP
 // Tangent per triangle vertex (xyz, w: bitangent sign), 3 per triangle (BVH order).
 TEXELS_RGBA32UI(BINDING_TRI_TANGENTS) tri_tangent_texels;
-vec4 tri_tangent(uint tri, uint k) { return uintBitsToFloat(texel_load(tri_tangent_texels, 3u * tri + k)); }
+vec4 tri_tangent(uint tri, uint k) { return uintBitsToFloat(texel_load(tri_tangent_texels, texel_index3(tri) + k)); }
 #endif
 #endif
 #ifdef FEATURE_COAT
