@@ -127,7 +127,7 @@ uvec4 bvh_root_texel(uint k) {
 // each time the loop is entered.
 bool bvh_test_triangles(inout uvec2 tri_group, inout Ray rr, inout Hit hit, bool any_hit) {
     do {
-        // Lanes without triangles (tri_group.y == 0) test triangle 0 of the group and ignore it: no
+        // Lanes without triangles (tri_group.y == 0) test the scene's triangle 0 and ignore it: no
         // `if` around the test, whose execution mask every assignment in it would be blended with.
         bool has = tri_group.y != 0u;
         PROFILE_COUNT_IF(has, PROFILE_TRI_TESTS);
