@@ -16,7 +16,7 @@ mod common;
 
 use ashlight::bvh::SceneBvh;
 use ashlight::gpu_scene::GpuScene;
-use ashlight::integrator::{render_scene, RenderSettings, Sampler, Strategy};
+use ashlight::integrator::RenderSettings;
 use ashlight::lights::{build_emitters, triangle_power};
 use ashlight::scene::{Material, PerspectiveCamera, Scene, Triangle};
 use glam::Vec3;
@@ -107,24 +107,8 @@ fn a_split_emissive_triangle_is_one_light() {
 
     // Light sampling, BSDF sampling and MIS estimate the same image.
     let (w, h) = (48u32, 36u32);
-    let renders: Vec<_> = [Strategy::Light, Strategy::Bsdf, Strategy::Mis]
-        .into_iter()
-        .map(|strategy| {
-            let s = RenderSettings {
-                width: w,
-                height: h,
-                spp: 64,
-                strategy,
-                aov: true,
-                seed: 3,
-                sampler: Sampler::Independent,
-                ..Default::default()
-            };
-            let r = render_scene(&ctx, &scene, &s).unwrap();
-            assert_eq!(r.counters.nonfinite_samples, 0);
-            (strategy, r)
-        })
-        .collect();
+    let base = RenderSettings { width: w, height: h, spp: 64, seed: 3, ..Default::default() };
+    let renders = common::render_each_strategy(&ctx, &scene, &base);
     common::assert_image_means_agree(&renders);
     common::assert_no_validation_messages(&ctx);
 }

@@ -9,7 +9,7 @@
 mod common;
 
 use ashlight::bvh::SceneBvh;
-use ashlight::integrator::{render_scene, RenderSettings, Sampler, Strategy};
+use ashlight::integrator::RenderSettings;
 use ashlight::scene::{load_gltf, LoadOptions};
 use glam::Vec3A;
 
@@ -18,24 +18,8 @@ fn strategies_agree_and_mis_is_never_much_worse_than_the_better_one() {
     let scene = load_gltf(&common::repo_root().join("assets/veach/veach.gltf"), &LoadOptions::default()).unwrap();
     let (w, h) = (80u32, 60u32);
     let ctx = common::validated_context();
-    let renders: Vec<_> = [Strategy::Light, Strategy::Bsdf, Strategy::Mis]
-        .into_iter()
-        .map(|strategy| {
-            let s = RenderSettings {
-                width: w,
-                height: h,
-                spp: 128,
-                strategy,
-                aov: true,
-                seed: 5,
-                sampler: Sampler::Independent,
-                ..Default::default()
-            };
-            let r = render_scene(&ctx, &scene, &s).unwrap();
-            assert_eq!(r.counters.nonfinite_samples, 0);
-            (strategy, r)
-        })
-        .collect();
+    let base = RenderSettings { width: w, height: h, spp: 128, seed: 5, ..Default::default() };
+    let renders = common::render_each_strategy(&ctx, &scene, &base);
 
     // Which plate each pixel centre sees (CPU twin traversal of the camera ray).
     let bvh = SceneBvh::build(&scene.triangles);

@@ -122,6 +122,26 @@ pub fn mean_and_standard_error(img: &Image) -> ([f64; 3], [f64; 3]) {
     (mean, se)
 }
 
+/// The scene rendered by light sampling, BSDF sampling and MIS, with `base`'s size, spp and seed,
+/// independent numbers and the variance layer (for `assert_image_means_agree`); no sample may be
+/// non-finite.
+pub fn render_each_strategy(
+    ctx: &Arc<Context>,
+    scene: &Scene,
+    base: &ashlight::integrator::RenderSettings,
+) -> Vec<(ashlight::integrator::Strategy, ashlight::integrator::RenderResult)> {
+    use ashlight::integrator::{render_scene, RenderSettings, Sampler, Strategy};
+    [Strategy::Light, Strategy::Bsdf, Strategy::Mis]
+        .into_iter()
+        .map(|strategy| {
+            let s = RenderSettings { strategy, aov: true, sampler: Sampler::Independent, ..base.clone() };
+            let r = render_scene(ctx, scene, &s).unwrap();
+            assert_eq!(r.counters.nonfinite_samples, 0);
+            (strategy, r)
+        })
+        .collect()
+}
+
 /// Renders of one scene by several estimators (strategies, ...) estimate the same image: their image
 /// means agree pairwise within 5 combined standard errors per channel, each standard error from the
 /// render's variance layer (`aov: true`; the image mean's variance is the sum of the pixel means'
