@@ -67,24 +67,24 @@
 #endif
 layout(local_size_x = WORKGROUP_SIZE_X, local_size_y = WORKGROUP_SIZE_Y, local_size_z = 1) in;
 
+#define GLOBALS_PRIVATE_COPY 1  // main() copies the globals first (common/bindings.glsl)
+#include "common/bindings.glsl"
+#include "integrator/profile.glsl"
+#include "bsdf/common.glsl"
 // Draw-ahead (sampling/rng.glsl): where a path segment takes a known number of draws at most: a light
 // sample, the BSDF sample (with the lobe choice where a material has several lobes), roulette. Media
 // and environment maps take more, and a varying number.
 #if defined(SAMPLER_SOBOL) && !defined(FEATURE_MEDIA) && !defined(FEATURE_ENV_MAP) && !defined(FEATURE_BACKGROUND) && \
     !defined(RNG_NO_DRAW_AHEAD)
-#if defined(FEATURE_SPECULAR) || defined(FEATURE_MICROFACET) || defined(FEATURE_ROUGH_GLASS) || defined(FEATURE_COAT)
+#ifdef BSDF_HAS_LOBES
 #define RNG_DRAW_AHEAD 4
 #else
 #define RNG_DRAW_AHEAD 3
 #endif
 #endif
-#define GLOBALS_PRIVATE_COPY 1  // main() copies the globals first (common/bindings.glsl)
-#include "common/bindings.glsl"
-#include "integrator/profile.glsl"
 #include "sampling/rng.glsl"
 #include "camera/pinhole.glsl"
 #include "scene/surface.glsl"
-#include "bsdf/common.glsl"
 #include "integrator/next_event.glsl"
 #ifdef FEATURE_MEDIA
 #include "media/next_event.glsl"
