@@ -50,9 +50,22 @@ impl SceneBvh {
 
     /// CPU closest hit: (t, BVH slot) or None.
     pub fn closest_hit_cpu(&self, origin: Vec3A, dir: Vec3A, tmin: f32, tmax: f32) -> Option<(f32, u32)> {
+        self.closest_hit_cpu_except(origin, dir, tmin, tmax, u32::MAX)
+    }
+
+    /// CPU closest hit among all BVH slots but `skip` (the twin of `bvh_trace`'s `skip_tri`).
+    pub fn closest_hit_cpu_except(
+        &self,
+        origin: Vec3A,
+        dir: Vec3A,
+        tmin: f32,
+        tmax: f32,
+        skip: u32,
+    ) -> Option<(f32, u32)> {
         let ray = Ray::new(origin, dir, tmin, tmax);
         let mut hit = RayHit::none();
-        if self.cwbvh.ray_traverse(ray, &mut hit, |r, id| self.tris[id].intersect(r)) {
+        let intersect = |r: &Ray, id: usize| if id as u32 == skip { f32::INFINITY } else { self.tris[id].intersect(r) };
+        if self.cwbvh.ray_traverse(ray, &mut hit, intersect) {
             Some((hit.t, hit.primitive_id))
         } else {
             None

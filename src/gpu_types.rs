@@ -204,6 +204,16 @@ pub struct TestRay {
     pub o: [f32; 4],
     /// xyz direction, w tmax
     pub d: [f32; 4],
+    /// x: the triangle (BVH slot) the ray leaves from, which the traversal may skip (`bvh_trace`'s
+    /// `skip_tri`), u32::MAX for none; yzw padding
+    pub skip: [u32; 4],
+}
+
+impl TestRay {
+    /// A ray from `o` along `d` over [tmin, tmax], skipping no triangle.
+    pub fn new(o: [f32; 3], tmin: f32, d: [f32; 3], tmax: f32) -> TestRay {
+        TestRay { o: [o[0], o[1], o[2], tmin], d: [d[0], d[1], d[2], tmax], skip: [u32::MAX, 0, 0, 0] }
+    }
 }
 
 const _: () = {
@@ -214,7 +224,7 @@ const _: () = {
     assert!(std::mem::size_of::<GpuLightBvhNode>() == 64);
     assert!(std::mem::size_of::<GpuPunctualLight>() == 48);
     assert!(std::mem::size_of::<PathPush>() == 8);
-    assert!(std::mem::size_of::<TestRay>() == 32);
+    assert!(std::mem::size_of::<TestRay>() == 48);
     // obvhs's CWBVH node is uploaded byte for byte as 5 uvec4.
     assert!(std::mem::size_of::<obvhs::cwbvh::node::CwBvhNode>() == 80);
 };

@@ -143,6 +143,45 @@ fn gpu_traversal_matches_obvhs_on_stanford_bunny() {
     check_traversal(&common::validated_context(), &scene);
 }
 
+/// Secondary rays as the megakernel traces them: each leaves a triangle of the mesh (a random point
+/// of a random BVH slot, on its plane up to rounding, tmin 0, a random direction to either side) and
+/// names it as the triangle to skip (`bvh_trace`'s `skip_tri`). The GPU traversal must agree with
+/// obvhs's over every slot but that one, by the criteria of `check_rays`. Without the skip, the same
+/// rays find their own triangle again at t ~ 0 about half the time (measured and asserted below), so
+/// a skip that dropped nothing would fail the comparison, and one that dropped another triangle too
+/// would show as hit/miss or distance mismatches.
+#[test]
+fn gpu_traversal_skips_the_triangle_a_ray_leaves() {
+    let scene = displaced_sphere(200, 320, 0xb0b);
+    let ctx = common::validated_context();
+    let bvh = SceneBvh::build(&scene.triangles);
+    let gpu = GpuScene::upload(&ctx, &scene, Vec3::ZERO).unwrap();
+    assert!(gpu.accel.is_none(), "the CWBVH traversal is under test");
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(0x5a1e);
+    let rays: Vec<TestRay> = (0..60_000)
+        .map(|_| {
+            let slot = rng.random_range(0..bvh.tris.len());
+            let t = &bvh.tris[slot];
+            let (u, v): (f32, f32) = (rng.random(), rng.random());
+            let (u, v) = if u + v > 1.0 { (1.0 - u, 1.0 - v) } else { (u, v) };
+            let o = Vec3::from(t.v0 * (1.0 - u - v) + t.v1 * u + t.v2 * v);
+            let mut r = TestRay::new(o.into(), 0.0, random_unit(&mut rng).into(), f32::INFINITY);
+            r.skip[0] = slot as u32;
+            r
+        })
+        .collect();
+    let unskipped: Vec<TestRay> = rays.iter().map(|r| TestRay { skip: [u32::MAX, 0, 0, 0], ..*r }).collect();
+    let self_hits = trace_rays(&ctx, &gpu, &unskipped, false)
+        .unwrap()
+        .iter()
+        .zip(&rays)
+        .filter(|(h, r)| h.tri.is_some_and(|tri| bvh.order[tri as usize] == bvh.order[r.skip[0] as usize]))
+        .count();
+    eprintln!("without the skip, {self_hits} of {} rays hit the triangle they leave", rays.len());
+    assert!(self_hits as f64 > 0.2 * rays.len() as f64, "the rays should find their own triangle unless skipped");
+    check_rays(&ctx, &scene, &bvh, &gpu, &rays, 0.2);
+}
+
 fn check_traversal(ctx: &Arc<Context>, scene: &Scene) {
     let bvh = SceneBvh::build(&scene.triangles);
     let gpu = GpuScene::upload(ctx, scene, Vec3::ZERO).unwrap();
@@ -166,14 +205,21 @@ fn check_traversal(ctx: &Arc<Context>, scene: &Scene) {
             3 => (in_bounds(&mut rng), random_unit(&mut rng)),
             _ => (center + 2.0 * radius * random_unit(&mut rng), random_unit(&mut rng)),
         };
-        rays.push(TestRay { o: [o.x, o.y, o.z, 0.0], d: [d.x, d.y, d.z, f32::INFINITY] });
+        rays.push(TestRay::new(o.into(), 0.0, d.into(), f32::INFINITY));
     }
+    check_rays(ctx, scene, &bvh, &gpu, &rays, 0.3);
+}
 
-    let closest = trace_rays(ctx, &gpu, &rays, false).unwrap();
-    let any = trace_rays(ctx, &gpu, &rays, true).unwrap();
+/// The GPU traversal of `rays` (closest hit and any hit) against obvhs's CPU traversal, over every
+/// BVH slot but each ray's `skip`, by the criteria at the top of this file; at least `min_hits` of
+/// the rays must hit.
+fn check_rays(ctx: &Arc<Context>, scene: &Scene, bvh: &SceneBvh, gpu: &GpuScene, rays: &[TestRay], min_hits: f64) {
+    let closest = trace_rays(ctx, gpu, rays, false).unwrap();
+    let any = trace_rays(ctx, gpu, rays, true).unwrap();
     let (mut hits, mut hit_miss, mut t_bad, mut tri_same_t, mut any_bad, mut capped) = (0, 0, 0, 0, 0, 0);
     for (i, r) in rays.iter().enumerate() {
-        let cpu = bvh.closest_hit_cpu(Vec3A::from_slice(&r.o[..3]), Vec3A::from_slice(&r.d[..3]), r.o[3], r.d[3]);
+        let (o, d) = (Vec3A::from_slice(&r.o[..3]), Vec3A::from_slice(&r.d[..3]));
+        let cpu = bvh.closest_hit_cpu_except(o, d, r.o[3], r.d[3], r.skip[0]);
         let g = closest[i];
         capped += (g.capped || any[i].capped) as usize;
         if any[i].tri.is_some() != g.tri.is_some() {
@@ -204,7 +250,7 @@ fn check_traversal(ctx: &Arc<Context>, scene: &Scene) {
         bvh.order.len(),
         rays.len()
     );
-    assert!(hits as f64 > 0.3 * n, "the ray families should hit often ({hits} hits)");
+    assert!(hits as f64 > min_hits * n, "the ray families should hit often ({hits} hits)");
     assert_eq!(t_bad, 0, "hit distances differ by more than 1e-4 relative");
     assert!(
         (hit_miss + tri_same_t) as f64 <= 1e-4 * n,
