@@ -159,7 +159,8 @@ void render_samples(uvec2 pixel, uint pixel_index, uint seed, inout RayCounts co
     vec3 ref_p_prev;         // the vertex that started this segment and its shading normal: the
     vec3 ref_n_prev;         // light BVH's selection pmf depends on them
 #endif
-    uint origin_tri;         // the triangle the segment's ray leaves from (INVALID_INDEX: the camera, a medium)
+    uvec2 origin_skip;       // the triangles the segment's ray cannot hit: the one it leaves from and
+                             // those in its plane (bvh_trace's skip; none from the camera or a medium)
     bool specular_prev;      // that sample came from a delta lobe (light sampling cannot find it)
 #ifdef FEATURE_VOLUME
     uint medium;             // the material whose absorbing interior the current segment crosses
@@ -237,7 +238,7 @@ void render_samples(uvec2 pixel, uint pixel_index, uint seed, inout RayCounts co
             hero = 3u;
             r_u = vec3(1.0);
 #endif
-            origin_tri = INVALID_INDEX;
+            origin_skip = uvec2(INVALID_INDEX, 0u);
             depth = 1u;
             tracing = true;
             s += 1u;
@@ -249,7 +250,7 @@ void render_samples(uvec2 pixel, uint pixel_index, uint seed, inout RayCounts co
         Hit hit;
         bool capped;
         PROFILE_START(t_trace);
-        bool found = bvh_trace(ray, false, origin_tri, hit, capped);
+        bool found = bvh_trace(ray, false, origin_skip, hit, capped);
         PROFILE_STOP(t_trace, PROFILE_TRACE);
         if (capped) {
             counts.capped += 1u;
@@ -327,7 +328,7 @@ void render_samples(uvec2 pixel, uint pixel_index, uint seed, inout RayCounts co
                     continue;
                 }
                 ray = Ray(p, 0.0, wi, FLOAT_INF);
-                origin_tri = INVALID_INDEX;
+                origin_skip = uvec2(INVALID_INDEX, 0u);
                 null_crossings = 0u;
                 counts.extension += 1u;
                 continue;
@@ -488,7 +489,7 @@ void render_samples(uvec2 pixel, uint pixel_index, uint seed, inout RayCounts co
 
         // ---- State update: the extension ray ----
         ray = Ray(spawn_origin(si.p, transmitted ? -si.ng : si.ng), 0.0, wi, FLOAT_INF);
-        origin_tri = si.tri;
+        origin_skip = uvec2(si.tri, si.coplanar);
         counts.extension += 1u;
 #ifdef FEATURE_MEDIA
         null_crossings = 0u;

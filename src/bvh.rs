@@ -50,26 +50,57 @@ impl SceneBvh {
 
     /// CPU closest hit: (t, BVH slot) or None.
     pub fn closest_hit_cpu(&self, origin: Vec3A, dir: Vec3A, tmin: f32, tmax: f32) -> Option<(f32, u32)> {
-        self.closest_hit_cpu_except(origin, dir, tmin, tmax, u32::MAX)
+        self.closest_hit_cpu_except(origin, dir, tmin, tmax, [u32::MAX, 0])
     }
 
-    /// CPU closest hit among all BVH slots but `skip` (the twin of `bvh_trace`'s `skip_tri`).
+    /// CPU closest hit among the BVH slots that `skip` does not name (the twin of `bvh_trace`'s
+    /// `skip`: bit j of skip[1] names slot skip[0] + j - 16).
     pub fn closest_hit_cpu_except(
         &self,
         origin: Vec3A,
         dir: Vec3A,
         tmin: f32,
         tmax: f32,
-        skip: u32,
+        skip: [u32; 2],
     ) -> Option<(f32, u32)> {
         let ray = Ray::new(origin, dir, tmin, tmax);
         let mut hit = RayHit::none();
-        let intersect = |r: &Ray, id: usize| if id as u32 == skip { f32::INFINITY } else { self.tris[id].intersect(r) };
+        let skipped = |id: usize| {
+            let j = (id as i64) - (skip[0] as i64) + 16;
+            (0..32).contains(&j) && skip[1] & (1 << j) != 0
+        };
+        let intersect = |r: &Ray, id: usize| if skipped(id) { f32::INFINITY } else { self.tris[id].intersect(r) };
         if self.cwbvh.ray_traverse(ray, &mut hit, intersect) {
             Some((hit.t, hit.primitive_id))
         } else {
             None
         }
+    }
+
+    /// For each BVH slot s, the slots near it whose triangles lie exactly in its triangle's plane, which
+    /// a ray leaving s cannot hit (`bvh_trace`'s `skip`): bit j stands for slot s + j - 16, and bit 16,
+    /// s itself, is always set. Only planes normal to an axis count, where "exactly" is an equality
+    /// of f32 coordinates (all six vertices share the coordinate along that axis): the walls and
+    /// floors of interiors, which a ray leaving one triangle of a quad would otherwise test the other
+    /// of, since both sit in one leaf. (Slots more than 16 apart are never in one leaf group.)
+    pub fn coplanar_masks(&self) -> Vec<u32> {
+        let axis_plane = |t: &obvhs::triangle::Triangle| {
+            (0..3).find(|&k| t.v0[k] == t.v1[k] && t.v1[k] == t.v2[k]).map(|k| (k, t.v0[k]))
+        };
+        let n = self.tris.len();
+        (0..n)
+            .map(|s| {
+                let mut mask = 1u32 << 16;
+                if let Some((k, c)) = axis_plane(&self.tris[s]) {
+                    for j in s.saturating_sub(16)..(s + 16).min(n) {
+                        if j != s && axis_plane(&self.tris[j]) == Some((k, c)) {
+                            mask |= 1 << (j + 16 - s);
+                        }
+                    }
+                }
+                mask
+            })
+            .collect()
     }
 
     /// Node bytes exactly as obvhs lays them out (80 bytes each).

@@ -234,12 +234,14 @@ impl GpuScene {
         let mut features = scene_features(scene, &emitters, &lighting);
         let (env_map, env_params) = upload_environment(ctx, scene, &lighting)?;
 
-        // Triangle i in BVH order: three vec4 (xyz vertex; w of the first = material index bits).
+        // Triangle i in BVH order: three vec4 (xyz vertex; w of the first = material index bits, of the
+        // second = the slots in its plane, SceneBvh::coplanar_masks).
+        let coplanar = bvh.coplanar_masks();
         let mut verts: Vec<[f32; 4]> = Vec::with_capacity(bvh.order.len() * 3);
-        for &orig in &bvh.order {
+        for (slot, &orig) in bvh.order.iter().enumerate() {
             let t = &scene.triangles[orig as usize];
             verts.push([t.p[0].x, t.p[0].y, t.p[0].z, f32::from_bits(t.material)]);
-            verts.push([t.p[1].x, t.p[1].y, t.p[1].z, 0.0]);
+            verts.push([t.p[1].x, t.p[1].y, t.p[1].z, f32::from_bits(coplanar[slot])]);
             verts.push([t.p[2].x, t.p[2].y, t.p[2].z, 0.0]);
         }
         let tri_normals = if features.contains(&Feature::VertexNormals) {

@@ -204,8 +204,9 @@ pub struct TestRay {
     pub o: [f32; 4],
     /// xyz direction, w tmax
     pub d: [f32; 4],
-    /// x: the triangle (BVH slot) the ray leaves from, which the traversal may skip (`bvh_trace`'s
-    /// `skip_tri`), u32::MAX for none; yzw padding
+    /// xy: `bvh_trace`'s skip, the triangles the traversal may leave out: x the BVH slot the ray
+    /// leaves from (u32::MAX for none), y the slots near it in its plane (bit j = slot x + j - 16,
+    /// `SceneBvh::coplanar_masks`; 0 for none); zw padding
     pub skip: [u32; 4],
 }
 

@@ -144,21 +144,34 @@ fn gpu_traversal_matches_obvhs_on_stanford_bunny() {
 }
 
 /// Secondary rays as the megakernel traces them: each leaves a triangle of the mesh (a random point
-/// of a random BVH slot, on its plane up to rounding, tmin 0, a random direction to either side) and
-/// names it as the triangle to skip (`bvh_trace`'s `skip_tri`). The GPU traversal must agree with
-/// obvhs's over every slot but that one, by the criteria of `check_rays`. Without the skip, the same
-/// rays find their own triangle again at t ~ 0 about half the time (measured and asserted below), so
-/// a skip that dropped nothing would fail the comparison, and one that dropped another triangle too
-/// would show as hit/miss or distance mismatches.
+/// of a random BVH slot, on its plane up to rounding, a random direction to either side) and names
+/// it, with the slots in its plane (`SceneBvh::coplanar_masks`), as the triangles to skip
+/// (`bvh_trace`'s `skip`). From tmin 0, without the skip, a fifth or more of them find a skipped
+/// triangle again at t ~ 0 (measured and asserted), and with it none may. From tmin 1e-3 (past
+/// obvhs's own 1e-4 floor on box distances, which would count a triangle in the plane but outside
+/// the window of 16 slots as missed at t ~ 0), the GPU traversal must agree with obvhs's over every
+/// slot but the skipped ones, by the criteria of `check_rays`: a skip that dropped another triangle
+/// too would show as hit/miss or distance mismatches. On the displaced sphere (no plane normal to an
+/// axis) a ray skips its own triangle only; in the Cornell box the walls' and blocks' quads are the
+/// planes' other slots.
 #[test]
-fn gpu_traversal_skips_the_triangle_a_ray_leaves() {
-    let scene = displaced_sphere(200, 320, 0xb0b);
+fn gpu_traversal_skips_the_triangles_in_the_plane_a_ray_leaves() {
     let ctx = common::validated_context();
+    check_skips(&ctx, &displaced_sphere(200, 320, 0xb0b), 60_000, false);
+    check_skips(&ctx, &ashlight::scene::default_scene(&LoadOptions::default()).unwrap(), 20_000, true);
+    common::assert_no_validation_messages(&ctx);
+}
+
+fn check_skips(ctx: &Arc<Context>, scene: &Scene, count: usize, coplanar_expected: bool) {
     let bvh = SceneBvh::build(&scene.triangles);
-    let gpu = GpuScene::upload(&ctx, &scene, Vec3::ZERO).unwrap();
+    let gpu = GpuScene::upload(ctx, scene, Vec3::ZERO).unwrap();
     assert!(gpu.accel.is_none(), "the CWBVH traversal is under test");
+    let masks = bvh.coplanar_masks();
+    let with_mates = masks.iter().filter(|m| m.count_ones() > 1).count();
+    eprintln!("{}: {with_mates} of {} slots have other slots in their plane", scene.name, masks.len());
+    assert_eq!(with_mates > 0, coplanar_expected);
     let mut rng = rand_pcg::Pcg64::seed_from_u64(0x5a1e);
-    let rays: Vec<TestRay> = (0..60_000)
+    let rays: Vec<TestRay> = (0..count)
         .map(|_| {
             let slot = rng.random_range(0..bvh.tris.len());
             let t = &bvh.tris[slot];
@@ -166,20 +179,27 @@ fn gpu_traversal_skips_the_triangle_a_ray_leaves() {
             let (u, v) = if u + v > 1.0 { (1.0 - u, 1.0 - v) } else { (u, v) };
             let o = Vec3::from(t.v0 * (1.0 - u - v) + t.v1 * u + t.v2 * v);
             let mut r = TestRay::new(o.into(), 0.0, random_unit(&mut rng).into(), f32::INFINITY);
-            r.skip[0] = slot as u32;
+            r.skip = [slot as u32, masks[slot], 0, 0];
             r
         })
         .collect();
+    let skips = |r: &TestRay, tri: Option<u32>| {
+        tri.is_some_and(|tri| {
+            let j = tri as i64 - r.skip[0] as i64 + 16;
+            (0..32).contains(&j) && r.skip[1] & (1 << j) != 0
+        })
+    };
     let unskipped: Vec<TestRay> = rays.iter().map(|r| TestRay { skip: [u32::MAX, 0, 0, 0], ..*r }).collect();
-    let self_hits = trace_rays(&ctx, &gpu, &unskipped, false)
-        .unwrap()
-        .iter()
-        .zip(&rays)
-        .filter(|(h, r)| h.tri.is_some_and(|tri| bvh.order[tri as usize] == bvh.order[r.skip[0] as usize]))
-        .count();
-    eprintln!("without the skip, {self_hits} of {} rays hit the triangle they leave", rays.len());
-    assert!(self_hits as f64 > 0.2 * rays.len() as f64, "the rays should find their own triangle unless skipped");
-    check_rays(&ctx, &scene, &bvh, &gpu, &rays, 0.2);
+    let count_skipped = |traced: &[TestRay]| {
+        let hits = trace_rays(ctx, &gpu, traced, false).unwrap();
+        hits.iter().zip(&rays).filter(|(h, r)| skips(r, h.tri)).count() as f64
+    };
+    let (without, with) = (count_skipped(&unskipped), count_skipped(&rays));
+    eprintln!("from tmin 0: {without} of {count} rays hit a triangle they skip without the skip, {with} with it");
+    assert!(without > 0.2 * count as f64, "the rays should find their own plane unless skipped");
+    assert_eq!(with, 0.0, "a skipped triangle was hit");
+    let rays: Vec<TestRay> = rays.iter().map(|r| TestRay { o: [r.o[0], r.o[1], r.o[2], 1e-3], ..*r }).collect();
+    check_rays(ctx, scene, &bvh, &gpu, &rays, 0.2);
 }
 
 fn check_traversal(ctx: &Arc<Context>, scene: &Scene) {
@@ -211,7 +231,7 @@ fn check_traversal(ctx: &Arc<Context>, scene: &Scene) {
 }
 
 /// The GPU traversal of `rays` (closest hit and any hit) against obvhs's CPU traversal, over every
-/// BVH slot but each ray's `skip`, by the criteria at the top of this file; at least `min_hits` of
+/// BVH slot but those each ray's `skip` names, by the criteria at the top of this file; at least `min_hits` of
 /// the rays must hit.
 fn check_rays(ctx: &Arc<Context>, scene: &Scene, bvh: &SceneBvh, gpu: &GpuScene, rays: &[TestRay], min_hits: f64) {
     let closest = trace_rays(ctx, gpu, rays, false).unwrap();
@@ -219,7 +239,7 @@ fn check_rays(ctx: &Arc<Context>, scene: &Scene, bvh: &SceneBvh, gpu: &GpuScene,
     let (mut hits, mut hit_miss, mut t_bad, mut tri_same_t, mut any_bad, mut capped) = (0, 0, 0, 0, 0, 0);
     for (i, r) in rays.iter().enumerate() {
         let (o, d) = (Vec3A::from_slice(&r.o[..3]), Vec3A::from_slice(&r.d[..3]));
-        let cpu = bvh.closest_hit_cpu_except(o, d, r.o[3], r.d[3], r.skip[0]);
+        let cpu = bvh.closest_hit_cpu_except(o, d, r.o[3], r.d[3], [r.skip[0], r.skip[1]]);
         let g = closest[i];
         capped += (g.capped || any[i].capped) as usize;
         if any[i].tri.is_some() != g.tri.is_some() {

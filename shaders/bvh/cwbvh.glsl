@@ -150,24 +150,26 @@ bool bvh_test_triangles(inout uvec2 tri_group, inout Ray rr, inout Hit hit, bool
     return false;
 }
 
-// The bit of triangle `skip_tri` in a triangle group whose first triangle is `prim_base` (0 where the
-// group does not hold it; a group spans at most 24 triangles). A select of two plain values: glslang
-// makes a `?:` with an expression in an operand a branch, which the root's uniform prim_base and a
-// constant skip_tri (media shadow rays) would decide alone (tests/inline_uniforms.rs).
-uint bvh_skip_bit(uint prim_base, uint skip_tri) {
-    uint k = skip_tri - prim_base;
-    uint bit = 1u << (k & 31u);
-    return k < 24u ? bit : 0u;
+// The bits, in a triangle group whose first triangle is `prim_base`, of the slots `skip` names: bit j
+// of skip.y stands for slot skip.x + j - 16 (0 for a group that holds none of them). Selects of plain
+// values: glslang makes a `?:` with an expression in an operand a branch, which the root's uniform
+// prim_base and a constant skip (media shadow rays) would decide alone (tests/inline_uniforms.rs).
+uint bvh_skip_bits(uint prim_base, uvec2 skip) {
+    int d = int(prim_base - skip.x) + 16;  // group bit i is bit i + d of skip.y
+    uint a = uint(min(abs(d), 31));
+    uint down = skip.y >> a, up = skip.y << a;
+    uint bits = d >= 0 ? down : up;
+    return abs(d) < 32 ? bits : 0u;
 }
 
 // Closest hit along r within [r.tmin, r.tmax]. With any_hit, returns at the first triangle hit found
 // (the hit's t is then not the closest). `capped` is set when a loop bound cut the query short.
-// `skip_tri` (INVALID_INDEX: none) is the triangle the ray leaves from: a ray that starts on a flat
-// triangle's plane (offset to the side it leaves towards) cannot meet that plane again, so the
-// triangle is dropped from its group untested. Every secondary ray starts inside its own leaf's box,
-// whose quantised extent is at least one step of the parent's grid thick, and so tested it: the
-// default scene's rays made 2.51 triangle tests each, 2.18 without (README "Speed").
-bool bvh_trace(Ray r, bool any_hit, uint skip_tri, out Hit hit, out bool capped) {
+// `skip` = (the triangle the ray leaves from, the slots in its plane: SurfaceInteraction.coplanar;
+// (INVALID_INDEX, 0) for none): a ray that starts on a flat triangle's plane (offset to the side it
+// leaves towards) cannot meet that plane again, so those triangles are dropped from their groups
+// untested. Every secondary ray starts inside its own leaf's box, whose quantised extent is at least
+// one step of the parent's grid thick, and so tested them (README "Speed").
+bool bvh_trace(Ray r, bool any_hit, uvec2 skip, out Hit hit, out bool capped) {
     hit.t = r.tmax;
     hit.tri = INVALID_INDEX;
     hit.bary = vec2(0.0);
@@ -188,7 +190,7 @@ bool bvh_trace(Ray r, bool any_hit, uint skip_tri, out Hit hit, out bool capped)
                                              bvh_root_texel(3u), bvh_root_texel(4u), rr.o, inv_d, rr.tmin, rr.tmax,
                                              oct_inv4, root_child_base, root_prim_base, root_imask);
     uvec2 node_group = uvec2(root_child_base, (root_hits & 0xff000000u) | root_imask);
-    uvec2 tri_group = uvec2(root_prim_base, root_hits & 0x00ffffffu & ~bvh_skip_bit(root_prim_base, skip_tri));
+    uvec2 tri_group = uvec2(root_prim_base, root_hits & 0x00ffffffu & ~bvh_skip_bits(root_prim_base, skip));
     if (tri_group.y == 0u && (node_group.y & 0xff000000u) == 0u) {
         return false;  // the ray misses the root's children
     }
@@ -227,7 +229,7 @@ bool bvh_trace(Ray r, bool any_hit, uint skip_tri, out Hit hit, out bool capped)
         uint child_base, prim_base, imask;
         uint hitmask = bvh_intersect_node(node, rr.o, inv_d, rr.tmin, rr.tmax, oct_inv4, child_base, prim_base, imask);
         node_group = uvec2(child_base, (hitmask & 0xff000000u) | imask);
-        tri_group = uvec2(prim_base, hitmask & 0x00ffffffu & ~bvh_skip_bit(prim_base, skip_tri));
+        tri_group = uvec2(prim_base, hitmask & 0x00ffffffu & ~bvh_skip_bits(prim_base, skip));
         if (bvh_test_triangles(tri_group, rr, hit, any_hit)) {
             return true;
         }

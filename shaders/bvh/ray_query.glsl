@@ -15,8 +15,8 @@ layout(set = 0, binding = BINDING_TLAS) uniform accelerationStructureEXT scene_t
 
 #define RAY_QUERY_MAX_PROCEEDS 4u
 
-// skip_tri is not used: the driver tests every candidate (bvh/trace.glsl).
-bool bvh_trace(Ray r, bool any_hit, uint skip_tri, out Hit hit, out bool capped) {
+// `skip` is not used: the driver tests every candidate (bvh/trace.glsl).
+bool bvh_trace(Ray r, bool any_hit, uvec2 skip, out Hit hit, out bool capped) {
     hit.t = r.tmax;
     hit.tri = INVALID_INDEX;
     hit.bary = vec2(0.0);

@@ -33,6 +33,8 @@ float intersect_triangle(vec3 v0, vec3 v1, vec3 v2, Ray r, out vec2 bary) {
 
 vec3 tri_vertex(uint tri, uint k) { return uintBitsToFloat(tri_vert_texel(texel_index3(tri) + k).xyz); }
 uint tri_material(uint tri) { return tri_vert_texel(texel_index3(tri)).w; }
+// The slots in the triangle's plane (src/bvh.rs coplanar_masks: bit j is slot tri + j - 16).
+uint tri_coplanar_mask(uint tri) { return tri_vert_texel(texel_index3(tri) + 1u).w; }
 
 // Unnormalised geometric normal by the glTF winding (counter-clockwise front faces); |n| = 2 * area.
 vec3 tri_geometric_normal_scaled(uint tri) {

@@ -77,7 +77,7 @@ vec3 shadow_transmittance(SurfaceInteraction si, bool below, vec3 o, vec3 target
     bool capped;
     shadow_rays += 1u;
     PROFILE_START(t_shadow);
-    bool occluded = bvh_trace(shadow, true, si.tri, blocker, capped);
+    bool occluded = bvh_trace(shadow, true, uvec2(si.tri, si.coplanar), blocker, capped);
     PROFILE_STOP(t_shadow, PROFILE_SHADOW);
     if (capped) {
         capped_rays += 1u;

@@ -123,7 +123,7 @@ vec3 media_transmittance(vec3 o, vec3 target, MediumStack stack, inout uint shad
         Hit h;
         bool capped;
         shadow_rays += 1u;
-        bool hit = bvh_trace(r, false, INVALID_INDEX, h, capped);
+        bool hit = bvh_trace(r, false, uvec2(INVALID_INDEX, 0u), h, capped);
         if (capped) {
             capped_rays += 1u;
             return vec3(0.0);

@@ -12,6 +12,7 @@ struct SurfaceInteraction {
     vec3 wo;         // unit direction towards the previous vertex
     uint material;
     uint tri;
+    uint coplanar;   // the slots a ray leaving it cannot hit (tri_coplanar_mask; bvh_trace's skip)
     bool front;      // the ray hit the front face (glTF winding)
     bool scatters;   // a BSDF is defined on the hit side: front faces, or either side when doubleSided
 #ifdef FEATURE_TEXTURES
@@ -52,6 +53,7 @@ SurfaceInteraction surface_interaction(Ray ray, Hit hit) {
 #endif
     si.material = tri_material(hit.tri);
     si.tri = hit.tri;
+    si.coplanar = tri_coplanar_mask(hit.tri);
     si.front = dot(si.ng, si.wo) > 0.0;
     bool double_sided = (material_flags(si.material) & MATERIAL_FLAG_DOUBLE_SIDED) != 0u;
     // Transmissive materials scatter from both sides (rays inside the glass hit back faces).

@@ -14,7 +14,7 @@ layout(std140, set = 0, binding = BINDING_GLOBALS) uniform GlobalsBuf { Globals 
 struct TestRay {
     vec4 o;  // xyz origin, w tmin
     vec4 d;  // xyz direction, w tmax
-    uvec4 skip;  // x: the triangle the ray leaves from (bvh_trace's skip_tri), INVALID_INDEX for none
+    uvec4 skip;  // xy: bvh_trace's skip (the triangle the ray leaves from, the slots in its plane)
 };
 layout(std430, set = 0, binding = BINDING_TEST_IN) readonly buffer RaysIn { TestRay rays[]; };
 layout(std430, set = 0, binding = BINDING_TEST_OUT) writeonly buffer HitsOut { uvec4 hits[]; };
@@ -33,7 +33,7 @@ void main() {
     Ray r = Ray(tr.o.xyz, tr.o.w, tr.d.xyz, tr.d.w);
     Hit hit;
     bool capped;
-    bool found = bvh_trace(r, push.any_hit != 0u, tr.skip.x, hit, capped);
+    bool found = bvh_trace(r, push.any_hit != 0u, tr.skip.xy, hit, capped);
     hits[i] = uvec4(floatBitsToUint(found ? hit.t : FLOAT_INF), found ? hit.tri : INVALID_INDEX,
                     capped ? 1u : 0u, 0u);
 }
