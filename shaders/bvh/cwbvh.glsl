@@ -199,8 +199,14 @@ bool bvh_trace(Ray r, bool any_hit, uvec2 skip, out Hit hit, out bool capped) {
     // (Triangles first and the visit after, as before, left every iteration that followed a pop or a
     // visit without leaves with an empty triangle loop, which a SIMD group still runs once. The order
     // of visits and tests per ray is the same.)
-    if (bvh_test_triangles(tri_group, rr, hit, any_hit)) {
-        return true;
+    // The `if` around each triangle loop: a driver that skips a branch no lane takes (Mesa 25's
+    // lavapipe, GPUs) then leaves out the loop's one iteration where no lane of the group has a
+    // triangle to test (nodes with inner children only, the ConferenceRoom's root); Mesa 22.3 runs it
+    // either way (README "Speed").
+    if (tri_group.y != 0u) {
+        if (bvh_test_triangles(tri_group, rr, hit, any_hit)) {
+            return true;
+        }
     }
     if ((node_group.y & 0xff000000u) == 0u) {
         return hit.tri != INVALID_INDEX;  // no inner child of the root hit
@@ -230,8 +236,10 @@ bool bvh_trace(Ray r, bool any_hit, uvec2 skip, out Hit hit, out bool capped) {
         uint hitmask = bvh_intersect_node(node, rr.o, inv_d, rr.tmin, rr.tmax, oct_inv4, child_base, prim_base, imask);
         node_group = uvec2(child_base, (hitmask & 0xff000000u) | imask);
         tri_group = uvec2(prim_base, hitmask & 0x00ffffffu & ~bvh_skip_bits(prim_base, skip));
-        if (bvh_test_triangles(tri_group, rr, hit, any_hit)) {
-            return true;
+        if (tri_group.y != 0u) {
+            if (bvh_test_triangles(tri_group, rr, hit, any_hit)) {
+                return true;
+            }
         }
         if ((node_group.y & 0xff000000u) == 0u) {
             if (sp == 0u) {
