@@ -27,6 +27,13 @@ pub struct SceneBvh {
     pub build_time: Duration,
 }
 
+/// Whether `bvh_trace`'s `skip` (the slot a ray leaves from, and a mask in which bit j names slot
+/// skip[0] + j - 16) names BVH slot `slot`.
+pub fn skip_names(skip: [u32; 2], slot: u32) -> bool {
+    let j = slot as i64 - skip[0] as i64 + 16;
+    (0..32).contains(&j) && skip[1] & (1 << j) != 0
+}
+
 impl SceneBvh {
     pub fn build(triangles: &[Triangle]) -> SceneBvh {
         let t0 = Instant::now();
@@ -65,11 +72,8 @@ impl SceneBvh {
     ) -> Option<(f32, u32)> {
         let ray = Ray::new(origin, dir, tmin, tmax);
         let mut hit = RayHit::none();
-        let skipped = |id: usize| {
-            let j = (id as i64) - (skip[0] as i64) + 16;
-            (0..32).contains(&j) && skip[1] & (1 << j) != 0
-        };
-        let intersect = |r: &Ray, id: usize| if skipped(id) { f32::INFINITY } else { self.tris[id].intersect(r) };
+        let intersect =
+            |r: &Ray, id: usize| if skip_names(skip, id as u32) { f32::INFINITY } else { self.tris[id].intersect(r) };
         if self.cwbvh.ray_traverse(ray, &mut hit, intersect) {
             Some((hit.t, hit.primitive_id))
         } else {
@@ -81,8 +85,9 @@ impl SceneBvh {
     /// a ray leaving s cannot hit (`bvh_trace`'s `skip`): bit j stands for slot s + j - 16, and bit 16,
     /// s itself, is always set. Only planes normal to an axis count, where "exactly" is an equality
     /// of f32 coordinates (all six vertices share the coordinate along that axis): the walls and
-    /// floors of interiors, which a ray leaving one triangle of a quad would otherwise test the other
-    /// of, since both sit in one leaf. (Slots more than 16 apart are never in one leaf group.)
+    /// floors of interiors, where a ray leaving one triangle of a quad would otherwise test the other,
+    /// since both sit in one leaf. (A node's triangles span up to 24 slots: a mate outside the window
+    /// of 32 is left out, which costs only its test.)
     pub fn coplanar_masks(&self) -> Vec<u32> {
         let axis_plane = |t: &obvhs::triangle::Triangle| {
             (0..3).find(|&k| t.v0[k] == t.v1[k] && t.v1[k] == t.v2[k]).map(|k| (k, t.v0[k]))

@@ -16,7 +16,7 @@
 
 mod common;
 
-use ashlight::bvh::SceneBvh;
+use ashlight::bvh::{skip_names, SceneBvh};
 use ashlight::gpu_scene::GpuScene;
 use ashlight::gpu_types::TestRay;
 use ashlight::scene::{load_gltf, LoadOptions, Material, Scene, Triangle};
@@ -183,12 +183,7 @@ fn check_skips(ctx: &Arc<Context>, scene: &Scene, count: usize, coplanar_expecte
             r
         })
         .collect();
-    let skips = |r: &TestRay, tri: Option<u32>| {
-        tri.is_some_and(|tri| {
-            let j = tri as i64 - r.skip[0] as i64 + 16;
-            (0..32).contains(&j) && r.skip[1] & (1 << j) != 0
-        })
-    };
+    let skips = |r: &TestRay, tri: Option<u32>| tri.is_some_and(|tri| skip_names([r.skip[0], r.skip[1]], tri));
     let unskipped: Vec<TestRay> = rays.iter().map(|r| TestRay { skip: [u32::MAX, 0, 0, 0], ..*r }).collect();
     let count_skipped = |traced: &[TestRay]| {
         let hits = trace_rays(ctx, &gpu, traced, false).unwrap();
