@@ -149,7 +149,7 @@ fn gpu_traversal_matches_obvhs_on_stanford_bunny() {
 /// (`bvh_trace`'s `skip`). From tmin 0, without the skip, a fifth or more of them find a skipped
 /// triangle again at t ~ 0 (measured and asserted), and with it none may. From tmin 1e-3 (past
 /// obvhs's own 1e-4 floor on box distances, which would count a triangle in the plane but outside
-/// the window of 16 slots as missed at t ~ 0), the GPU traversal must agree with obvhs's over every
+/// the mask's window of 32 slots as missed at t ~ 0), the GPU traversal must agree with obvhs's over every
 /// slot but the skipped ones, by the criteria of `check_rays`: a skip that dropped another triangle
 /// too would show as hit/miss or distance mismatches. On the displaced sphere (no plane normal to an
 /// axis) a ray skips its own triangle only; in the Cornell box the walls' and blocks' quads are the
@@ -226,8 +226,8 @@ fn check_traversal(ctx: &Arc<Context>, scene: &Scene) {
 }
 
 /// The GPU traversal of `rays` (closest hit and any hit) against obvhs's CPU traversal, over every
-/// BVH slot but those each ray's `skip` names, by the criteria at the top of this file; at least `min_hits` of
-/// the rays must hit.
+/// BVH slot but those each ray's `skip` names, by the criteria at the top of this file; at least
+/// `min_hits` of the rays must hit.
 fn check_rays(ctx: &Arc<Context>, scene: &Scene, bvh: &SceneBvh, gpu: &GpuScene, rays: &[TestRay], min_hits: f64) {
     let closest = trace_rays(ctx, gpu, rays, false).unwrap();
     let any = trace_rays(ctx, gpu, rays, true).unwrap();
