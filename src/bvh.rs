@@ -89,16 +89,19 @@ impl SceneBvh {
     /// since both sit in one leaf. (A node's triangles span up to 24 slots: a mate outside the window
     /// of 32 is left out, which costs only its test.)
     pub fn coplanar_masks(&self) -> Vec<u32> {
-        let axis_plane = |t: &obvhs::triangle::Triangle| {
-            (0..3).find(|&k| t.v0[k] == t.v1[k] && t.v1[k] == t.v2[k]).map(|k| (k, t.v0[k]))
-        };
-        let n = self.tris.len();
+        // Each slot's axis-normal plane (axis, coordinate), once: the windows overlap 32 times.
+        let planes: Vec<Option<(usize, f32)>> = self
+            .tris
+            .iter()
+            .map(|t| (0..3).find(|&k| t.v0[k] == t.v1[k] && t.v1[k] == t.v2[k]).map(|k| (k, t.v0[k])))
+            .collect();
+        let n = planes.len();
         (0..n)
             .map(|s| {
                 let mut mask = 1u32 << 16;
-                if let Some((k, c)) = axis_plane(&self.tris[s]) {
+                if planes[s].is_some() {
                     for j in s.saturating_sub(16)..(s + 16).min(n) {
-                        if j != s && axis_plane(&self.tris[j]) == Some((k, c)) {
+                        if j != s && planes[j] == planes[s] {
                             mask |= 1 << (j + 16 - s);
                         }
                     }
