@@ -380,6 +380,7 @@ void render_samples(uvec2 pixel, uint pixel_index, uint seed, inout RayCounts co
             // The same ray goes on past the boundary (no new origin: an offset origin would skip a
             // sliver of the medium behind the boundary, a bias).
             ray.tmin = crossing_tmin(ray, hit.t);
+            origin_skip = uvec2(si.tri, si.coplanar);  // crossed once, not met again
             depth -= 1u;  // the same segment goes on
             continue;
         }

@@ -63,7 +63,8 @@ vec3 shadow_transmittance(SurfaceInteraction si, bool below, vec3 o, vec3 target
     if (below) {
         medium_cross(stack, si.material, si.front);
     }
-    return media_transmittance(o, infinite ? o + target * SHADOW_FAR : target, stack, shadow_rays, capped_rays);
+    return media_transmittance(o, infinite ? o + target * SHADOW_FAR : target, stack, uvec2(si.tri, si.coplanar),
+                               shadow_rays, capped_rays);
 #else
     Ray shadow;
     if (infinite) {

@@ -15,7 +15,7 @@
 // for delta lights, which phase sampling cannot find.)
 vec3 medium_light_sample(vec3 p, vec3 d, Medium md, MediumStack stack, vec3 wi, vec3 target, vec3 Le, float pdf,
                          inout uint shadow_rays, inout uint capped_rays) {
-    vec3 tr = media_transmittance(p, target, stack, shadow_rays, capped_rays);
+    vec3 tr = media_transmittance(p, target, stack, uvec2(INVALID_INDEX, 0u), shadow_rays, capped_rays);
     if (all(equal(tr, vec3(0.0)))) {
         return vec3(0.0);
     }
@@ -53,7 +53,7 @@ vec3 medium_direct(vec3 p, vec3 d, Medium md, MediumStack stack, inout Rng rng, 
             return vec3(0.0);
         }
         vec3 target = isinf(ps.dist) ? p + ps.wi * SHADOW_FAR : p + ps.wi * ps.dist;
-        vec3 tr = media_transmittance(p, target, stack, shadow_rays, capped_rays);
+        vec3 tr = media_transmittance(p, target, stack, uvec2(INVALID_INDEX, 0u), shadow_rays, capped_rays);
         return tr * ps.Li * (phase_eval(md.phase, md.g, dot(d, ps.wi)) / (c.e.pmf * c.p));
     }
 #endif

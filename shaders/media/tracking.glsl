@@ -106,8 +106,12 @@ void medium_cross(inout MediumStack s, uint material, bool entering) {
 }
 
 // Transmittance from o to target through every medium and index-matched boundary in between; 0 if any
-// other surface blocks the way. A bounded loop of segments, one closest-hit ray each.
-vec3 media_transmittance(vec3 o, vec3 target, MediumStack stack, inout uint shadow_rays, inout uint capped_rays) {
+// other surface blocks the way. A bounded loop of segments, one closest-hit ray each. `skip`: the
+// triangles a ray from o cannot hit (bvh_trace's skip: the surface o was offset from and those in its
+// plane; none from a medium vertex); each later segment skips the boundary it goes on past, which the
+// straight ray has crossed once and cannot meet again.
+vec3 media_transmittance(vec3 o, vec3 target, MediumStack stack, uvec2 skip, inout uint shadow_rays,
+                         inout uint capped_rays) {
     vec3 tr = vec3(1.0);
     vec3 seg = target - o;
     float len = length(seg);
@@ -123,7 +127,7 @@ vec3 media_transmittance(vec3 o, vec3 target, MediumStack stack, inout uint shad
         Hit h;
         bool capped;
         shadow_rays += 1u;
-        bool hit = bvh_trace(r, false, uvec2(INVALID_INDEX, 0u), h, capped);
+        bool hit = bvh_trace(r, false, skip, h, capped);
         if (capped) {
             capped_rays += 1u;
             return vec3(0.0);
@@ -150,6 +154,7 @@ vec3 media_transmittance(vec3 o, vec3 target, MediumStack stack, inout uint shad
         SurfaceInteraction si = surface_interaction(r, h);
         medium_cross(stack, mat, si.front);
         r.tmin = crossing_tmin(r, h.t);  // on the far side
+        skip = uvec2(si.tri, si.coplanar);
     }
     media_capped += 1u;
     return vec3(0.0);
