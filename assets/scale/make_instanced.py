@@ -3,12 +3,16 @@
 
     python3 assets/scale/make_instanced.py MODEL.glb OUT_DIR --count N
     python3 assets/scale/make_instanced.py MODEL.glb OUT_DIR --interior
+    python3 assets/scale/make_instanced.py MODEL.glb OUT_DIR --box
 
 OUT_DIR/instanced.gltf places N copies of the model's meshes on a square grid over a floor (every copy
 its own node, so the renderer flattens N x the model's triangles), lit by a quad area light above the
 grid, with a camera looking down at it. With --interior the model is taken as a room (one copy, no
 floor): the light hangs just below the ceiling at the centre of the bounds and the camera stands
-inside (the README's ConferenceRoom scene). The model's binary chunk is written beside it as model.bin and
+inside (the README's ConferenceRoom scene). With --box one copy stands on the floor of a closed room
+(white walls, a red one on -x and a green one on +x, the wall behind the camera closed too) lit by a
+quad light under the ceiling, the camera inside looking at it: "the bunny in a box", an interior whose
+paths all stay inside. The model's binary chunk is written beside it as model.bin and
 referenced, not copied into the glTF: nothing of the model is committed to the repository (the README
 uses the shared Stanford bunny, 144,046 triangles: --count 36 gives 5.19 M triangles).
 Standard library only.
@@ -38,8 +42,11 @@ def main():
     ap.add_argument("out_dir")
     ap.add_argument("--count", type=int, default=36)
     ap.add_argument("--interior", action="store_true")
+    ap.add_argument("--box", action="store_true")
     a = ap.parse_args()
-    if a.interior:
+    if a.interior and a.box:
+        raise SystemExit("--interior and --box exclude each other")
+    if a.interior or a.box:
         a.count = 1
     doc, blob = read_glb(a.model)
     os.makedirs(a.out_dir, exist_ok=True)
@@ -63,10 +70,29 @@ def main():
         ly = hi[1] - 0.02 * (hi[1] - lo[1])
         lh = 0.05 * size
         half = 0.5 * size  # (the floor is not placed in a room)
+    if a.box:
+        # A room of half-width 1.5 * size around the model (centred on it at the origin, as the copy
+        # below is), 2 * size high from the model's foot, the light 1 % of the height under the ceiling.
+        half = 1.5 * size
+        top = lo[1] + 2.0 * size
+        ly = top - 0.01 * (top - lo[1])
+        lh = 0.2 * size
     floor = [(-half, lo[1], -half), (half, lo[1], -half), (half, lo[1], half), (-half, lo[1], half)]
     light = [(-lh, ly, -lh), (-lh, ly, lh), (lh, ly, lh), (lh, ly, -lh)]  # faces -y
-    extra = b"".join(struct.pack("<3f", *v) for v in floor + light)
-    idx = struct.pack("<6H", 0, 2, 1, 0, 3, 2) + struct.pack("<6H", 0, 2, 1, 0, 3, 2)
+    quads = [floor, light]  # each wound (0, 2, 1), (0, 3, 2): floor faces +y, light -y
+    if a.box:
+        y0, y1 = lo[1], top
+        # Ceiling, back (-z), front (+z, behind the camera), left (-x, red), right (+x, green): corners
+        # ordered so that the same winding faces the room's inside.
+        quads += [
+            [(-half, y1, -half), (-half, y1, half), (half, y1, half), (half, y1, -half)],
+            [(-half, y0, -half), (-half, y1, -half), (half, y1, -half), (half, y0, -half)],
+            [(-half, y0, half), (half, y0, half), (half, y1, half), (-half, y1, half)],
+            [(-half, y0, -half), (-half, y0, half), (-half, y1, half), (-half, y1, -half)],
+            [(half, y0, -half), (half, y1, -half), (half, y1, half), (half, y0, half)],
+        ]
+    extra = b"".join(struct.pack("<3f", *v) for q in quads for v in q)
+    idx = b"".join(struct.pack("<6H", 0, 2, 1, 0, 3, 2) for _ in quads)
     pad = (-len(blob)) % 4
     base = len(blob) + pad
     blob2 = blob + b"\0" * pad + extra + idx
@@ -75,7 +101,7 @@ def main():
     v_pos = len(views)
     views.append({"buffer": 0, "byteOffset": base, "byteLength": len(extra)})
     views.append({"buffer": 0, "byteOffset": base + len(extra), "byteLength": len(idx)})
-    for k, verts in enumerate([floor, light]):
+    for k, verts in enumerate(quads):
         accs.append({"bufferView": v_pos, "byteOffset": 48 * k, "componentType": 5126, "count": 4, "type": "VEC3",
                      "min": [min(v[i] for v in verts) for i in range(3)],
                      "max": [max(v[i] for v in verts) for i in range(3)]})
@@ -88,13 +114,21 @@ def main():
     mats.append({"name": "light", "emissiveFactor": [1, 1, 1],
                  "extensions": {"KHR_materials_emissive_strength": {"emissiveStrength": 20.0}},
                  "pbrMetallicRoughness": {"baseColorFactor": [0, 0, 0, 1], "metallicFactor": 0}})
-    n_acc = len(accs)
+    for name, rgb in (("red wall", [0.6, 0.1, 0.1]), ("green wall", [0.1, 0.6, 0.1])) if a.box else ():
+        mats.append({"name": name, "pbrMetallicRoughness": {"baseColorFactor": rgb + [1], "metallicFactor": 0},
+                     "extensions": {"KHR_materials_specular": {"specularFactor": 0}}})
+    n_acc = len(accs) - 2 * (len(quads) - 2)  # the floor's and the light's accessors come first
     meshes = doc["meshes"]
     model_meshes = list(range(len(meshes)))
     meshes.append({"name": "floor", "primitives": [{"attributes": {"POSITION": n_acc - 4}, "indices": n_acc - 3,
                                                     "material": m_floor}]})
     meshes.append({"name": "light", "primitives": [{"attributes": {"POSITION": n_acc - 2}, "indices": n_acc - 1,
                                                     "material": m_floor + 1}]})
+    if a.box:
+        wall_mats = [m_floor, m_floor, m_floor, m_floor + 2, m_floor + 3]  # ceiling, back, front, left, right
+        meshes.append({"name": "walls", "primitives": [
+            {"attributes": {"POSITION": n_acc + 2 * k}, "indices": n_acc + 2 * k + 1, "material": wall_mats[k]}
+            for k in range(len(quads) - 2)]})
     nodes = []
     cx, cz = (lo[0] + hi[0]) / 2, (lo[2] + hi[2]) / 2
     for i in range(a.count):
@@ -102,9 +136,12 @@ def main():
         t = [(gx - (side - 1) / 2) * spacing - cx, 0.0, (gz - (side - 1) / 2) * spacing - cz]
         for m in model_meshes:
             nodes.append({"name": f"copy{i}", "mesh": m, "translation": t})
+    m_light = len(meshes) - (2 if a.box else 1)
     if not a.interior:
-        nodes.append({"name": "floor", "mesh": len(meshes) - 2})
-    nodes.append({"name": "light", "mesh": len(meshes) - 1})
+        nodes.append({"name": "floor", "mesh": m_light - 1})
+    nodes.append({"name": "light", "mesh": m_light})
+    if a.box:
+        nodes.append({"name": "walls", "mesh": m_light + 1})
     # Camera above the grid's near edge, looking at its centre.
     eye = [0.0, ly * 0.9 + 0.3 * extent, 0.95 * extent]
     target = [0.0, lo[1], 0.0]
@@ -112,6 +149,10 @@ def main():
         # Inside the room: at 40 % of its height, 30 % of the way from the +z wall, looking at the centre.
         eye = [0.0, lo[1] + 0.4 * (hi[1] - lo[1]), 0.35 * (hi[2] - lo[2])]
         target = [0.0, lo[1] + 0.3 * (hi[1] - lo[1]), 0.0]
+    if a.box:
+        # Inside the room, 5 % of its width from the front wall, level with the model's middle.
+        eye = [0.0, 0.5 * (lo[1] + hi[1]) + 0.1 * size, 0.95 * half]
+        target = [0.0, 0.5 * (lo[1] + hi[1]), 0.0]
     f = [t - e for t, e in zip(target, eye)]
     n = math.sqrt(sum(x * x for x in f))
     f = [x / n for x in f]
@@ -132,7 +173,8 @@ def main():
     for m in model_meshes:
         for p in meshes[m]["primitives"]:
             tris += accs[p["indices"]]["count"] // 3 if "indices" in p else accs[p["attributes"]["POSITION"]]["count"] // 3
-    print(f"{a.out_dir}/instanced.gltf: {a.count} copies x {tris} triangles = {a.count * tris} (+ 4 floor/light)")
+    print(f"{a.out_dir}/instanced.gltf: {a.count} copies x {tris} triangles = {a.count * tris} "
+          f"(+ {2 * len(quads) - (2 if a.interior else 0)} floor, light and walls)")
 
 
 if __name__ == "__main__":
