@@ -235,8 +235,9 @@ impl GpuScene {
         let (env_map, env_params) = upload_environment(ctx, scene, &lighting)?;
 
         // Triangle i in BVH order: three vec4 (xyz vertex; w of the first = material index bits, of the
-        // second = the slots in its plane, SceneBvh::coplanar_masks).
-        let coplanar = bvh.coplanar_masks();
+        // second = the slots in its plane, SceneBvh::coplanar_masks; the ray-query traversal, which
+        // tests every candidate, does not read them: there only the slot itself).
+        let coplanar = if ctx.limits.ray_query { vec![1 << 16; bvh.order.len()] } else { bvh.coplanar_masks() };
         let mut verts: Vec<[f32; 4]> = Vec::with_capacity(bvh.order.len() * 3);
         for (slot, &orig) in bvh.order.iter().enumerate() {
             let t = &scene.triangles[orig as usize];
