@@ -14,6 +14,7 @@ use glam::Vec3A;
 use obvhs::cwbvh::{builder::build_cwbvh_from_tris, CwBvh};
 use obvhs::ray::{Ray, RayHit};
 use obvhs::BvhBuildParams;
+use rayon::prelude::*;
 
 use crate::scene::Triangle;
 
@@ -81,27 +82,61 @@ impl SceneBvh {
         }
     }
 
-    /// For each BVH slot s, the slots near it whose triangles lie exactly in its triangle's plane, which
-    /// a ray leaving s cannot hit (`bvh_trace`'s `skip`): bit j stands for slot s + j - 16, and bit 16,
-    /// s itself, is always set. Only planes normal to an axis count, where "exactly" is an equality
-    /// of f32 coordinates (all six vertices share the coordinate along that axis): the walls and
-    /// floors of interiors, where a ray leaving one triangle of a quad would otherwise test the other,
-    /// since both sit in one leaf. (A node's triangles span up to 24 slots: a mate outside the window
-    /// of 32 is left out, which costs only its test.)
-    pub fn coplanar_masks(&self) -> Vec<u32> {
-        // Each slot's axis-normal plane (axis, coordinate), once: the windows overlap 32 times.
-        let planes: Vec<Option<(usize, f32)>> = self
+    /// For each BVH slot s, the slots near it that a ray leaving s's triangle cannot hit (`bvh_trace`'s
+    /// `skip`): bit j stands for slot s + j - 16, and bit 16, s itself, is always set. `scene_scale` is
+    /// the kernel's (`Globals::scene`), which sizes the ray-origin offset.
+    ///
+    /// Slot j is marked where its triangle lies within `delta` of s's plane (all three vertices; the
+    /// distances in f64): the walls, floors and flat panels of interiors, whose quads put two such
+    /// triangles in one leaf, and the other references of a triangle that spatial splits gave several.
+    /// A ray leaving s starts at `offset_ray_origin(p, n)` (shaders/geometry/ray.glsl), which moves
+    /// each coordinate by trunc(256 |n_k|) ULPs (or by `scene_scale / 65536 * n_k` where
+    /// |p_k| < scene_scale / 32) towards the side the ray leaves to, and the ray then moves away from
+    /// the plane. Along the normal's largest axis k (|n_k| >= 1/sqrt 3: at least 147 ULPs) that alone
+    /// lifts the origin by at least h = 84 ULPs of the smallest |p_k| on the triangle (or
+    /// `scene_scale / 196608` where the float step applies), and the other axes add to it. With
+    /// `delta` = h / 16 such a ray never comes within `delta` of the plane, so it cannot meet a
+    /// triangle that lies there. (The one exception is a shadow ray whose light point itself lies
+    /// within `delta` of the plane, at a grazing cosine of at most delta / distance.) Exact
+    /// coplanarity, e.g. of an axis-normal wall's two triangles, is the case delta = 0 of the same
+    /// test. (A node's triangles span up to 24 slots: a mate outside the window of 32 is left out,
+    /// which costs only its test.)
+    pub fn coplanar_masks(&self, scene_scale: f32) -> Vec<u32> {
+        let to_f64 = |p: Vec3A| glam::DVec3::new(p.x as f64, p.y as f64, p.z as f64);
+        let origin = scene_scale / 32.0;
+        // The spacing of f32 values at |x| (the ULP), for finite x.
+        let ulp = |x: f32| {
+            let a = x.abs();
+            (f32::from_bits(a.to_bits() + 1) - a) as f64
+        };
+        // Each slot's vertices in f64, plane (a point, the unit normal) and tolerance, once: the
+        // windows overlap 32 times.
+        let verts: Vec<[glam::DVec3; 3]> =
+            self.tris.iter().map(|t| [to_f64(t.v0), to_f64(t.v1), to_f64(t.v2)]).collect();
+        let planes: Vec<Option<(glam::DVec3, glam::DVec3, f64)>> = self
             .tris
             .iter()
-            .map(|t| (0..3).find(|&k| t.v0[k] == t.v1[k] && t.v1[k] == t.v2[k]).map(|k| (k, t.v0[k])))
+            .zip(&verts)
+            .map(|(t, v)| {
+                let n = (v[1] - v[0]).cross(v[2] - v[0]).try_normalize()?;
+                let k = n.abs().max_position();
+                let c = [t.v0[k], t.v1[k], t.v2[k]];
+                let straddles = c.iter().any(|&x| x <= 0.0) && c.iter().any(|&x| x >= 0.0);
+                let m = if straddles { 0.0 } else { c.iter().map(|x| x.abs()).fold(f32::MAX, f32::min) };
+                let h =
+                    if m >= origin { 84.0 * ulp(m) } else { (84.0 * ulp(origin)).min(scene_scale as f64 / 196608.0) };
+                Some((v[0], n, h / 16.0))
+            })
             .collect();
         let n = planes.len();
         (0..n)
+            .into_par_iter()
             .map(|s| {
                 let mut mask = 1u32 << 16;
-                if planes[s].is_some() {
-                    for j in s.saturating_sub(16)..(s + 16).min(n) {
-                        if j != s && planes[j] == planes[s] {
+                if let Some((p, nrm, delta)) = planes[s] {
+                    let lo = s.saturating_sub(16);
+                    for (j, tri) in verts.iter().enumerate().take((s + 16).min(n)).skip(lo) {
+                        if j != s && tri.iter().all(|&v| (v - p).dot(nrm).abs() <= delta) {
                             mask |= 1 << (j + 16 - s);
                         }
                     }

@@ -237,7 +237,11 @@ impl GpuScene {
         // Triangle i in BVH order: three vec4 (xyz vertex; w of the first = material index bits, of the
         // second = the slots in its plane, SceneBvh::coplanar_masks; the ray-query traversal, which
         // tests every candidate, does not read them: there only the slot itself).
-        let coplanar = if ctx.limits.ray_query { vec![1 << 16; bvh.order.len()] } else { bvh.coplanar_masks() };
+        let coplanar = if ctx.limits.ray_query {
+            vec![1 << 16; bvh.order.len()]
+        } else {
+            bvh.coplanar_masks(scene.ray_offset_scale())
+        };
         let mut verts: Vec<[f32; 4]> = Vec::with_capacity(bvh.order.len() * 3);
         for (slot, &orig) in bvh.order.iter().enumerate() {
             let t = &scene.triangles[orig as usize];

@@ -610,7 +610,7 @@ impl PathTracer {
             background: v4(settings.background),
             dims: [settings.width, settings.height, settings.effective_max_depth(), settings.rr_depth],
             params: [settings.seed, gpu.emitter_count, gpu.triangle_count, 0],
-            scene: [(scene.bounds_max - scene.bounds_min).max_element().max(f32::MIN_POSITIVE), 0.0, 0.0, 0.0],
+            scene: [scene.ray_offset_scale(), 0.0, 0.0, 0.0],
             bvh_root: gpu.bvh_root,
             env: gpu.env_params,
             env_dims: [

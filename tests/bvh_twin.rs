@@ -151,25 +151,121 @@ fn gpu_traversal_matches_obvhs_on_stanford_bunny() {
 /// obvhs's own 1e-4 floor on box distances, which would count a triangle in the plane but outside
 /// the mask's window of 32 slots as missed at t ~ 0), the GPU traversal must agree with obvhs's over every
 /// slot but the skipped ones, by the criteria of `check_rays`: a skip that dropped another triangle
-/// too would show as hit/miss or distance mismatches. On the displaced sphere (no plane normal to an
-/// axis) a ray skips its own triangle only; in the Cornell box the walls' and blocks' quads are the
-/// planes' other slots.
+/// too would show as hit/miss or distance mismatches. On the displaced sphere (its quads jittered out
+/// of plane) a ray skips its own triangle and, for the few triangles spatial splits gave several
+/// slots, their other slots; in the Cornell box every triangle has its quad's other triangle in its
+/// plane (the walls' exactly, the rotated blocks' up to rounding).
 #[test]
 fn gpu_traversal_skips_the_triangles_in_the_plane_a_ray_leaves() {
     let ctx = common::validated_context();
-    check_skips(&ctx, &displaced_sphere(200, 320, 0xb0b), 60_000, false);
-    check_skips(&ctx, &ashlight::scene::default_scene(&LoadOptions::default()).unwrap(), 20_000, true);
+    check_skips(&ctx, &displaced_sphere(200, 320, 0xb0b), 60_000, 0.0);
+    check_skips(&ctx, &ashlight::scene::default_scene(&LoadOptions::default()).unwrap(), 20_000, 1.0);
     common::assert_no_validation_messages(&ctx);
 }
 
-fn check_skips(ctx: &Arc<Context>, scene: &Scene, count: usize, coplanar_expected: bool) {
+/// The geometry the plane masks rest on (`SceneBvh::coplanar_masks`): a ray that leaves a triangle
+/// starts at `offset_ray_origin` (shaders/geometry/ray.glsl, replicated here) on the side it leaves
+/// towards, and moves away from the plane, so it cannot meet a triangle that lies wholly below its
+/// origin. For points on the triangles with mates (random ones and the vertices, the hit point
+/// interpolated in f32 as the surface interaction does, the offset along the f32 normal, both sides),
+/// the origin must lie strictly above every vertex of every slot its mask names, measured along the
+/// triangle's normal in f64. Scenes: the displaced sphere (split references), the Cornell box at
+/// scales 1, 1e-3 and 1e4 (exact and rounded planes, both offset branches), and the ConferenceRoom
+/// (rounded flat panels) with `ASHLIGHT_SCENES`. Tried: masks with a tolerance of 4 h (h, the lower
+/// bound of the offset's height that `coplanar_masks` derives) fail here; with h they pass, every
+/// origin at least 0.41 of its height above its mates; the committed h / 16 leaves 0.96.
+#[test]
+fn offset_origins_lie_above_every_plane_mate() {
+    let root = common::repo_root();
+    let mut scenes = vec![
+        displaced_sphere(200, 320, 0xb0b),
+        ashlight::scene::default_scene(&LoadOptions::default()).unwrap(),
+        load_gltf(&root.join("assets/stability/cornell_scale_1e-3.gltf"), &LoadOptions::default()).unwrap(),
+        load_gltf(&root.join("assets/stability/cornell_scale_1e4.gltf"), &LoadOptions::default()).unwrap(),
+    ];
+    if let Some(corpus) = common::scene_corpus("plane-mate margins on the ConferenceRoom") {
+        scenes.push(load_gltf(&corpus.join("ConferenceRoom/conference.glb"), &LoadOptions::default()).unwrap());
+    }
+    for scene in &scenes {
+        check_mate_margins(scene);
+    }
+}
+
+/// `offset_ray_origin` of shaders/geometry/ray.glsl, on the CPU.
+fn offset_ray_origin(p: Vec3, n: Vec3, scene_scale: f32) -> Vec3 {
+    let origin = scene_scale / 32.0;
+    let float_scale = scene_scale / 65536.0;
+    let of_i = (256.0 * n).as_ivec3(); // truncation towards zero, as GLSL's int()
+    let step = |p: f32, of: i32, n: f32| {
+        if p.abs() < origin {
+            p + float_scale * n
+        } else {
+            f32::from_bits((p.to_bits() as i32 + if p < 0.0 { -of } else { of }) as u32)
+        }
+    };
+    Vec3::new(step(p.x, of_i.x, n.x), step(p.y, of_i.y, n.y), step(p.z, of_i.z, n.z))
+}
+
+fn check_mate_margins(scene: &Scene) {
+    let bvh = SceneBvh::build(&scene.triangles);
+    let scale = scene.ray_offset_scale();
+    let masks = bvh.coplanar_masks(scale);
+    let f64v = |p: Vec3A| glam::DVec3::new(p.x as f64, p.y as f64, p.z as f64);
+    let mated: Vec<usize> = (0..masks.len()).filter(|&s| masks[s].count_ones() > 1).collect();
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(0x0ff5e7);
+    let (mut checked, mut worst) = (0usize, f64::INFINITY);
+    for _ in 0..if mated.is_empty() { 0 } else { 20_000 } {
+        let s = mated[rng.random_range(0..mated.len())];
+        let t = &bvh.tris[s];
+        let (v0, v1, v2) = (Vec3::from(t.v0), Vec3::from(t.v1), Vec3::from(t.v2));
+        let ng = (v1 - v0).cross(v2 - v0).normalize();
+        let n64 = (f64v(t.v1) - f64v(t.v0)).cross(f64v(t.v2) - f64v(t.v0)).normalize();
+        let mates: Vec<u32> =
+            (0..32u32).filter(|&j| j != 16 && masks[s] & (1 << j) != 0).map(|j| s as u32 + j - 16).collect();
+        let mut bary: Vec<(f32, f32)> = vec![(0.0, 0.0), (1.0, 0.0), (0.0, 1.0)];
+        for _ in 0..4 {
+            let (u, v): (f32, f32) = (rng.random(), rng.random());
+            bary.push(if u + v > 1.0 { (1.0 - u, 1.0 - v) } else { (u, v) });
+        }
+        for (b1, b2) in bary {
+            let p = (1.0 - b1 - b2) * v0 + b1 * v1 + b2 * v2;
+            for side in [1.0f32, -1.0] {
+                let o = offset_ray_origin(p, side * ng, scale);
+                let up = side as f64 * n64;
+                let height = (f64v(o.into()) - f64v(t.v0)).dot(up);
+                for &j in &mates {
+                    let m = &bvh.tris[j as usize];
+                    let top =
+                        [m.v0, m.v1, m.v2].iter().map(|&v| (f64v(v) - f64v(t.v0)).dot(up)).fold(f64::MIN, f64::max);
+                    assert!(
+                        height > top,
+                        "{}: slot {s}, point ({b1}, {b2}), side {side}: the origin's height {height:e} is not above mate {j}'s top {top:e}",
+                        scene.name
+                    );
+                    worst = worst.min((height - top.max(0.0)) / height);
+                    checked += 1;
+                }
+            }
+        }
+    }
+    eprintln!(
+        "{}: {} of {} slots have plane mates; {checked} origin/mate pairs checked, the origin at least {:.3} of its height above each mate",
+        scene.name,
+        mated.len(),
+        masks.len(),
+        worst
+    );
+}
+
+/// `min_mated`: the least fraction of slots that must have other slots in their plane.
+fn check_skips(ctx: &Arc<Context>, scene: &Scene, count: usize, min_mated: f64) {
     let bvh = SceneBvh::build(&scene.triangles);
     let gpu = GpuScene::upload(ctx, scene, Vec3::ZERO).unwrap();
     assert!(gpu.accel.is_none(), "the CWBVH traversal is under test");
-    let masks = bvh.coplanar_masks();
+    let masks = bvh.coplanar_masks(scene.ray_offset_scale());
     let with_mates = masks.iter().filter(|m| m.count_ones() > 1).count();
     eprintln!("{}: {with_mates} of {} slots have other slots in their plane", scene.name, masks.len());
-    assert_eq!(with_mates > 0, coplanar_expected);
+    assert!(with_mates as f64 >= min_mated * masks.len() as f64, "too few slots with plane mates");
     let mut rng = rand_pcg::Pcg64::seed_from_u64(0x5a1e);
     let rays: Vec<TestRay> = (0..count)
         .map(|_| {
