@@ -12,7 +12,9 @@ floor): the light hangs just below the ceiling at the centre of the bounds and t
 inside (the README's ConferenceRoom scene). With --box one copy stands on the floor of a closed room
 (white walls, a red one on -x and a green one on +x, the wall behind the camera closed too) lit by a
 quad light under the ceiling, the camera inside looking at it: "the bunny in a box", an interior whose
-paths all stay inside. The model's binary chunk is written beside it as model.bin and
+paths all stay inside. --lambertian gives the model's materials specularFactor 0, so that ashlight
+and the Mitsuba peer (which drops glTF's default dielectric specular layer) render the same
+materials; the light is always a black Lambertian emitter. The model's binary chunk is written beside it as model.bin and
 referenced, not copied into the glTF: nothing of the model is committed to the repository (the README
 uses the shared Stanford bunny, 144,046 triangles: --count 36 gives 5.19 M triangles).
 Standard library only.
@@ -43,6 +45,10 @@ def main():
     ap.add_argument("--count", type=int, default=36)
     ap.add_argument("--interior", action="store_true")
     ap.add_argument("--box", action="store_true")
+    ap.add_argument("--lambertian", action="store_true",
+                    help="give the model's materials KHR_materials_specular specularFactor 0, as the Cornell "
+                         "box has: the Mitsuba peer drops glTF's default dielectric specular layer of a rough "
+                         "non-metal (its convention), so only then do both renderers see the same material")
     a = ap.parse_args()
     if a.interior and a.box:
         raise SystemExit("--interior and --box exclude each other")
@@ -108,11 +114,17 @@ def main():
         accs.append({"bufferView": v_pos + 1, "byteOffset": 12 * k, "componentType": 5123, "count": 6,
                      "type": "SCALAR"})
     mats = doc.setdefault("materials", [])
+    if a.lambertian:
+        for m in mats:
+            m.setdefault("extensions", {})["KHR_materials_specular"] = {"specularFactor": 0}
     m_floor = len(mats)
     mats.append({"name": "floor", "pbrMetallicRoughness": {"baseColorFactor": [0.6, 0.6, 0.6, 1], "metallicFactor": 0},
                  "extensions": {"KHR_materials_specular": {"specularFactor": 0}}})
+    # The light is a black Lambertian emitter (no glTF default specular layer, which the Mitsuba peer
+    # drops and which would compile the coat into the kernel of an otherwise Lambertian scene).
     mats.append({"name": "light", "emissiveFactor": [1, 1, 1],
-                 "extensions": {"KHR_materials_emissive_strength": {"emissiveStrength": 20.0}},
+                 "extensions": {"KHR_materials_emissive_strength": {"emissiveStrength": 20.0},
+                                "KHR_materials_specular": {"specularFactor": 0}},
                  "pbrMetallicRoughness": {"baseColorFactor": [0, 0, 0, 1], "metallicFactor": 0}})
     for name, rgb in (("red wall", [0.6, 0.1, 0.1]), ("green wall", [0.1, 0.6, 0.1])) if a.box else ():
         mats.append({"name": name, "pbrMetallicRoughness": {"baseColorFactor": rgb + [1], "metallicFactor": 0},
