@@ -3,7 +3,7 @@
 
     python3 assets/scale/make_instanced.py MODEL.glb OUT_DIR --count N
     python3 assets/scale/make_instanced.py MODEL.glb OUT_DIR --interior
-    python3 assets/scale/make_instanced.py MODEL.glb OUT_DIR --box
+    python3 assets/scale/make_instanced.py MODEL.glb OUT_DIR --box [--lambertian]
 
 OUT_DIR/instanced.gltf places N copies of the model's meshes on a square grid over a floor (every copy
 its own node, so the renderer flattens N x the model's triangles), lit by a quad area light above the
@@ -14,9 +14,10 @@ inside (the README's ConferenceRoom scene). With --box one copy stands on the fl
 quad light under the ceiling, the camera inside looking at it: "the bunny in a box", an interior whose
 paths all stay inside. --lambertian gives the model's materials specularFactor 0, so that ashlight
 and the Mitsuba peer (which drops glTF's default dielectric specular layer) render the same
-materials; the light is always a black Lambertian emitter. The model's binary chunk is written beside it as model.bin and
-referenced, not copied into the glTF: nothing of the model is committed to the repository (the README
-uses the shared Stanford bunny, 144,046 triangles: --count 36 gives 5.19 M triangles).
+materials; the light is always a black Lambertian emitter. The model's binary chunk is written
+beside it as model.bin and referenced, not copied into the glTF: nothing of the model is committed to
+the repository (the README uses the shared Stanford bunny, 144,046 triangles: --count 36 gives
+5.19 M triangles).
 Standard library only.
 """
 import argparse
