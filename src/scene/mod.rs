@@ -293,14 +293,14 @@ impl Scene {
         self.triangles.iter().any(Triangle::has_smooth_normals)
     }
 
-    /// The radius of the bounding sphere of the triangles' bounds (pbrt-v3's scene radius, which a
-    /// directional light's power is taken over).
     /// The largest extent of the scene's bounds (at least the smallest positive f32): the scale of
     /// the kernel's ray-origin offsets (`Globals::scene`, shaders/geometry/ray.glsl).
     pub fn ray_offset_scale(&self) -> f32 {
         (self.bounds_max - self.bounds_min).max_element().max(f32::MIN_POSITIVE)
     }
 
+    /// The radius of the bounding sphere of the triangles' bounds (pbrt-v3's scene radius, which a
+    /// directional light's power is taken over).
     pub fn bounding_radius(&self) -> f32 {
         0.5 * (self.bounds_max - self.bounds_min).length()
     }
