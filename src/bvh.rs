@@ -109,34 +109,26 @@ impl SceneBvh {
             let a = x.abs();
             (f32::from_bits(a.to_bits() + 1) - a) as f64
         };
-        // Each slot's vertices in f64, plane (a point, the unit normal) and tolerance, once: the
-        // windows overlap 32 times.
-        let verts: Vec<[glam::DVec3; 3]> =
-            self.tris.iter().map(|t| [to_f64(t.v0), to_f64(t.v1), to_f64(t.v2)]).collect();
-        let planes: Vec<Option<(glam::DVec3, glam::DVec3, f64)>> = self
-            .tris
-            .iter()
-            .zip(&verts)
-            .map(|(t, v)| {
-                let n = (v[1] - v[0]).cross(v[2] - v[0]).try_normalize()?;
-                let k = n.abs().max_position();
-                let c = [t.v0[k], t.v1[k], t.v2[k]];
-                let straddles = c.iter().any(|&x| x <= 0.0) && c.iter().any(|&x| x >= 0.0);
-                let m = if straddles { 0.0 } else { c.iter().map(|x| x.abs()).fold(f32::MAX, f32::min) };
-                let h =
-                    if m >= origin { 84.0 * ulp(m) } else { (84.0 * ulp(origin)).min(scene_scale as f64 / 196608.0) };
-                Some((v[0], n, h / 16.0))
-            })
-            .collect();
-        let n = planes.len();
+        // A slot's plane (a point, the unit normal) and tolerance; None for a degenerate triangle.
+        let plane = |t: &obvhs::triangle::Triangle| {
+            let v0 = to_f64(t.v0);
+            let n = (to_f64(t.v1) - v0).cross(to_f64(t.v2) - v0).try_normalize()?;
+            let k = n.abs().max_position();
+            let c = [t.v0[k], t.v1[k], t.v2[k]];
+            let straddles = c.iter().any(|&x| x <= 0.0) && c.iter().any(|&x| x >= 0.0);
+            let m = if straddles { 0.0 } else { c.iter().map(|x| x.abs()).fold(f32::MAX, f32::min) };
+            let h = if m >= origin { 84.0 * ulp(m) } else { (84.0 * ulp(origin)).min(scene_scale as f64 / 196608.0) };
+            Some((v0, n, h / 16.0))
+        };
+        let n = self.tris.len();
         (0..n)
             .into_par_iter()
             .map(|s| {
                 let mut mask = 1u32 << 16;
-                if let Some((p, nrm, delta)) = planes[s] {
+                if let Some((p, nrm, delta)) = plane(&self.tris[s]) {
                     let lo = s.saturating_sub(16);
-                    for (j, tri) in verts.iter().enumerate().take((s + 16).min(n)).skip(lo) {
-                        if j != s && tri.iter().all(|&v| (v - p).dot(nrm).abs() <= delta) {
+                    for (j, t) in self.tris.iter().enumerate().take((s + 16).min(n)).skip(lo) {
+                        if j != s && [t.v0, t.v1, t.v2].iter().all(|&v| (to_f64(v) - p).dot(nrm).abs() <= delta) {
                             mask |= 1 << (j + 16 - s);
                         }
                     }
