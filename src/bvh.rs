@@ -104,10 +104,16 @@ impl SceneBvh {
     pub fn coplanar_masks(&self, scene_scale: f32) -> Vec<u32> {
         let to_f64 = |p: Vec3A| glam::DVec3::new(p.x as f64, p.y as f64, p.z as f64);
         let origin = scene_scale / 32.0;
-        // The spacing of f32 values at |x| (the ULP), for finite x.
+        // The spacing of f32 values at |x| (the ULP); 0 at the largest finite value, so that a scene
+        // reaching it keeps exact mates only.
         let ulp = |x: f32| {
             let a = x.abs();
-            (f32::from_bits(a.to_bits() + 1) - a) as f64
+            let next = f32::from_bits(a.to_bits() + 1);
+            if next.is_finite() {
+                (next - a) as f64
+            } else {
+                0.0
+            }
         };
         // A slot's plane (a point, the unit normal) and tolerance; None for a degenerate triangle.
         let plane = |t: &obvhs::triangle::Triangle| {
