@@ -99,8 +99,11 @@ impl SceneBvh {
     /// triangle that lies there. (The one exception is a shadow ray whose light point itself lies
     /// within `delta` of the plane, at a grazing cosine of at most delta / distance.) Exact
     /// coplanarity, e.g. of an axis-normal wall's two triangles, is the case delta = 0 of the same
-    /// test. (A node's triangles span up to 24 slots: a mate outside the window of 32 is left out,
-    /// which costs only its test.)
+    /// test. Mates are looked for among the slots of the leaves of s's own node (those ranges partition
+    /// the slots; a ray leaving s starts inside that node's box and tests them first), within the
+    /// mask's window: a mate elsewhere is left out, which costs only its test. (Against the whole
+    /// window of 32: ConferenceRoom 4.84 against 4.83 triangle tests per ray, and a third of the
+    /// start-up cost, 0.2 s instead of 0.7 s at 5.2 M slots.)
     pub fn coplanar_masks(&self, scene_scale: f32) -> Vec<u32> {
         let to_f64 = |p: Vec3A| glam::DVec3::new(p.x as f64, p.y as f64, p.z as f64);
         let origin = scene_scale / 32.0;
@@ -127,13 +130,27 @@ impl SceneBvh {
             Some((v0, n, h / 16.0))
         };
         let n = self.tris.len();
+        // Each slot's node: the slots of that node's leaves, [start, end) (they partition the slots).
+        let mut group = vec![(0u32, 0u32); n];
+        for node in &self.cwbvh.nodes {
+            let (mut lo, mut hi) = (u32::MAX, 0u32);
+            for c in (0..8).filter(|&c| !node.is_child_empty(c) && node.is_leaf(c)) {
+                let (start, count) = node.child_primitives(c);
+                lo = lo.min(start);
+                hi = hi.max(start + count);
+            }
+            for g in group.iter_mut().take(hi as usize).skip(lo as usize) {
+                *g = (lo, hi);
+            }
+        }
         (0..n)
             .into_par_iter()
             .map(|s| {
                 let mut mask = 1u32 << 16;
                 if let Some((p, nrm, delta)) = plane(&self.tris[s]) {
-                    let lo = s.saturating_sub(16);
-                    for (j, t) in self.tris.iter().enumerate().take((s + 16).min(n)).skip(lo) {
+                    let lo = s.saturating_sub(16).max(group[s].0 as usize);
+                    let hi = (s + 16).min(group[s].1 as usize).min(n);
+                    for (j, t) in self.tris.iter().enumerate().take(hi).skip(lo) {
                         if j != s && [t.v0, t.v1, t.v2].iter().all(|&v| (to_f64(v) - p).dot(nrm).abs() <= delta) {
                             mask |= 1 << (j + 16 - s);
                         }

@@ -148,8 +148,8 @@ fn gpu_traversal_matches_obvhs_on_stanford_bunny() {
 /// it, with the slots in its plane (`SceneBvh::coplanar_masks`), as the triangles to skip
 /// (`bvh_trace`'s `skip`). From tmin 0, without the skip, a fifth or more of them find a skipped
 /// triangle again at t ~ 0 (measured and asserted), and with it none may. From tmin 1e-3 (past
-/// obvhs's own 1e-4 floor on box distances, which would count a triangle in the plane but outside
-/// the mask's window of 32 slots as missed at t ~ 0), the GPU traversal must agree with obvhs's over every
+/// obvhs's own 1e-4 floor on box distances, which would count a triangle in the plane but not in the
+/// mask (outside the node's leaves or the window of 32 slots) as missed at t ~ 0), the GPU traversal must agree with obvhs's over every
 /// slot but the skipped ones, by the criteria of `check_rays`: a skip that dropped another triangle
 /// too would show as hit/miss or distance mismatches. On the displaced sphere (its quads jittered out
 /// of plane) a ray skips its own triangle and, for the few triangles spatial splits gave several
