@@ -105,13 +105,12 @@ impl SceneBvh {
     /// window of 32: ConferenceRoom 4.84 against 4.83 triangle tests per ray, and a third of the
     /// start-up cost, 0.2 s instead of 0.7 s at 5.2 M slots.)
     pub fn coplanar_masks(&self, scene_scale: f32) -> Vec<u32> {
-        let to_f64 = |p: Vec3A| glam::DVec3::new(p.x as f64, p.y as f64, p.z as f64);
         let origin = scene_scale / 32.0;
         // The spacing of f32 values at |x| (the ULP); 0 at the largest finite value, so that a scene
         // reaching it keeps exact mates only.
         let ulp = |x: f32| {
             let a = x.abs();
-            let next = f32::from_bits(a.to_bits() + 1);
+            let next = a.next_up();
             if next.is_finite() {
                 (next - a) as f64
             } else {
@@ -120,8 +119,8 @@ impl SceneBvh {
         };
         // A slot's plane (a point, the unit normal) and tolerance; None for a degenerate triangle.
         let plane = |t: &obvhs::triangle::Triangle| {
-            let v0 = to_f64(t.v0);
-            let n = (to_f64(t.v1) - v0).cross(to_f64(t.v2) - v0).try_normalize()?;
+            let v0 = t.v0.as_dvec3();
+            let n = (t.v1.as_dvec3() - v0).cross(t.v2.as_dvec3() - v0).try_normalize()?;
             let k = n.abs().max_position();
             let c = [t.v0[k], t.v1[k], t.v2[k]];
             let straddles = c.iter().any(|&x| x <= 0.0) && c.iter().any(|&x| x >= 0.0);
@@ -151,7 +150,7 @@ impl SceneBvh {
                     let lo = s.saturating_sub(16).max(group[s].0 as usize);
                     let hi = (s + 16).min(group[s].1 as usize).min(n);
                     for (j, t) in self.tris.iter().enumerate().take(hi).skip(lo) {
-                        if j != s && [t.v0, t.v1, t.v2].iter().all(|&v| (to_f64(v) - p).dot(nrm).abs() <= delta) {
+                        if j != s && [t.v0, t.v1, t.v2].iter().all(|&v| (v.as_dvec3() - p).dot(nrm).abs() <= delta) {
                             mask |= 1 << (j + 16 - s);
                         }
                     }

@@ -210,7 +210,6 @@ fn check_mate_margins(scene: &Scene) {
     let bvh = SceneBvh::build(&scene.triangles);
     let scale = scene.ray_offset_scale();
     let masks = bvh.coplanar_masks(scale);
-    let f64v = |p: Vec3A| glam::DVec3::new(p.x as f64, p.y as f64, p.z as f64);
     let mated: Vec<usize> = (0..masks.len()).filter(|&s| masks[s].count_ones() > 1).collect();
     let mut rng = rand_pcg::Pcg64::seed_from_u64(0x0ff5e7);
     let (mut checked, mut worst) = (0usize, f64::INFINITY);
@@ -219,9 +218,10 @@ fn check_mate_margins(scene: &Scene) {
         let t = &bvh.tris[s];
         let (v0, v1, v2) = (Vec3::from(t.v0), Vec3::from(t.v1), Vec3::from(t.v2));
         let ng = (v1 - v0).cross(v2 - v0).normalize();
-        let n64 = (f64v(t.v1) - f64v(t.v0)).cross(f64v(t.v2) - f64v(t.v0)).normalize();
-        let mates: Vec<u32> =
-            (0..32u32).filter(|&j| j != 16 && masks[s] & (1 << j) != 0).map(|j| s as u32 + j - 16).collect();
+        let n64 = (t.v1.as_dvec3() - t.v0.as_dvec3()).cross(t.v2.as_dvec3() - t.v0.as_dvec3()).normalize();
+        let mates: Vec<u32> = (s.saturating_sub(16) as u32..(s + 16).min(masks.len()) as u32)
+            .filter(|&j| j != s as u32 && skip_names([s as u32, masks[s]], j))
+            .collect();
         let mut bary: Vec<(f32, f32)> = vec![(0.0, 0.0), (1.0, 0.0), (0.0, 1.0)];
         for _ in 0..4 {
             let (u, v): (f32, f32) = (rng.random(), rng.random());
@@ -232,11 +232,13 @@ fn check_mate_margins(scene: &Scene) {
             for side in [1.0f32, -1.0] {
                 let o = offset_ray_origin(p, side * ng, scale);
                 let up = side as f64 * n64;
-                let height = (f64v(o.into()) - f64v(t.v0)).dot(up);
+                let height = (o.as_dvec3() - t.v0.as_dvec3()).dot(up);
                 for &j in &mates {
                     let m = &bvh.tris[j as usize];
-                    let top =
-                        [m.v0, m.v1, m.v2].iter().map(|&v| (f64v(v) - f64v(t.v0)).dot(up)).fold(f64::MIN, f64::max);
+                    let top = [m.v0, m.v1, m.v2]
+                        .iter()
+                        .map(|&v| (v.as_dvec3() - t.v0.as_dvec3()).dot(up))
+                        .fold(f64::MIN, f64::max);
                     assert!(
                         height > top,
                         "{}: slot {s}, point ({b1}, {b2}), side {side}: the origin's height {height:e} is not above mate {j}'s top {top:e}",
