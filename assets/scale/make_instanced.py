@@ -108,6 +108,7 @@ def main():
     v_pos = len(views)
     views.append({"buffer": 0, "byteOffset": base, "byteLength": len(extra)})
     views.append({"buffer": 0, "byteOffset": base + len(extra), "byteLength": len(idx)})
+    acc0 = len(accs)  # quad k's positions are accessor acc0 + 2k, its indices acc0 + 2k + 1
     for k, verts in enumerate(quads):
         accs.append({"bufferView": v_pos, "byteOffset": 48 * k, "componentType": 5126, "count": 4, "type": "VEC3",
                      "min": [min(v[i] for v in verts) for i in range(3)],
@@ -130,18 +131,17 @@ def main():
     for name, rgb in (("red wall", [0.6, 0.1, 0.1]), ("green wall", [0.1, 0.6, 0.1])) if a.box else ():
         mats.append({"name": name, "pbrMetallicRoughness": {"baseColorFactor": rgb + [1], "metallicFactor": 0},
                      "extensions": {"KHR_materials_specular": {"specularFactor": 0}}})
-    n_acc = len(accs) - 2 * (len(quads) - 2)  # the floor's and the light's accessors come first
+    def prim(k, material):
+        return {"attributes": {"POSITION": acc0 + 2 * k}, "indices": acc0 + 2 * k + 1, "material": material}
+
     meshes = doc["meshes"]
     model_meshes = list(range(len(meshes)))
-    meshes.append({"name": "floor", "primitives": [{"attributes": {"POSITION": n_acc - 4}, "indices": n_acc - 3,
-                                                    "material": m_floor}]})
-    meshes.append({"name": "light", "primitives": [{"attributes": {"POSITION": n_acc - 2}, "indices": n_acc - 1,
-                                                    "material": m_floor + 1}]})
+    mesh_floor = len(meshes)
+    meshes.append({"name": "floor", "primitives": [prim(0, m_floor)]})
+    meshes.append({"name": "light", "primitives": [prim(1, m_floor + 1)]})
     if a.box:
         wall_mats = [m_floor, m_floor, m_floor, m_floor + 2, m_floor + 3]  # ceiling, back, front, left, right
-        meshes.append({"name": "walls", "primitives": [
-            {"attributes": {"POSITION": n_acc + 2 * k}, "indices": n_acc + 2 * k + 1, "material": wall_mats[k]}
-            for k in range(len(quads) - 2)]})
+        meshes.append({"name": "walls", "primitives": [prim(2 + k, wall_mats[k]) for k in range(len(quads) - 2)]})
     nodes = []
     cx, cz = (lo[0] + hi[0]) / 2, (lo[2] + hi[2]) / 2
     for i in range(a.count):
@@ -149,12 +149,11 @@ def main():
         t = [(gx - (side - 1) / 2) * spacing - cx, 0.0, (gz - (side - 1) / 2) * spacing - cz]
         for m in model_meshes:
             nodes.append({"name": f"copy{i}", "mesh": m, "translation": t})
-    m_light = len(meshes) - (2 if a.box else 1)
     if not a.interior:
-        nodes.append({"name": "floor", "mesh": m_light - 1})
-    nodes.append({"name": "light", "mesh": m_light})
+        nodes.append({"name": "floor", "mesh": mesh_floor})
+    nodes.append({"name": "light", "mesh": mesh_floor + 1})
     if a.box:
-        nodes.append({"name": "walls", "mesh": m_light + 1})
+        nodes.append({"name": "walls", "mesh": mesh_floor + 2})
     # Camera above the grid's near edge, looking at its centre.
     eye = [0.0, ly * 0.9 + 0.3 * extent, 0.95 * extent]
     target = [0.0, lo[1], 0.0]
