@@ -113,6 +113,7 @@ fn main() {
             "INTEGRATOR_RR_MODE=1".to_string(),
             "LOOP_LIMIT_GUARD=1".to_string(),
             "TEXELS_AS_STORAGE_IMAGES=1".to_string(),
+            "BVH_STACK_INT64=1".to_string(),
         ]);
         // The light BVH, with MIS (its bit-trail pmf) and with plain light sampling.
         let mut light_bvh = all.clone();
@@ -130,7 +131,11 @@ fn main() {
         let variants: Vec<Vec<String>> = if *takes_features {
             vec![vec![], all, other, whitted, ray_query, light_bvh, light_bvh_mis]
         } else if *entry == "tests/bvh_trace.comp" {
-            vec![vec![], vec!["FEATURE_RAY_QUERY=1".to_string()], vec!["TEXELS_AS_STORAGE_IMAGES=1".to_string()]]
+            vec![
+                vec![],
+                vec!["FEATURE_RAY_QUERY=1".to_string()],
+                vec!["TEXELS_AS_STORAGE_IMAGES=1".to_string(), "BVH_STACK_INT64=1".to_string()],
+            ]
         } else {
             // (Both ways of reading scene data: common/texels.glsl.)
             vec![vec![], vec!["TEXELS_AS_STORAGE_IMAGES=1".to_string()]]

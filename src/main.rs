@@ -882,6 +882,16 @@ fn render(a: RenderArgs) -> Result<()> {
             ctx.limits.texel_access.name(),
             if a.common.texel_access == TexelAccessArg::Auto { " (--texel-access auto)" } else { "" }
         );
+        if !ctx.limits.ray_query {
+            eprintln!(
+                "traversal stack: {}",
+                if ctx.limits.shader_int64 {
+                    "one 64-bit word per entry (shaderInt64)"
+                } else {
+                    "two 32-bit words per entry (no shaderInt64)"
+                }
+            );
+        }
         eprintln!(
             "path regeneration: {} (on below {} triangles)",
             if pt.path_regeneration { "on" } else { "off" },

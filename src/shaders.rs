@@ -163,8 +163,8 @@ pub struct CompiledShader {
 
 /// Compile `entry` (a path under shaders/) with `defines` (NAME, value) to SPIR-V for the device of
 /// `ctx`, using the disk cache when the same sources and defines were compiled before. The device's
-/// own defines are added here: how its kernels read the scene data (`TexelAccess::defines`), which
-/// must match the descriptor types its texel buffers are bound with.
+/// own defines are added here (`Limits::defines`): how its kernels read the scene data, which must
+/// match the descriptor types its texel buffers are bound with, and the traversal stack's entries.
 pub fn compile(ctx: &Context, entry: &str, defines: &[(String, String)]) -> Result<CompiledShader> {
     compile_with_cache(ctx, entry, defines, true)
 }
@@ -178,7 +178,7 @@ pub fn compile_with_cache(
 ) -> Result<CompiledShader> {
     let t0 = std::time::Instant::now();
     let mut defines = defines.to_vec();
-    defines.extend(ctx.limits.texel_access.defines());
+    defines.extend(ctx.limits.defines());
     let main_src = source(entry).ok_or_else(|| anyhow!("no shader entry point '{entry}' in the embedded tree"))?;
 
     // Cache key: every embedded source (includes are resolved from the tree, so this covers them),

@@ -22,6 +22,9 @@
 // node's imask in bits 0..7; triangle groups carry one bit per triangle in bits 0..23.
 #ifndef BVH_CWBVH_GLSL
 #define BVH_CWBVH_GLSL
+#ifdef BVH_STACK_INT64
+#extension GL_ARB_gpu_shader_int64 : require
+#endif
 #include "geometry/triangle.glsl"
 #include "integrator/profile.glsl"
 
@@ -162,6 +165,20 @@ uint bvh_skip_bits(uint prim_base, uvec2 skip) {
     return abs(d) < 32 ? bits : 0u;
 }
 
+// A traversal stack entry: a node group. With BVH_STACK_INT64 (the device has shaderInt64) it is one
+// 64-bit word: a per-lane scratch store or load (an index that differs by lane) is a loop over the
+// lanes with a branch per lane and component on lavapipe, so one component halves the loop (README
+// "Speed").
+#ifdef BVH_STACK_INT64
+#define BvhStackEntry uint64_t
+#define bvh_stack_entry(g) packUint2x32(g)
+#define bvh_stack_group(e) unpackUint2x32(e)
+#else
+#define BvhStackEntry uvec2
+#define bvh_stack_entry(g) (g)
+#define bvh_stack_group(e) (e)
+#endif
+
 // Closest hit along r within [r.tmin, r.tmax]. With any_hit, returns at the first triangle hit found
 // (the hit's t is then not the closest). `capped` is set when a loop bound cut the query short.
 // `skip` = (the triangle the ray leaves from, the slots in its plane: SurfaceInteraction.coplanar;
@@ -178,7 +195,7 @@ bool bvh_trace(Ray r, bool any_hit, uvec2 skip, out Hit hit, out bool capped) {
     vec3 inv_d = vec3(bvh_safe_inverse(r.d.x), bvh_safe_inverse(r.d.y), bvh_safe_inverse(r.d.z));
     uint oct_inv4 = bvh_octant_inv4(r.d);
 
-    uvec2 stack[BVH_STACK_SIZE];
+    BvhStackEntry stack[BVH_STACK_SIZE];
     uint sp = 0u;
     Ray rr = r;
 
@@ -226,7 +243,7 @@ bool bvh_trace(Ray r, bool any_hit, uvec2 skip, out Hit hit, out bool capped) {
                 capped = true;
                 return hit.tri != INVALID_INDEX;
             }
-            stack[sp++] = node_group;
+            stack[sp++] = bvh_stack_entry(node_group);
         }
         uint slot = (child_offset - 24u) ^ (oct_inv4 & 0xffu);
         uint relative = uint(bitCount(hits_imask & ~(0xffffffffu << slot)));
@@ -245,7 +262,7 @@ bool bvh_trace(Ray r, bool any_hit, uvec2 skip, out Hit hit, out bool capped) {
             if (sp == 0u) {
                 return hit.tri != INVALID_INDEX;
             }
-            node_group = stack[--sp];
+            node_group = bvh_stack_group(stack[--sp]);
         }
     }
     capped = true;

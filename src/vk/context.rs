@@ -209,6 +209,22 @@ pub struct Limits {
     /// How kernels read the read-only scene data (asked for by [`ContextDesc::texel_access`], or the
     /// device's default).
     pub texel_access: TexelAccess,
+    /// shaderInt64 is enabled: the traversal stack keeps each entry in one 64-bit word
+    /// (`BVH_STACK_INT64`, shaders/bvh/cwbvh.glsl).
+    pub shader_int64: bool,
+}
+
+impl Limits {
+    /// The shader defines the device's own choices select: how kernels read the scene data (which
+    /// must match the descriptor types its texel buffers are bound with) and the traversal stack's
+    /// entry type. Every kernel is compiled with these (`shaders::compile`).
+    pub fn defines(&self) -> Vec<(String, String)> {
+        let mut d = self.texel_access.defines();
+        if self.shader_int64 {
+            d.push(("BVH_STACK_INT64".into(), "1".into()));
+        }
+        d
+    }
 }
 
 pub struct Context {
@@ -435,6 +451,7 @@ impl Context {
             ray_query: false,
             accel_scratch_alignment: 0,
             texel_access: TexelAccess::Sampled,
+            shader_int64: false,
         };
         let mut limits = limits;
 
@@ -484,8 +501,10 @@ impl Context {
             }
         }
         // Storage texel access where asked for or the device's default, if the device can.
+        let features = unsafe { instance.get_physical_device_features(physical_device) };
+        limits.shader_int64 = features.shader_int64 == vk::TRUE;
         let storage_texels_possible = {
-            let f = unsafe { instance.get_physical_device_features(physical_device) };
+            let f = features;
             f.shader_storage_image_extended_formats == vk::TRUE
                 && SCENE_TEXEL_FORMATS.iter().all(|&format| {
                     let p = unsafe { instance.get_physical_device_format_properties(physical_device, format) };
@@ -505,7 +524,8 @@ impl Context {
             None => TexelAccess::Sampled,
         };
         let enabled_features = vk::PhysicalDeviceFeatures::default()
-            .shader_storage_image_extended_formats(limits.texel_access == TexelAccess::Storage);
+            .shader_storage_image_extended_formats(limits.texel_access == TexelAccess::Storage)
+            .shader_int64(limits.shader_int64);
         let mut enabled_accel =
             vk::PhysicalDeviceAccelerationStructureFeaturesKHR::default().acceleration_structure(true);
         let mut enabled_rq = vk::PhysicalDeviceRayQueryFeaturesKHR::default().ray_query(true);
