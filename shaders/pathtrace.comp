@@ -32,9 +32,6 @@
 #ifndef PATH_REGENERATION
 #define PATH_REGENERATION 1
 #endif
-#if PATH_REGENERATION == 0
-#extension GL_KHR_shader_subgroup_vote : require
-#endif
 #ifdef PROFILE_STAGES
 #extension GL_ARB_shader_clock : require
 #extension GL_KHR_shader_subgroup_basic : require
@@ -133,26 +130,10 @@ bool survive_roulette(inout vec3 beta, float eta_scale, uint depth, uint rr_dept
 // longer decided by uniforms alone (tests/inline_uniforms.rs).
 uint opaque_zero() { return gl_NumWorkGroups.z >> 31u; }
 
-// Unidirectional path tracing with next-event estimation (the lecture's iterative form).
-// Path length convention (Mitsuba's max_depth): `depth` is the index of the path segment being traced,
-// the camera ray being segment 1, so max_depth = 1 shows emitters only and 2 is direct lighting.
-// Each contribution is tagged with its number of bounces (scattering vertices between the camera and
-// the light) for the per-bounce layers.
-// The samples of one pixel, path after path. With PATH_REGENERATION a lane whose path ends starts its
-// next sample in the same loop iteration, so a SIMD group's lanes stay busy until their last sample;
-// without it a lane waits until its whole subgroup has finished its current paths, so the group's
-// camera rays start together and trace coherently (what large scenes' traversal prefers; the host
-// chooses, src/integrator.rs). Either way each pixel's samples are traced and accumulated in sample
-// order: the image is the same, bit for bit.
-void render_samples(uvec2 pixel, uint pixel_index, uint seed, inout RayCounts counts, inout uint nonfinite,
-                    inout vec3 sum, inout PixelSums sums) {
-    Rng rng;
-    Ray ray;
-    PathSample ps;
-    uint depth = 0u;
-    bool tracing = false;    // a path is being traced
-    bool traced = false;     // ps holds a finished path not accumulated yet
-    uint s = 0u;             // samples started
+// The state of a path between its segments.
+struct PathState {
+    Ray ray;                 // the segment's ray
+    uint depth;              // its index: 1 for the camera ray (Mitsuba's max_depth convention)
     vec3 beta;               // path throughput: product of f cos / pdf (and 1/q for roulette)
     float pdf_bsdf_prev;     // solid-angle pdf of the BSDF sample that started this segment
 #ifdef USE_MIS
@@ -167,8 +148,6 @@ void render_samples(uvec2 pixel, uint pixel_index, uint seed, inout RayCounts co
 #endif
     float eta_scale;         // product of eta^2 over refractions: undoes their radiance scaling for
                              // the roulette decision (pbrt's etaScale, Mitsuba's throughput * eta^2)
-    uint max_depth = globals.dims.z;
-    uint rr_depth = globals.dims.w;
 #ifdef FEATURE_MEDIA
     uint scatter_count;      // scattering events in media so far (MEDIA_MAX_SCATTER)
     uint null_crossings;     // index-matched boundaries crossed since the last vertex (the segment
@@ -176,6 +155,68 @@ void render_samples(uvec2 pixel, uint pixel_index, uint seed, inout RayCounts co
     uint hero;               // the path's hero channel for free flights (drawn at its first medium)
     vec3 r_u;                // the other channels' path densities over the hero's (spectral MIS)
 #endif
+};
+
+// Sample s of the pixel: its random numbers, its camera ray (segment 1) and an empty estimate.
+PathState path_start(uvec2 pixel, uint pixel_index, uint seed, uint s, out Rng rng, out PathSample ps) {
+    rng = rng_init(pixel_index, push.sample_base + s, seed);
+    PathState st;
+    st.ray = camera_ray(globals, pixel, rng_next2_now(rng));
+    ps = path_sample_init();
+    st.depth = 1u;
+    st.beta = vec3(1.0);
+    st.pdf_bsdf_prev = 0.0;
+#ifdef USE_MIS
+    st.ref_p_prev = vec3(0.0);
+    st.ref_n_prev = vec3(0.0);
+#endif
+    st.origin_skip = uvec2(INVALID_INDEX, 0u);
+    st.specular_prev = false;
+#ifdef FEATURE_VOLUME
+    st.medium = INVALID_INDEX;
+#endif
+    st.eta_scale = 1.0;
+#ifdef FEATURE_MEDIA
+    path_media = medium_stack_initial();  // the interiors the camera is in
+#ifdef FEATURE_MEDIA_GRID
+    grid_rng = Rng(uvec4(rng.key.xy, 0u, rng.key.w ^ 0x5bd1e995u));  // the grid estimators' own stream
+#endif
+    st.scatter_count = 0u;
+    st.null_crossings = 0u;
+    st.hero = 3u;
+    st.r_u = vec3(1.0);
+#endif
+    return st;
+}
+
+// A finished sample into the pixel's sums; a NaN or Inf sample is dropped (counted, not written into
+// the image or any layer).
+void finish_sample(PathSample ps, inout uint nonfinite, inout vec3 sum, inout PixelSums sums) {
+    if (any(isnan(ps.L)) || any(isinf(ps.L))) {
+        nonfinite += 1u;
+    } else {
+        sum += ps.L;
+        accumulate_pixel_sums(sums, ps);
+    }
+}
+
+// Unidirectional path tracing with next-event estimation (the lecture's iterative form), the samples
+// of one pixel path after path. Each iteration of the segment loop traces one segment (st.ray), adds
+// what reaches the camera along it (emission, and direct light at the vertex it finds) and samples
+// the next direction; END_PATH ends the path. Each contribution is tagged with its number of bounces
+// (scattering vertices between the camera and the light) for the per-bounce layers.
+// The loops around the segment: with PATH_REGENERATION one loop, in which a lane whose path ends
+// starts its next sample in the same iteration, so a SIMD group's lanes stay busy until their last
+// sample; without it, a loop over the samples around a loop over one path's segments, which a SIMD
+// group leaves once all of its lanes' paths have ended: its camera rays start together and trace
+// coherently (what large scenes' traversal prefers; the host chooses, src/integrator.rs), and the
+// start of a sample is not in the segment loop, whose every branch that any lane takes a SIMD driver
+// runs (Mesa 22.3's lavapipe runs them all). Either way each pixel's samples are traced and
+// accumulated in sample order: the image is the same, bit for bit.
+void render_samples(uvec2 pixel, uint pixel_index, uint seed, inout RayCounts counts, inout uint nonfinite,
+                    inout vec3 sum, inout PixelSums sums) {
+    uint max_depth = globals.dims.z;
+    uint rr_depth = globals.dims.w;
     // Bounded: each iteration starts a sample or advances a path by a segment (or past an
     // index-matched boundary, at most MEDIA_MAX_NULL_CROSSINGS + 1 per segment).
 #ifdef FEATURE_MEDIA
@@ -183,74 +224,57 @@ void render_samples(uvec2 pixel, uint pixel_index, uint seed, inout RayCounts co
 #else
     uint per_segment = 1u;
 #endif
+    Rng rng;
+    PathSample ps;
+    PathState st;
+#if PATH_REGENERATION
+// END_PATH: the lane's next iteration starts its next sample.
+#define END_PATH { tracing = false; continue; }
+    bool tracing = false;  // a path is being traced
+    bool traced = false;   // ps holds a finished path not accumulated yet
+    uint s = 0u;           // samples started
     uint max_steps = push.sample_count * (max_depth * per_segment + 1u) + 1u + opaque_zero();
     for (uint step = 0u; step < max_steps; ++step) {
         if (tracing) {
-            depth += 1u;  // the previous iteration went on to the next segment
-            if (depth > max_depth) {
+            st.depth += 1u;  // the previous iteration went on to the next segment
+            if (st.depth > max_depth) {
                 tracing = false;
             }
         }
-#if PATH_REGENERATION
-        bool start_allowed = true;
-#else
-        bool start_allowed = subgroupAll(!tracing);  // (lanes done with all their samples have left)
-#endif
         if (!tracing) {
             if (traced) {
-                // A NaN or Inf sample is dropped (counted, not written into the image or any layer).
-                if (any(isnan(ps.L)) || any(isinf(ps.L))) {
-                    nonfinite += 1u;
-                } else {
-                    sum += ps.L;
-                    accumulate_pixel_sums(sums, ps);
-                }
+                finish_sample(ps, nonfinite, sum, sums);
                 traced = false;
             }
             if (s == push.sample_count) {
                 break;
             }
-            if (!start_allowed) {
-                continue;  // waiting for the subgroup's other paths
-            }
-            // ---- A new path: sample s of the pixel ----
-            rng = rng_init(pixel_index, push.sample_base + s, seed);
-            ray = camera_ray(globals, pixel, rng_next2_now(rng));
-            ps = path_sample_init();
-            beta = vec3(1.0);
-            pdf_bsdf_prev = 0.0;
-#ifdef USE_MIS
-            ref_p_prev = vec3(0.0);
-            ref_n_prev = vec3(0.0);
-#endif
-            specular_prev = false;
-#ifdef FEATURE_VOLUME
-            medium = INVALID_INDEX;
-#endif
-            eta_scale = 1.0;
-#ifdef FEATURE_MEDIA
-            path_media = medium_stack_initial();  // the interiors the camera is in
-#ifdef FEATURE_MEDIA_GRID
-            grid_rng = Rng(uvec4(rng.key.xy, 0u, rng.key.w ^ 0x5bd1e995u));  // the grid estimators' own stream
-#endif
-            scatter_count = 0u;
-            null_crossings = 0u;
-            hero = 3u;
-            r_u = vec3(1.0);
-#endif
-            origin_skip = uvec2(INVALID_INDEX, 0u);
-            depth = 1u;
+            st = path_start(pixel, pixel_index, seed, s, rng, ps);
             tracing = true;
             s += 1u;
             traced = true;
         }
+#else
+// END_PATH: the lane leaves the segment loop. (The segment's code below is shared by both loops.)
+#define END_PATH break
+    uint max_segments = max_depth * per_segment + opaque_zero();
+    for (uint s = 0u; s < push.sample_count + opaque_zero(); ++s) {
+        st = path_start(pixel, pixel_index, seed, s, rng, ps);
+        for (uint k = 0u; k < max_segments; ++k) {
+        if (k != 0u) {
+            st.depth += 1u;  // the previous iteration went on to the next segment
+            if (st.depth > max_depth) {
+                break;
+            }
+        }
+#endif
 #ifdef RNG_DRAW_AHEAD
         rng_draw_ahead(rng);  // the segment's draws, before its traversal (sampling/rng.glsl)
 #endif
         Hit hit;
         bool capped;
         PROFILE_START(t_trace);
-        bool found = bvh_trace(ray, false, origin_skip, hit, capped);
+        bool found = bvh_trace(st.ray, false, st.origin_skip, hit, capped);
         PROFILE_STOP(t_trace, PROFILE_TRACE);
         if (capped) {
             counts.capped += 1u;
@@ -264,72 +288,69 @@ void render_samples(uvec2 pixel, uint pixel_index, uint seed, inout RayCounts co
             vec3 sigma_t = md.sigma_a + md.sigma_s;
             // The part of the segment in this medium: from ray.tmin (0, or just past the index-matched
             // boundary crossed last) to the hit; t below is measured from seg_o.
-            vec3 seg_o = ray.o + ray.tmin * ray.d;
-            float t_max = found ? hit.t - ray.tmin : FLOAT_INF;
+            vec3 seg_o = st.ray.o + st.ray.tmin * st.ray.d;
+            float t_max = found ? hit.t - st.ray.tmin : FLOAT_INF;
             float t = t_max;
             bool scattered = false;
 #ifdef FEATURE_MEDIA_GRID
             uint grid = medium_grid(med);
             if (grid != INVALID_INDEX) {
                 // A heterogeneous medium (media/heterogeneous.glsl): delta tracking, or marching.
-                bool may_scatter = scatter_count < MEDIA_MAX_SCATTER && max3(md.sigma_s) > 0.0;
-                if (hero == 3u) {
-                    hero = min(uint(rng_next(rng) * 3.0), 2u);
+                bool may_scatter = st.scatter_count < MEDIA_MAX_SCATTER && max3(md.sigma_s) > 0.0;
+                if (st.hero == 3u) {
+                    st.hero = min(uint(rng_next(rng) * 3.0), 2u);
                 }
                 vec3 le;
-                uint event = grid_free_flight(md, grid, seg_o, ray.d, t_max, hero, may_scatter, beta, r_u, le, t);
+                uint event = grid_free_flight(md, grid, seg_o, st.ray.d, t_max, st.hero, may_scatter, st.beta, st.r_u, le, t);
                 if (max3(le) > 0.0) {
-                    add_contribution(ps, le, depth - 1u);
+                    add_contribution(ps, le, st.depth - 1u);
                 }
                 if (event == GRID_ENDED) {
-                    tracing = false;  // the path ends
-                    continue;
+                    END_PATH;  // the path ends
                 }
                 scattered = event == GRID_SCATTERED;
             } else {
 #endif
             if (max3(md.emission) > 0.0) {
-                add_contribution(ps, beta * md.emission * medium_emission_integral(sigma_t, t_max), depth - 1u);
+                add_contribution(ps, st.beta * md.emission * medium_emission_integral(sigma_t, t_max), st.depth - 1u);
             }
-            if (scatter_count < MEDIA_MAX_SCATTER && max3(md.sigma_s) > 0.0) {
-                if (hero == 3u) {
-                    hero = min(uint(rng_next(rng) * 3.0), 2u);
+            if (st.scatter_count < MEDIA_MAX_SCATTER && max3(md.sigma_s) > 0.0) {
+                if (st.hero == 3u) {
+                    st.hero = min(uint(rng_next(rng) * 3.0), 2u);
                 }
                 vec3 f_over_p, ratio;
-                scattered = medium_free_flight(sigma_t, md.sigma_s, t_max, hero, rng_next(rng), t, f_over_p, ratio);
-                media_spectral_mis(beta, r_u, f_over_p, ratio);
+                scattered = medium_free_flight(sigma_t, md.sigma_s, t_max, st.hero, rng_next(rng), t, f_over_p, ratio);
+                media_spectral_mis(st.beta, st.r_u, f_over_p, ratio);
             } else {
-                beta *= medium_transmittance(sigma_t, t_max);  // absorption only (or no more scattering)
+                st.beta *= medium_transmittance(sigma_t, t_max);  // absorption only (or no more scattering)
             }
 #ifdef FEATURE_MEDIA_GRID
             }
 #endif
             if (scattered) {
-                if (depth == max_depth || all(equal(beta, vec3(0.0)))) {
-                    tracing = false;  // the path ends
-                    continue;
+                if (st.depth == max_depth || all(equal(st.beta, vec3(0.0)))) {
+                    END_PATH;  // the path ends
                 }
-                scatter_count += 1u;
-                vec3 p = seg_o + t * ray.d;
+                st.scatter_count += 1u;
+                vec3 p = seg_o + t * st.ray.d;
 #if USE_LIGHT_SAMPLING
-                add_contribution(ps, beta * medium_direct(p, ray.d, md, path_media, rng, counts.shadow, counts.capped),
-                                 depth);
+                add_contribution(ps, st.beta * medium_direct(p, st.ray.d, md, path_media, rng, counts.shadow, counts.capped),
+                                 st.depth);
 #endif
                 float pdf;
-                vec3 wi = phase_sample(md.phase, md.g, ray.d, rng_next2(rng), pdf);  // weight 1: exact
-                pdf_bsdf_prev = pdf;
+                vec3 wi = phase_sample(md.phase, md.g, st.ray.d, rng_next2(rng), pdf);  // weight 1: exact
+                st.pdf_bsdf_prev = pdf;
 #ifdef USE_MIS
-                ref_p_prev = p;  // a medium vertex has no normal
-                ref_n_prev = vec3(0.0);
+                st.ref_p_prev = p;  // a medium vertex has no normal
+                st.ref_n_prev = vec3(0.0);
 #endif
-                specular_prev = false;
-                if (!survive_roulette(beta, eta_scale, depth, rr_depth, rng)) {
-                    tracing = false;  // the path ends
-                    continue;
+                st.specular_prev = false;
+                if (!survive_roulette(st.beta, st.eta_scale, st.depth, rr_depth, rng)) {
+                    END_PATH;  // the path ends
                 }
-                ray = Ray(p, 0.0, wi, FLOAT_INF);
-                origin_skip = uvec2(INVALID_INDEX, 0u);
-                null_crossings = 0u;
+                st.ray = Ray(p, 0.0, wi, FLOAT_INF);
+                st.origin_skip = uvec2(INVALID_INDEX, 0u);
+                st.null_crossings = 0u;
                 counts.extension += 1u;
                 continue;
             }
@@ -340,76 +361,73 @@ void render_samples(uvec2 pixel, uint pixel_index, uint seed, inout RayCounts co
         //      camera ray, unless hidden; always without light sampling), with MIS weighted ----
         if (!found) {
 #ifdef HAS_ENVIRONMENT
-            if (depth == 1u) {
+            if (st.depth == 1u) {
                 // Hidden (--hide-env) by a factor, not an `if` on a uniform alone (see opaque_zero);
                 // beta: media before the first vertex.
                 float shown = globals.env_dims.z == 0u ? 1.0 : 0.0;
-                add_contribution(ps, beta * env_radiance(ray.d) * shown, 0u);
-            } else if (USE_LIGHT_SAMPLING == 0 || ENV_LIGHT_SAMPLING == 0 || specular_prev) {
-                add_contribution(ps, beta * env_radiance(ray.d), depth - 1u);
+                add_contribution(ps, st.beta * env_radiance(st.ray.d) * shown, 0u);
+            } else if (USE_LIGHT_SAMPLING == 0 || ENV_LIGHT_SAMPLING == 0 || st.specular_prev) {
+                add_contribution(ps, st.beta * env_radiance(st.ray.d), st.depth - 1u);
             }
 #if defined(USE_MIS) && ENV_LIGHT_SAMPLING
             else {
-                float w = power_heuristic(pdf_bsdf_prev, light_select_env_probability() * env_pdf(ray.d));
-                add_contribution(ps, beta * env_radiance(ray.d) * w, depth - 1u);
+                float w = power_heuristic(st.pdf_bsdf_prev, light_select_env_probability() * env_pdf(st.ray.d));
+                add_contribution(ps, st.beta * env_radiance(st.ray.d) * w, st.depth - 1u);
             }
 #endif
 #endif
-            tracing = false;  // the path ends
-            continue;
+            END_PATH;  // the path ends
         }
 #ifdef FEATURE_VOLUME
         // ---- Absorption along the segment inside a medium (Beer-Lambert transmittance) ----
-        if (medium != INVALID_INDEX) {
-            beta *= exp(-material_absorption(medium) * (hit.t - ray.tmin));
+        if (st.medium != INVALID_INDEX) {
+            st.beta *= exp(-material_absorption(st.medium) * (hit.t - st.ray.tmin));
         }
 #endif
         PROFILE_START(t_surface);
-        SurfaceInteraction si = surface_interaction(ray, hit);
+        SurfaceInteraction si = surface_interaction(st.ray, hit);
         PROFILE_STOP(t_surface, PROFILE_SURFACE);
 #ifdef FEATURE_MEDIA
         // ---- An index-matched boundary is no path vertex: cross it and continue the segment ----
         if (medium_is_null_boundary(si.material)) {
             medium_cross(path_media, si.material, si.front);
-            null_crossings += 1u;
-            if (null_crossings > MEDIA_MAX_NULL_CROSSINGS) {
+            st.null_crossings += 1u;
+            if (st.null_crossings > MEDIA_MAX_NULL_CROSSINGS) {
                 media_capped += 1u;
-                tracing = false;  // the path ends
-                continue;
+                END_PATH;  // the path ends
             }
             // The same ray goes on past the boundary (no new origin: an offset origin would skip a
             // sliver of the medium behind the boundary, a bias).
-            ray.tmin = crossing_tmin(ray, hit.t);
-            origin_skip = uvec2(si.tri, si.coplanar);  // crossed once, not met again
-            depth -= 1u;  // the same segment goes on
+            st.ray.tmin = crossing_tmin(st.ray, hit.t);
+            st.origin_skip = uvec2(si.tri, si.coplanar);  // crossed once, not met again
+            st.depth -= 1u;  // the same segment goes on
             continue;
         }
         float dist_prev = hit.t;  // from the previous vertex (the segment's ray starts there)
 #else
         float dist_prev = hit.t;
 #endif
-        if (depth == 1u) {
+        if (st.depth == 1u) {
             record_first_hit(ps, si, hit.t);
         }
 
         // ---- Emission: in full where light sampling could not have found it (the camera ray, or
         //      always when light sampling is off); with MIS, weighted against light sampling ----
-        if (depth == 1u || USE_LIGHT_SAMPLING == 0 || specular_prev) {
-            add_contribution(ps, beta * surface_emission(si), depth - 1u);
+        if (st.depth == 1u || USE_LIGHT_SAMPLING == 0 || st.specular_prev) {
+            add_contribution(ps, st.beta * surface_emission(si), st.depth - 1u);
         }
 #if defined(USE_MIS) && defined(FEATURE_EMISSIVE_TRIANGLES)
         else if (si.front && dot(material_emission_factor(si.material), vec3(1.0)) > 0.0) {
-            float pdf_light = emitter_pdf_solid_angle(si.tri, ray.d, dist_prev, ref_p_prev, ref_n_prev);
+            float pdf_light = emitter_pdf_solid_angle(si.tri, st.ray.d, dist_prev, st.ref_p_prev, st.ref_n_prev);
 #if ENV_LIGHT_SAMPLING
             pdf_light *= 1.0 - light_select_env_probability();  // the combined light-sampling pdf
 #endif
-            float w = power_heuristic(pdf_bsdf_prev, pdf_light);
-            add_contribution(ps, beta * surface_emission(si) * w, depth - 1u);
+            float w = power_heuristic(st.pdf_bsdf_prev, pdf_light);
+            add_contribution(ps, st.beta * surface_emission(si) * w, st.depth - 1u);
         }
 #endif
-        if (!si.scatters || depth == max_depth) {
-            tracing = false;  // back face of a one-sided surface is black; or the path is at its length limit
-            continue;
+        if (!si.scatters || st.depth == max_depth) {
+            END_PATH;  // back face of a one-sided surface is black; or the path is at its length limit
         }
         PROFILE_START(t_material);
         Material m = resolve_material(si);
@@ -423,7 +441,7 @@ void render_samples(uvec2 pixel, uint pixel_index, uint seed, inout RayCounts co
 #if USE_LIGHT_SAMPLING
         PROFILE_START(t_nee);
         if (lobes_nondelta(lobes) > 0.0) {
-            add_contribution(ps, beta * estimate_direct(si, frame, m, lobes, rng, counts.shadow, counts.capped), depth);
+            add_contribution(ps, st.beta * estimate_direct(si, frame, m, lobes, rng, counts.shadow, counts.capped), st.depth);
         }
         PROFILE_STOP(t_nee, PROFILE_NEE);
 #endif
@@ -441,8 +459,7 @@ void render_samples(uvec2 pixel, uint pixel_index, uint seed, inout RayCounts co
         // lobes (the factor p_delta keeps the estimate of their total contribution unbiased).
         float p_delta = lobes_delta(lobes);
         if (p_delta <= 0.0) {
-            tracing = false;  // the path ends
-            continue;
+            END_PATH;  // the path ends
         }
         u.x *= p_delta;
 #endif
@@ -456,25 +473,24 @@ void render_samples(uvec2 pixel, uint pixel_index, uint seed, inout RayCounts co
         bool transmitted = dot(wi, si.ng) <= 0.0;
         bool refracted = transmitted && wi_local.z < 0.0 && lobes.glass > 0.0;
         if (all(equal(weight, vec3(0.0))) || (transmitted && !refracted && !delta)) {
-            tracing = false;  // no valid sample, or a shading-normal direction below the geometric surface
-            continue;
+            END_PATH;  // no valid sample, or a shading-normal direction below the geometric surface
         }
 #if INTEGRATOR_KIND == KIND_WHITTED
         weight *= p_delta;
 #endif
-        beta *= weight;
-        pdf_bsdf_prev = pdf;
+        st.beta *= weight;
+        st.pdf_bsdf_prev = pdf;
 #ifdef USE_MIS
-        ref_p_prev = si.p;
-        ref_n_prev = si.ns;
+        st.ref_p_prev = si.p;
+        st.ref_n_prev = si.ns;
 #endif
-        specular_prev = delta;
+        st.specular_prev = delta;
 #if defined(FEATURE_SPECULAR) || defined(FEATURE_ROUGH_GLASS)
         if (refracted && !mat_thin(m)) {
             float eta = glass_eta(m, si.front);
-            eta_scale *= eta * eta;
+            st.eta_scale *= eta * eta;
 #ifdef FEATURE_VOLUME
-            medium = si.front ? si.material : INVALID_INDEX;  // entering or leaving the solid
+            st.medium = si.front ? si.material : INVALID_INDEX;  // entering or leaving the solid
 #endif
 #ifdef FEATURE_MEDIA
             medium_cross(path_media, si.material, si.front);
@@ -483,20 +499,26 @@ void render_samples(uvec2 pixel, uint pixel_index, uint seed, inout RayCounts co
 #endif
 
         // ---- Russian roulette from vertex rr_depth on ----
-        if (!survive_roulette(beta, eta_scale, depth, rr_depth, rng)) {
-            tracing = false;  // the path ends
-            continue;
+        if (!survive_roulette(st.beta, st.eta_scale, st.depth, rr_depth, rng)) {
+            END_PATH;  // the path ends
         }
 
         // ---- State update: the extension ray ----
-        ray = Ray(spawn_origin(si.p, transmitted ? -si.ng : si.ng), 0.0, wi, FLOAT_INF);
-        origin_skip = uvec2(si.tri, si.coplanar);
+        st.ray = Ray(spawn_origin(si.p, transmitted ? -si.ng : si.ng), 0.0, wi, FLOAT_INF);
+        st.origin_skip = uvec2(si.tri, si.coplanar);
         counts.extension += 1u;
 #ifdef FEATURE_MEDIA
-        null_crossings = 0u;
+        st.null_crossings = 0u;
 #endif
         PROFILE_STOP(t_bsdf, PROFILE_BSDF);
+#if PATH_REGENERATION
     }
+#else
+        }
+        finish_sample(ps, nonfinite, sum, sums);
+    }
+#endif
+#undef END_PATH
 }
 
 void main() {
