@@ -521,9 +521,26 @@ void render_samples(uvec2 pixel, uint pixel_index, uint seed, inout RayCounts co
 #undef END_PATH
 }
 
+// The film tile this workgroup renders. lavapipe hands each of its threads one contiguous block of
+// workgroup indices (x fastest: lp_cs_tpool), so with tile = workgroup the top of the image went to
+// one thread and the bottom to another, whatever their cost, and the faster thread waited at the end
+// of every dispatch (the bunny in a box: 815 against 1160 ticks of CPU time). Each axis's index is
+// stepped instead by a stride coprime to its tile count, near the count over the golden ratio
+// (integrator::tile_strides), and each row's columns are offset by the row: a permutation of the
+// tiles under which any block of consecutive workgroups covers the film evenly. Pixels keep their
+// samples and sums (only which invocation traces them changes): the image is the same, bit for bit.
+uvec2 tile_of_workgroup() {
+    uvec2 n = gl_NumWorkGroups.xy;
+    uvec2 stride = uvec2(globals.params.w & 0xffffu, globals.params.w >> 16u);
+    uvec2 w = gl_WorkGroupID.xy;
+    uint y = (w.y * stride.y) % n.y;
+    uint x = (w.x + w.y * stride.x) % n.x;
+    return uvec2(x, y);
+}
+
 void main() {
     globals = globals_ubo;  // before any branch: scalar loads (common/bindings.glsl)
-    uvec2 pixel = gl_GlobalInvocationID.xy;
+    uvec2 pixel = tile_of_workgroup() * gl_WorkGroupSize.xy + gl_LocalInvocationID.xy;
     uint width = globals.dims.x;
     uint height = globals.dims.y;
     if (pixel.x >= width || pixel.y >= height) {

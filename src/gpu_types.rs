@@ -82,7 +82,8 @@ pub struct Globals {
     pub background: [f32; 4],
     /// width, height, max_depth, rr_depth
     pub dims: [u32; 4],
-    /// seed, emitter count, triangle count, unused
+    /// seed, emitter count, triangle count, the workgroup-to-tile strides (x | y << 16:
+    /// `integrator::tile_strides`)
     pub params: [u32; 4],
     /// x: largest extent of the scene bounds (scales ray offsets), yzw unused
     pub scene: [f32; 4],

@@ -399,6 +399,33 @@ pub fn max_dispatch_growth(info: &crate::vk::DeviceInfo) -> f64 {
 /// balanced: what would be left after this one, if less than half of it, joins it (within the cap),
 /// and the last two are otherwise split evenly. So a render does not end on a dispatch of a few
 /// samples, where the SIMD groups' tails (each waits for its slowest lane's last path) cost the most.
+/// The stride, coprime to `n`, nearest to n / phi (golden ratio): i -> i * stride mod n is a
+/// permutation of 0..n under which any run of consecutive i lands evenly spread over 0..n (a
+/// rank-1 lattice, the Fibonacci one as n grows).
+pub fn golden_stride(n: u32) -> u32 {
+    if n <= 2 {
+        return 1;
+    }
+    fn gcd(a: u32, b: u32) -> u32 {
+        if b == 0 {
+            a
+        } else {
+            gcd(b, a % b)
+        }
+    }
+    let target = (n as f64 / 1.618_033_988_749_895).round() as u32;
+    (0..n).flat_map(|d| [target + d, target.saturating_sub(d)]).find(|&p| p > 0 && p < n && gcd(p, n) == 1).unwrap_or(1)
+}
+
+/// The megakernel's workgroup-to-tile strides (`Globals::params.w`; shaders/pathtrace.comp
+/// `tile_of_workgroup`) for a width x height film in tiles of WORKGROUP_SIZE: x in the low 16 bits,
+/// y in the high ones (a grid has at most 65535 workgroups along an axis).
+pub fn tile_strides(width: u32, height: u32) -> u32 {
+    let tiles_x = width.div_ceil(WORKGROUP_SIZE[0]).min(0xffff);
+    let tiles_y = height.div_ceil(WORKGROUP_SIZE[1]).min(0xffff);
+    golden_stride(tiles_x) | golden_stride(tiles_y) << 16
+}
+
 pub fn dispatch_size(remaining: u32, chunk: u32, cap: u32) -> u32 {
     if remaining <= chunk.saturating_add(chunk / 2) && remaining <= cap {
         remaining
@@ -609,7 +636,12 @@ impl PathTracer {
             cam_forward: v4(cam.forward),
             background: v4(settings.background),
             dims: [settings.width, settings.height, settings.effective_max_depth(), settings.rr_depth],
-            params: [settings.seed, gpu.emitter_count, gpu.triangle_count, 0],
+            params: [
+                settings.seed,
+                gpu.emitter_count,
+                gpu.triangle_count,
+                tile_strides(settings.width, settings.height),
+            ],
             scene: [scene.ray_offset_scale(), 0.0, 0.0, 0.0],
             bvh_root: gpu.bvh_root,
             env: gpu.env_params,
@@ -1190,6 +1222,48 @@ pub fn render_scene(ctx: &Arc<Context>, scene: &Scene, settings: &RenderSettings
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The megakernel's tile_of_workgroup (shaders/pathtrace.comp), replicated: a permutation of the
+    /// tiles, and each thread's share of consecutive workgroups (lavapipe's split) spread over the
+    /// film's rows.
+    #[test]
+    fn workgroups_map_onto_every_tile_once_and_runs_of_them_spread_over_the_rows() {
+        for (w, h) in [(8, 8), (9, 9), (37, 61), (256, 256), (1920, 1080), (64, 4096), (4096, 8)] {
+            let (nx, ny) = (u32::div_ceil(w, WORKGROUP_SIZE[0]), u32::div_ceil(h, WORKGROUP_SIZE[1]));
+            let strides = tile_strides(w, h);
+            let (sx, sy) = (strides & 0xffff, strides >> 16);
+            let mut seen = vec![false; (nx * ny) as usize];
+            let mut rows_of_first_half = Vec::new();
+            for wy in 0..ny {
+                for wx in 0..nx {
+                    let (x, y) = ((wx + wy * sx) % nx, (wy * sy) % ny);
+                    assert!(
+                        !std::mem::replace(&mut seen[(y * nx + x) as usize], true),
+                        "{w}x{h}: tile ({x}, {y}) twice"
+                    );
+                    if wy * nx + wx < nx * ny / 2 {
+                        rows_of_first_half.push(y);
+                    }
+                }
+            }
+            assert!(seen.iter().all(|&s| s), "{w}x{h}: a tile left out");
+            // Two threads: the first half of the workgroups holds rows from both halves of the film.
+            if ny >= 4 {
+                let top = rows_of_first_half.iter().filter(|&&y| y < ny / 2).count() as f64;
+                let share = top / rows_of_first_half.len() as f64;
+                assert!((0.3..=0.7).contains(&share), "{w}x{h}: first thread's share of the top half {share}");
+            }
+        }
+        for n in 1..2000u32 {
+            let p = golden_stride(n);
+            assert!(p >= 1 && (p < n || n <= 2), "stride {p} for {n}");
+            assert_eq!(
+                (1..=p.min(n)).filter(|&d| p.is_multiple_of(d) && n.is_multiple_of(d)).max(),
+                Some(1),
+                "stride {p} for {n} not coprime"
+            );
+        }
+    }
 
     #[test]
     fn dispatch_sizes_add_up_stay_under_the_cap_and_end_without_a_small_tail() {

@@ -85,7 +85,7 @@ struct Globals {
     vec4 cam_forward;  // xyz: unit view direction
     vec4 background;   // rgb: constant environment radiance
     uvec4 dims;        // width, height, max_depth (segments incl. camera ray), rr_depth
-    uvec4 params;      // seed, emitter count, triangle count, unused
+    uvec4 params;      // seed, emitter count, triangle count, workgroup-to-tile strides (x | y << 16)
     vec4 scene;        // x: largest extent of the scene bounds (scales ray offsets), yzw unused
     uvec4 bvh_root[5]; // a copy of the CWBVH root node (node 0), read at uniform offsets
     vec4 env;          // environment: x radiance scale, y cos(rotation), z sin(rotation),
