@@ -53,6 +53,8 @@ pub struct DeviceReport {
     /// How the kernel read the scene data: "storage" (storage texel buffers) or "sampled" (uniform
     /// texel buffers); see `TexelAccess`.
     pub texel_access: String,
+    /// Traversal stack entries in one 64-bit word (the device has shaderInt64; `Limits::shader_int64`).
+    pub stack_int64: bool,
 }
 
 #[derive(Serialize, Debug, Clone)]
@@ -197,6 +199,7 @@ pub fn run(ctx: &Arc<Context>, scene: &Scene, settings: &RenderSettings, opts: &
                 crate::vk::TexelAccess::Storage => "storage".into(),
                 crate::vk::TexelAccess::Sampled => "sampled".into(),
             },
+            stack_int64: ctx.limits.shader_int64,
         },
         scene: SceneReport {
             name: scene.name.clone(),

@@ -588,8 +588,13 @@ fn prepare(
         TexelAccessArg::Sampled => Some(TexelAccess::Sampled),
         TexelAccessArg::Storage => Some(TexelAccess::Storage),
     };
-    let ctx =
-        Context::new(&ContextDesc { validation: c.validation, device: c.device.clone(), ray_query, texel_access })?;
+    let ctx = Context::new(&ContextDesc {
+        validation: c.validation,
+        device: c.device.clone(),
+        ray_query,
+        texel_access,
+        stack_int64: true,
+    })?;
     if ray_query && !ctx.limits.ray_query {
         bail!(
             "--traversal ray-query: {} has no VK_KHR_ray_query with VK_KHR_acceleration_structure (use --traversal cwbvh)",

@@ -106,8 +106,14 @@ fn gpu_traversal_matches_obvhs_on_a_displaced_sphere() {
 #[test]
 fn ray_query_traversal_matches_obvhs_on_a_displaced_sphere() {
     const NAME: &str = "ray_query_traversal_matches_obvhs_on_a_displaced_sphere";
-    let ctx =
-        Context::new(&ContextDesc { validation: true, device: None, ray_query: true, texel_access: None }).unwrap();
+    let ctx = Context::new(&ContextDesc {
+        validation: true,
+        device: None,
+        ray_query: true,
+        texel_access: None,
+        stack_int64: true,
+    })
+    .unwrap();
     if ctx.limits.ray_query {
         let scene = displaced_sphere(200, 320, 0xb0b);
         check_traversal(&ctx, &scene);

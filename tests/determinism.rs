@@ -166,23 +166,34 @@ fn draw_ahead_on_and_off_render_the_same_image() {
     common::assert_no_validation_messages(&ctx);
 }
 
-/// The read-only scene data reach the kernel as uniform texel buffers (texelFetch; GPUs) or as
-/// readonly storage texel buffers (imageLoad; CPU devices, the default here): the same bits either
-/// way, so bit-identical images and counters. The scenes between them bind every scene buffer but the
-/// textures': triangles, materials, emitters and their pmf (MIS), punctual lights and a homogeneous
-/// medium, a density grid, the light BVH with its bit trails (MIS), an environment map.
+/// The device's own choices change no bit of the image. The read-only scene data reach the kernel as
+/// uniform texel buffers (texelFetch; GPUs) or as readonly storage texel buffers (imageLoad; CPU
+/// devices, the default here), and the traversal stack keeps its entries in 64-bit words (shaderInt64,
+/// which lavapipe has) or in pairs of 32-bit words: bit-identical images and counters all three ways.
+/// The scenes between them bind every scene buffer but the textures': triangles, materials, emitters
+/// and their pmf (MIS), punctual lights and a homogeneous medium, a density grid, the light BVH with
+/// its bit trails (MIS), an environment map.
 #[test]
-fn uniform_and_storage_texel_buffers_render_the_same_image() {
+fn uniform_and_storage_texel_buffers_and_both_stack_entries_render_the_same_image() {
     use ashlight::env_map::{EnvLight, EnvMap};
     use ashlight::integrator::Strategy;
     use ashlight::vk::{Context, ContextDesc, TexelAccess};
-    let context = |access| {
-        Context::new(&ContextDesc { validation: true, device: None, ray_query: false, texel_access: Some(access) })
-            .unwrap()
+    let context = |access, stack_int64| {
+        Context::new(&ContextDesc {
+            validation: true,
+            device: None,
+            ray_query: false,
+            texel_access: Some(access),
+            stack_int64,
+        })
+        .unwrap()
     };
-    let (sampled, storage) = (context(TexelAccess::Sampled), context(TexelAccess::Storage));
+    let (sampled, storage) = (context(TexelAccess::Sampled, true), context(TexelAccess::Storage, true));
+    let storage_u32 = context(TexelAccess::Storage, false);
     assert_eq!(sampled.limits.texel_access, TexelAccess::Sampled);
     assert_eq!(storage.limits.texel_access, TexelAccess::Storage);
+    assert!(storage.limits.shader_int64, "lavapipe has shaderInt64");
+    assert!(!storage_u32.limits.shader_int64);
     let root = common::repo_root().join("assets");
     let load = |p: &str| ashlight::scene::load_gltf(&root.join(p), &LoadOptions::default()).unwrap();
     let env = EnvLight {
@@ -201,10 +212,14 @@ fn uniform_and_storage_texel_buffers_render_the_same_image() {
     for (name, scene, settings) in cases {
         let a = render_scene(&sampled, &scene, &settings).unwrap();
         let b = render_scene(&storage, &scene, &settings).unwrap();
+        let c = render_scene(&storage_u32, &scene, &settings).unwrap();
         assert!(a.image.pixels.iter().any(|p| p[0] > 0.0), "{name}: the image is black");
-        assert!(a.image.pixels == b.image.pixels, "{name}: the images differ");
+        assert!(a.image.pixels == b.image.pixels, "{name}: the images differ (texel access)");
+        assert!(b.image.pixels == c.image.pixels, "{name}: the images differ (stack entries)");
         assert_eq!(a.counters.total_rays(), b.counters.total_rays(), "{name}");
+        assert_eq!(b.counters.total_rays(), c.counters.total_rays(), "{name}");
     }
     common::assert_no_validation_messages(&sampled);
     common::assert_no_validation_messages(&storage);
+    common::assert_no_validation_messages(&storage_u32);
 }

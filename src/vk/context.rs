@@ -29,6 +29,9 @@ pub struct ContextDesc {
     /// How kernels read the read-only scene data; None: the device's default
     /// ([`TexelAccess::default_for`]).
     pub texel_access: Option<TexelAccess>,
+    /// Keep each traversal stack entry in one 64-bit word where the device has shaderInt64
+    /// ([`Limits::shader_int64`]); false: two 32-bit words everywhere (the tests compare the two).
+    pub stack_int64: bool,
 }
 
 /// How kernels read the read-only scene data (BVH nodes, triangles, materials, emitters, textures,
@@ -502,7 +505,7 @@ impl Context {
         }
         // Storage texel access where asked for or the device's default, if the device can.
         let features = unsafe { instance.get_physical_device_features(physical_device) };
-        limits.shader_int64 = features.shader_int64 == vk::TRUE;
+        limits.shader_int64 = desc.stack_int64 && features.shader_int64 == vk::TRUE;
         let storage_texels_possible = {
             let f = features;
             f.shader_storage_image_extended_formats == vk::TRUE

@@ -16,8 +16,14 @@ use glam::Vec3;
 
 /// A context on the default device (lavapipe here) with the validation layer on.
 pub fn validated_context() -> Arc<Context> {
-    Context::new(&ContextDesc { validation: true, device: None, ray_query: false, texel_access: None })
-        .expect("a Vulkan device with validation layers")
+    Context::new(&ContextDesc {
+        validation: true,
+        device: None,
+        ray_query: false,
+        texel_access: None,
+        stack_int64: true,
+    })
+    .expect("a Vulkan device with validation layers")
 }
 
 /// Fail the test if the validation layer said anything.
