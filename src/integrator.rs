@@ -394,11 +394,6 @@ pub fn max_dispatch_growth(info: &crate::vk::DeviceInfo) -> f64 {
     }
 }
 
-/// Samples per pixel of the next dispatch, with `remaining` still to render, `chunk` the size that
-/// meets the time target and `cap` the driver's bound (`chunk <= cap`). The last dispatches are
-/// balanced: what would be left after this one, if less than half of it, joins it (within the cap),
-/// and the last two are otherwise split evenly. So a render does not end on a dispatch of a few
-/// samples, where the SIMD groups' tails (each waits for its slowest lane's last path) cost the most.
 /// The stride, coprime to `n`, nearest to n / phi (golden ratio): i -> i * stride mod n is a
 /// permutation of 0..n under which any run of consecutive i lands evenly spread over 0..n (a
 /// rank-1 lattice, the Fibonacci one as n grows).
@@ -426,6 +421,11 @@ pub fn tile_strides(width: u32, height: u32) -> u32 {
     golden_stride(tiles_x) | golden_stride(tiles_y) << 16
 }
 
+/// Samples per pixel of the next dispatch, with `remaining` still to render, `chunk` the size that
+/// meets the time target and `cap` the driver's bound (`chunk <= cap`). The last dispatches are
+/// balanced: what would be left after this one, if less than half of it, joins it (within the cap),
+/// and the last two are otherwise split evenly. So a render does not end on a dispatch of a few
+/// samples, where the SIMD groups' tails (each waits for its slowest lane's last path) cost the most.
 pub fn dispatch_size(remaining: u32, chunk: u32, cap: u32) -> u32 {
     if remaining <= chunk.saturating_add(chunk / 2) && remaining <= cap {
         remaining

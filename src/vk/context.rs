@@ -503,9 +503,9 @@ impl Context {
                     accel_p.min_acceleration_structure_scratch_offset_alignment.max(1) as u64;
             }
         }
-        // Storage texel access where asked for or the device's default, if the device can.
         let features = unsafe { instance.get_physical_device_features(physical_device) };
         limits.shader_int64 = desc.stack_int64 && features.shader_int64 == vk::TRUE;
+        // Storage texel access where asked for or the device's default, if the device can.
         let storage_texels_possible = {
             let f = features;
             f.shader_storage_image_extended_formats == vk::TRUE
