@@ -27,6 +27,12 @@
 //                               through mirrors and glass only, no indirect diffuse)
 //   INTEGRATOR_RR_MODE          Russian roulette: 0 off, 1 constant survival INTEGRATOR_RR_Q,
 //                               2 survival min(max(beta), 0.95) (throughput-driven)
+// and the device's choices (the image is the same, bit for bit, either way):
+//   WORK_QUEUE                  subgroups take rows of pixels from a counter (lavapipe); else each
+//                               workgroup renders a tile, in golden-ratio row order
+//   BVH_STACK_INT64             traversal stack entries in one 64-bit word (shaderInt64)
+//   TEXELS_AS_STORAGE_IMAGES    scene data through storage texel buffers (CPU devices)
+//   LOOP_LIMIT_GUARD            detects a loop budget spent (lavapipe; src/integrator.rs)
 #version 460
 #extension GL_GOOGLE_include_directive : require
 #ifdef WORK_QUEUE
