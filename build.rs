@@ -114,7 +114,6 @@ fn main() {
             "LOOP_LIMIT_GUARD=1".to_string(),
             "TEXELS_AS_STORAGE_IMAGES=1".to_string(),
             "BVH_STACK_INT64=1".to_string(),
-            "WORK_QUEUE=1".to_string(),
         ]);
         // The light BVH, with MIS (its bit-trail pmf) and with plain light sampling.
         let mut light_bvh = all.clone();

@@ -28,17 +28,11 @@
 //   INTEGRATOR_RR_MODE          Russian roulette: 0 off, 1 constant survival INTEGRATOR_RR_Q,
 //                               2 survival min(max(beta), 0.95) (throughput-driven)
 // and the device's choices (the image is the same, bit for bit, either way):
-//   WORK_QUEUE                  subgroups take rows of pixels from a counter (lavapipe); else each
-//                               workgroup renders a tile, in golden-ratio row order
 //   BVH_STACK_INT64             traversal stack entries in one 64-bit word (shaderInt64)
 //   TEXELS_AS_STORAGE_IMAGES    scene data through storage texel buffers (CPU devices)
 //   LOOP_LIMIT_GUARD            detects a loop budget spent (lavapipe; src/integrator.rs)
 #version 460
 #extension GL_GOOGLE_include_directive : require
-#ifdef WORK_QUEUE
-#extension GL_KHR_shader_subgroup_basic : require
-#extension GL_KHR_shader_subgroup_ballot : require
-#endif
 #ifndef PATH_REGENERATION
 #define PATH_REGENERATION 1
 #endif
@@ -107,7 +101,6 @@ layout(local_size_x = WORKGROUP_SIZE_X, local_size_y = WORKGROUP_SIZE_Y, local_s
 layout(push_constant) uniform Push {
     uint sample_base;   // first sample index of this dispatch
     uint sample_count;  // samples per pixel in this dispatch
-    uint queue_rows;    // WORK_QUEUE: rows of pixels one subgroup may take in this dispatch
 } push;
 
 struct RayCounts {
@@ -532,12 +525,39 @@ void render_samples(uvec2 pixel, uint pixel_index, uint seed, inout RayCounts co
 #undef END_PATH
 }
 
-// The samples of one pixel, added to its running sums. The sums continue from the previous
-// dispatches, one sample at a time, so the additions happen in the same order whatever the dispatch
-// chunking: the image is bit-identical for a given seed and sample range. (Adding a per-dispatch
-// partial sum instead would regroup them.)
-void render_pixel(uvec2 pixel, uint seed, inout RayCounts counts, inout uint nonfinite) {
-    uint pixel_index = pixel.y * globals.dims.x + pixel.x;
+// The film tile this workgroup renders. lavapipe hands each of its threads one contiguous block of
+// workgroup indices (x fastest: lp_cs_tpool), so with tile = workgroup the top of the image went to
+// one thread and the bottom to another, whatever their cost, and the faster thread waited at the end
+// of every dispatch (the bunny in a box: 815 against 1160 ticks of CPU time). Each axis's index is
+// stepped instead by a stride coprime to its tile count, near the count over the golden ratio
+// (integrator::tile_strides), and each row's columns are offset by the row: a permutation of the
+// tiles under which any block of consecutive workgroups covers the film evenly. Pixels keep their
+// samples and sums (only which invocation traces them changes): the image is the same, bit for bit.
+uvec2 tile_of_workgroup() {
+    uvec2 n = gl_NumWorkGroups.xy;
+    uvec2 stride = uvec2(globals.params.w & 0xffffu, globals.params.w >> 16u);
+    uvec2 w = gl_WorkGroupID.xy;
+    uint y = (w.y * stride.y) % n.y;
+    uint x = (w.x + w.y * stride.x) % n.x;
+    return uvec2(x, y);
+}
+
+void main() {
+    globals = globals_ubo;  // before any branch: scalar loads (common/bindings.glsl)
+    uvec2 pixel = tile_of_workgroup() * gl_WorkGroupSize.xy + gl_LocalInvocationID.xy;
+    uint width = globals.dims.x;
+    uint height = globals.dims.y;
+    if (pixel.x >= width || pixel.y >= height) {
+        return;
+    }
+    uint pixel_index = pixel.y * width + pixel.x;
+    uint seed = globals.params.x;
+
+    RayCounts counts = RayCounts(0u, 0u, 0u);
+    uint nonfinite = 0u;
+    // The running sums continue from the previous dispatches, one sample at a time, so the additions
+    // happen in the same order whatever the dispatch chunking: the image is bit-identical for a given
+    // seed and sample range. (Adding a per-dispatch partial sum instead would regroup them.)
     vec3 sum = accum[pixel_index].rgb;
     PixelSums sums = load_pixel_sums(pixel_index);
 #ifdef PROFILE_STAGES
@@ -551,10 +571,7 @@ void render_pixel(uvec2 pixel, uint seed, inout RayCounts counts, inout uint non
 #endif
     accum[pixel_index] = vec4(sum, 0.0);
     store_pixel_sums(pixel_index, sums);
-}
 
-// The invocation's counters into the dispatch's, after all its loops.
-void record_counts(RayCounts counts, uint nonfinite, uint pixels) {
 #ifdef LOOP_LIMIT_GUARD
     // A loop of two iterations whose bound the compiler cannot see: it runs once only if the driver's
     // loop budget is already spent, i.e. if some loop above was cut short.
@@ -566,7 +583,7 @@ void record_counts(RayCounts counts, uint nonfinite, uint pixels) {
         atomicAdd(stats[STAT_LOOPS_CUT], 1u);  // per lane: counts the lanes of the cut groups
     }
 #endif
-    atomicAdd(stats[STAT_CAMERA_RAYS], push.sample_count * pixels);
+    atomicAdd(stats[STAT_CAMERA_RAYS], push.sample_count);
     atomicAdd(stats[STAT_EXTENSION_RAYS], counts.extension);
     atomicAdd(stats[STAT_SHADOW_RAYS], counts.shadow);
     if (counts.capped != 0u) {
@@ -581,69 +598,3 @@ void record_counts(RayCounts counts, uint nonfinite, uint pixels) {
     }
 #endif
 }
-
-#ifdef WORK_QUEUE
-// A work queue (CPU drivers that split a dispatch's workgroups among their threads in fixed blocks,
-// lavapipe: `DeviceInfo::splits_workgroups_statically`): each subgroup takes rows of gl_SubgroupSize
-// pixels from a counter, one after another, up to push.queue_rows of them (the driver's loop budget
-// is per invocation: integrator::queue_rows). A thread whose subgroups run ahead, on cheaper pixels
-// or a faster core, takes more rows, so the threads end a dispatch together; the subgroups left over
-// find the queue empty. The grid holds a subgroup for every row, so one row each covers the film.
-// Pixels keep their samples and sums: the image is the same, bit for bit.
-void main() {
-    globals = globals_ubo;  // before any branch: scalar loads (common/bindings.glsl)
-    uint width = globals.dims.x;
-    uint row_len = gl_SubgroupSize;
-    uint rows_per_line = (width + row_len - 1u) / row_len;
-    uint rows = rows_per_line * globals.dims.y;
-    RayCounts counts = RayCounts(0u, 0u, 0u);
-    uint nonfinite = 0u;
-    uint pixels = 0u;
-    for (uint k = 0u; k < push.queue_rows + opaque_zero(); ++k) {
-        uint row = 0u;
-        if (subgroupElect()) {
-            row = atomicAdd(stats[STAT_WORK_QUEUE], 1u);
-        }
-        row = subgroupBroadcastFirst(row);
-        if (row >= rows) {
-            break;
-        }
-        uvec2 pixel = uvec2((row % rows_per_line) * row_len + gl_SubgroupInvocationID, row / rows_per_line);
-        if (pixel.x < width) {
-            render_pixel(pixel, globals.params.x, counts, nonfinite);
-            pixels += 1u;
-        }
-    }
-    record_counts(counts, nonfinite, pixels);
-}
-#else
-// The film tile this workgroup renders. lavapipe hands each of its threads one contiguous block of
-// workgroup indices (x fastest: lp_cs_tpool), so with tile = workgroup the top of the image went to
-// one thread and the bottom to another, whatever their cost, and the faster thread waited at the end
-// of every dispatch. (lavapipe takes the work queue above now; this order stays for GPUs, whose
-// schedulers hand out workgroups as they go.) Each axis's index is stepped by a stride coprime to
-// its tile count, near the count over the golden ratio (integrator::tile_strides), and each row's
-// columns are offset by the row: a permutation of the tiles under which any block of consecutive
-// workgroups covers the film evenly. Pixels keep their samples and sums (only which invocation traces
-// them changes): the image is the same, bit for bit.
-uvec2 tile_of_workgroup() {
-    uvec2 n = gl_NumWorkGroups.xy;
-    uvec2 stride = uvec2(globals.params.w & 0xffffu, globals.params.w >> 16u);
-    uvec2 w = gl_WorkGroupID.xy;
-    uint y = (w.y * stride.y) % n.y;
-    uint x = (w.x + w.y * stride.x) % n.x;
-    return uvec2(x, y);
-}
-
-void main() {
-    globals = globals_ubo;  // before any branch: scalar loads (common/bindings.glsl)
-    uvec2 pixel = tile_of_workgroup() * gl_WorkGroupSize.xy + gl_LocalInvocationID.xy;
-    if (pixel.x >= globals.dims.x || pixel.y >= globals.dims.y) {
-        return;
-    }
-    RayCounts counts = RayCounts(0u, 0u, 0u);
-    uint nonfinite = 0u;
-    render_pixel(pixel, globals.params.x, counts, nonfinite);
-    record_counts(counts, nonfinite, 1u);
-}
-#endif

@@ -47,8 +47,6 @@ pub mod stat {
     /// Medium stack overflows and media loops at their bound (FEATURE_MEDIA).
     pub const MEDIA_CAPPED: usize = 5;
     pub const LOOPS_CUT: usize = 6;
-    /// The work queue's next item (`WORK_QUEUE`): rows of pixels handed out in this dispatch.
-    pub const WORK_QUEUE: usize = 7;
     pub const COUNT: usize = 8;
 }
 
@@ -197,8 +195,6 @@ pub struct GpuLightBvhNode {
 pub struct PathPush {
     pub sample_base: u32,
     pub sample_count: u32,
-    /// With the work queue: rows of pixels one SIMD group may take (`integrator::queue_rows`).
-    pub queue_rows: u32,
 }
 
 /// One ray of the BVH test entry point (shaders/tests/bvh_trace.comp).
@@ -229,7 +225,7 @@ const _: () = {
     assert!(std::mem::size_of::<GpuEmitter>() == 16);
     assert!(std::mem::size_of::<GpuLightBvhNode>() == 64);
     assert!(std::mem::size_of::<GpuPunctualLight>() == 48);
-    assert!(std::mem::size_of::<PathPush>() == 12);
+    assert!(std::mem::size_of::<PathPush>() == 8);
     assert!(std::mem::size_of::<TestRay>() == 48);
     // obvhs's CWBVH node is uploaded byte for byte as 5 uvec4.
     assert!(std::mem::size_of::<obvhs::cwbvh::node::CwBvhNode>() == 80);

@@ -394,14 +394,6 @@ pub fn max_dispatch_growth(info: &crate::vk::DeviceInfo) -> f64 {
     }
 }
 
-/// Rows of pixels one SIMD group may take from the work queue in a dispatch of `count` samples per
-/// pixel (shaders/pathtrace.comp `WORK_QUEUE`), within `cap`, the samples a dispatch may hold for
-/// one row under the driver's loop budget: up to 4 rows, 1 where a row alone fills the budget (the
-/// grid has a SIMD group for every row, so one each always covers the film).
-pub fn queue_rows(cap: u32, count: u32) -> u32 {
-    (cap / count.max(1)).clamp(1, 4)
-}
-
 /// The stride, coprime to `n`, nearest to n / phi (golden ratio): i -> i * stride mod n is a
 /// permutation of 0..n under which any run of consecutive i lands evenly spread over 0..n (a
 /// rank-1 lattice, the Fibonacci one as n grows).
@@ -695,9 +687,6 @@ impl PathTracer {
         if ctx.info.has_loop_limiter() {
             defines.push(("LOOP_LIMIT_GUARD".into(), "1".into()));
         }
-        if ctx.info.splits_workgroups_statically() {
-            defines.push(("WORK_QUEUE".into(), "1".into()));
-        }
         let path_regeneration =
             settings.path_regeneration.unwrap_or(gpu.triangle_count < PATH_REGENERATION_MAX_TRIANGLES);
         defines.push(("PATH_REGENERATION".into(), (path_regeneration as u32).to_string()));
@@ -866,7 +855,7 @@ impl PathTracer {
         // one be sized from it. One workgroup with no samples compiles it here instead: it reads its
         // 64 pixels' sums and writes them back unchanged.
         let t_warm = Instant::now();
-        let no_samples = PathPush { sample_base: 0, sample_count: 0, queue_rows: 1 };
+        let no_samples = PathPush { sample_base: 0, sample_count: 0 };
         ctx.one_shot(|cmd| pipeline.record_dispatch(cmd, bytemuck::bytes_of(&no_samples), [1, 1, 1]))?;
         let driver_warm_up_time = t_warm.elapsed();
         let cmd = ctx.allocate_command_buffer()?;
@@ -922,23 +911,6 @@ impl PathTracer {
             }
         }
         Some(sums)
-    }
-
-    /// The most samples per pixel one dispatch may hold (for one row of pixels per SIMD group; see
-    /// [`queue_rows`]). Lavapipe: keep the SIMD groups' loop iterations below the driver's limit.
-    fn dispatch_cap(&self) -> u32 {
-        // Media trace more rays per segment (shadow rays in segments through index-matched
-        // boundaries, crossings of them along the path): budget four times the segments.
-        let depth = self.settings.effective_max_depth();
-        // Density grids run tracking loops per segment (bounded by GRID_MAX_EVENTS): sixteen.
-        let depth = if self.features.contains(&Feature::MediaGrid) {
-            depth.saturating_mul(16)
-        } else if self.features.contains(&Feature::Media) {
-            depth.saturating_mul(4)
-        } else {
-            depth
-        };
-        max_spp_per_dispatch(&self.ctx.info, depth, self.light_bvh_depth).min(self.loop_cap)
     }
 
     /// Run one dispatch of `count` samples per pixel (the next ones after those already accumulated)
@@ -997,11 +969,7 @@ impl PathTracer {
         let d = &self.ctx.device;
         let cmd = self.cmd;
         let groups = [s.width.div_ceil(WORKGROUP_SIZE[0]), s.height.div_ceil(WORKGROUP_SIZE[1]), 1];
-        let push = PathPush {
-            sample_base: s.spp_offset + self.samples_done,
-            sample_count: count,
-            queue_rows: queue_rows(self.dispatch_cap(), count),
-        };
+        let push = PathPush { sample_base: s.spp_offset + self.samples_done, sample_count: count };
         unsafe {
             d.reset_command_buffer(cmd, vk::CommandBufferResetFlags::empty())?;
             d.begin_command_buffer(
@@ -1086,7 +1054,19 @@ impl PathTracer {
         let mut timings = Vec::new();
         let target_seconds = self.settings.dispatch_seconds.unwrap_or(default_dispatch_seconds(&self.ctx.info));
         let growth = max_dispatch_growth(&self.ctx.info);
-        let mut cap = self.dispatch_cap();
+        // Lavapipe: keep the SIMD groups' loop iterations below the driver's limit.
+        // Media trace more rays per segment (shadow rays in segments through index-matched
+        // boundaries, crossings of them along the path): budget four times the segments.
+        let depth = self.settings.effective_max_depth();
+        // Density grids run tracking loops per segment (bounded by GRID_MAX_EVENTS): sixteen.
+        let depth = if self.features.contains(&Feature::MediaGrid) {
+            depth.saturating_mul(16)
+        } else if self.features.contains(&Feature::Media) {
+            depth.saturating_mul(4)
+        } else {
+            depth
+        };
+        let mut cap = max_spp_per_dispatch(&self.ctx.info, depth, self.light_bvh_depth).min(self.loop_cap);
         chunk = chunk.min(cap);
         // Device time of dispatches the driver cut short, counted into the next one's.
         let (mut lost_gpu, mut lost_wall) = (0.0, 0.0);
@@ -1283,20 +1263,6 @@ mod tests {
                 "stride {p} for {n} not coprime"
             );
         }
-    }
-
-    /// A SIMD group's rows from the work queue keep its samples within the dispatch cap (the loop
-    /// budget's share for one row), at least one row, at most 4.
-    #[test]
-    fn work_queue_rows_stay_within_the_loop_budget() {
-        for cap in 1..200u32 {
-            for count in 1..=cap {
-                let rows = queue_rows(cap, count);
-                assert!((1..=4).contains(&rows) && rows * count <= cap, "cap {cap}, {count} spp: {rows} rows");
-                assert!(rows == 4 || (rows + 1) * count > cap, "cap {cap}, {count} spp: {rows} rows, room for more");
-            }
-        }
-        assert_eq!(queue_rows(u32::MAX, 64), 4, "drivers without a loop limiter");
     }
 
     #[test]

@@ -898,14 +898,6 @@ fn render(a: RenderArgs) -> Result<()> {
             );
         }
         eprintln!(
-            "film order: {}",
-            if ctx.info.splits_workgroups_statically() {
-                "a work queue (each SIMD group takes rows of pixels as it goes: the driver splits a dispatch among its threads in fixed blocks)"
-            } else {
-                "tiles in golden-ratio row order"
-            }
-        );
-        eprintln!(
             "path regeneration: {} (on below {} triangles)",
             if pt.path_regeneration { "on" } else { "off" },
             ashlight::integrator::PATH_REGENERATION_MAX_TRIANGLES

@@ -51,7 +51,6 @@
 #define STAT_NONFINITE_SAMPLES 4
 #define STAT_MEDIA_CAPPED 5         // FEATURE_MEDIA: medium stack overflows and media loops at their bound
 #define STAT_LOOPS_CUT 6            // with LOOP_LIMIT_GUARD: invocations whose loops the driver cut short
-#define STAT_WORK_QUEUE 7           // with WORK_QUEUE: the next row of pixels to hand out
 #define STAT_COUNT 8
 
 // Auxiliary layers (FEATURE_AOV): AOV_STRIDE vec4 per pixel, running sums over samples:

@@ -134,14 +134,6 @@ impl DeviceInfo {
         self.driver_id == vk::DriverId::MESA_LLVMPIPE
     }
 
-    /// lavapipe's compute thread pool (`lp_cs_tpool.c`) hands each of its threads one contiguous block
-    /// of a dispatch's workgroups, fixed in advance: a thread that runs ahead (cheaper pixels, a
-    /// faster core) then waits for the others at the end of every dispatch. The megakernel takes its
-    /// pixels from a work queue on such a driver instead (`WORK_QUEUE`, shaders/pathtrace.comp).
-    pub fn splits_workgroups_statically(&self) -> bool {
-        self.driver_id == vk::DriverId::MESA_LLVMPIPE
-    }
-
     pub fn type_name(&self) -> &'static str {
         match self.device_type {
             vk::PhysicalDeviceType::DISCRETE_GPU => "discrete GPU",
