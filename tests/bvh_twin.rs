@@ -164,8 +164,10 @@ fn gpu_traversal_matches_obvhs_on_stanford_bunny() {
 #[test]
 fn gpu_traversal_skips_the_triangles_in_the_plane_a_ray_leaves() {
     let ctx = common::validated_context();
-    check_skips(&ctx, &displaced_sphere(200, 320, 0xb0b), 60_000, 0.0);
-    check_skips(&ctx, &ashlight::scene::default_scene(&LoadOptions::default()).unwrap(), 20_000, 1.0);
+    // The sphere: 240 of 127,695 slots (0.19 %), the split references; none would mean splits went
+    // unrecognised, many that jittered neighbours passed for coplanar.
+    check_skips(&ctx, &displaced_sphere(200, 320, 0xb0b), 60_000, 0.001..=0.01);
+    check_skips(&ctx, &ashlight::scene::default_scene(&LoadOptions::default()).unwrap(), 20_000, 1.0..=1.0);
     common::assert_no_validation_messages(&ctx);
 }
 
@@ -265,15 +267,16 @@ fn check_mate_margins(scene: &Scene) {
     );
 }
 
-/// `min_mated`: the least fraction of slots that must have other slots in their plane.
-fn check_skips(ctx: &Arc<Context>, scene: &Scene, count: usize, min_mated: f64) {
+/// `mated`: the fraction of slots that must have other slots in their plane.
+fn check_skips(ctx: &Arc<Context>, scene: &Scene, count: usize, mated: std::ops::RangeInclusive<f64>) {
     let bvh = SceneBvh::build(&scene.triangles);
     let gpu = GpuScene::upload(ctx, scene, Vec3::ZERO).unwrap();
     assert!(gpu.accel.is_none(), "the CWBVH traversal is under test");
     let masks = bvh.coplanar_masks(scene.ray_offset_scale());
     let with_mates = masks.iter().filter(|m| m.count_ones() > 1).count();
     eprintln!("{}: {with_mates} of {} slots have other slots in their plane", scene.name, masks.len());
-    assert!(with_mates as f64 >= min_mated * masks.len() as f64, "too few slots with plane mates");
+    let fraction = with_mates as f64 / masks.len() as f64;
+    assert!(mated.contains(&fraction), "{}: {fraction} of the slots have plane mates, not in {mated:?}", scene.name);
     let mut rng = rand_pcg::Pcg64::seed_from_u64(0x5a1e);
     let rays: Vec<TestRay> = (0..count)
         .map(|_| {
