@@ -246,6 +246,7 @@ void render_samples(uvec2 pixel, uint pixel_index, uint seed, inout RayCounts co
             }
         }
         if (!tracing) {
+            PROFILE_START(t_samples);
             if (traced) {
                 finish_sample(ps, nonfinite, sum, sums);
                 traced = false;
@@ -257,13 +258,16 @@ void render_samples(uvec2 pixel, uint pixel_index, uint seed, inout RayCounts co
             tracing = true;
             s += 1u;
             traced = true;
+            PROFILE_STOP(t_samples, PROFILE_SAMPLES);
         }
 #else
 // END_PATH: the lane leaves the segment loop. (The segment's code below is shared by both loops.)
 #define END_PATH break
     uint max_segments = max_depth * per_segment + opaque_zero();
     for (uint s = 0u; s < push.sample_count + opaque_zero(); ++s) {
+        PROFILE_START(t_start);
         st = path_start(pixel, pixel_index, seed, s, rng, ps);
+        PROFILE_STOP(t_start, PROFILE_SAMPLES);
         for (uint k = 0u; k < max_segments; ++k) {
         if (k != 0u) {
             st.depth += 1u;  // the previous iteration went on to the next segment
@@ -273,13 +277,16 @@ void render_samples(uvec2 pixel, uint pixel_index, uint seed, inout RayCounts co
         }
 #endif
 #ifdef RNG_DRAW_AHEAD
+        PROFILE_START(t_rng);
         rng_draw_ahead(rng);  // the segment's draws, before its traversal (sampling/rng.glsl)
+        PROFILE_STOP(t_rng, PROFILE_RNG);
 #endif
         Hit hit;
         bool capped;
         PROFILE_START(t_trace);
         bool found = bvh_trace(st.ray, false, st.origin_skip, hit, capped);
         PROFILE_STOP(t_trace, PROFILE_TRACE);
+        PROFILE_STOP_IF(st.depth == 1u, t_trace, PROFILE_TRACE_CAMERA);
         if (capped) {
             counts.capped += 1u;
         }
@@ -411,6 +418,7 @@ void render_samples(uvec2 pixel, uint pixel_index, uint seed, inout RayCounts co
 #else
         float dist_prev = hit.t;
 #endif
+        PROFILE_START(t_emission);
         if (st.depth == 1u) {
             record_first_hit(ps, si, hit.t);
         }
@@ -430,6 +438,7 @@ void render_samples(uvec2 pixel, uint pixel_index, uint seed, inout RayCounts co
             add_contribution(ps, st.beta * surface_emission(si) * w, st.depth - 1u);
         }
 #endif
+        PROFILE_STOP(t_emission, PROFILE_EMISSION);
         if (!si.scatters || st.depth == max_depth) {
             END_PATH;  // back face of a one-sided surface is black; or the path is at its length limit
         }
@@ -519,7 +528,9 @@ void render_samples(uvec2 pixel, uint pixel_index, uint seed, inout RayCounts co
     }
 #else
         }
+        PROFILE_START(t_finish);
         finish_sample(ps, nonfinite, sum, sums);
+        PROFILE_STOP(t_finish, PROFILE_SAMPLES);
     }
 #endif
 #undef END_PATH

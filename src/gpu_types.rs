@@ -50,8 +50,9 @@ pub mod stat {
     pub const COUNT: usize = 8;
 }
 
-/// Stages timed by `ashlight profile` (shaders/integrator/profile.glsl PROFILE_*), in that order.
-pub const PROFILE_SECTIONS: usize = 10;
+/// Stages timed by `ashlight profile` (shaders/integrator/profile.glsl PROFILE_*), in that order; the
+/// timed stages count their ticks once per SIMD group execution.
+pub const PROFILE_SECTIONS: usize = 14;
 pub const PROFILE_STAGE_NAMES: [&str; PROFILE_SECTIONS] = [
     "closest-hit traversal (camera + extension rays)",
     "any-hit traversal (shadow rays)",
@@ -63,6 +64,10 @@ pub const PROFILE_STAGE_NAMES: [&str; PROFILE_SECTIONS] = [
     "traversal iterations (per SIMD group)",
     "triangle tests (per lane)",
     "triangle-loop iterations (per SIMD group)",
+    "sample start (random-number key, camera ray) and accumulation",
+    "random numbers drawn ahead of the traversal",
+    "emission reached (with its MIS weight), first-hit record",
+    "of which camera rays",
 ];
 
 /// Auxiliary layers (shaders/common/types.glsl AOV_*): vec4 running sums per pixel.

@@ -709,11 +709,12 @@ fn profile_cmd(a: ProfileArgs) -> Result<()> {
     if ctx.limits.shader_clock {
         let p = ashlight::profile::stage_profile(&ctx, &scene, &settings, a.repeats, a.spp_per_frame)?;
         println!(
-            "megakernel stages ({}x{}, {} dispatches of {} spp; clock ticks summed over pixels; features {}):",
+            "megakernel stages ({}x{}, {} dispatches of {} spp; shares of the SIMD groups' time; features {}):",
             settings.width, settings.height, a.repeats, a.spp_per_frame, p.features
         );
-        for (name, share) in p.shares() {
-            println!("  {:<82} {:>6.1} %", name, share * 100.0);
+        for (name, share, part) in p.shares() {
+            let indent = if part { "    " } else { "" };
+            println!("  {:<82} {:>6.1} %", format!("{indent}{name}"), share * 100.0);
         }
         let (node_occ, tri_occ) = p.occupancy(ctx.limits.subgroup_size);
         println!(

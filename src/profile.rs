@@ -111,23 +111,23 @@ pub struct StageProfile {
 }
 
 impl StageProfile {
-    /// (stage, share of the whole sample loop) rows: the exclusive stages, then the rest.
-    pub fn shares(&self) -> Vec<(String, f64)> {
+    /// (stage, its share of the SIMD groups' time in the sample loop, part of the row above) rows: the
+    /// exclusive stages, with the camera rays' part of closest-hit traversal, then the rest of the loop.
+    pub fn shares(&self) -> Vec<(String, f64, bool)> {
         let t = &self.ticks;
         let total = t[5].max(1) as f64;
+        let share = |i: usize| (PROFILE_STAGE_NAMES[i].to_string(), t[i] as f64 / total, i == 13);
         let nee_only = t[2].saturating_sub(t[1]);
-        let accounted = t[0] + t[2] + t[3] + t[4];
-        vec![
-            (PROFILE_STAGE_NAMES[0].to_string(), t[0] as f64 / total),
-            (PROFILE_STAGE_NAMES[1].to_string(), t[1] as f64 / total),
-            ("next-event estimation without its shadow ray".to_string(), nee_only as f64 / total),
-            (PROFILE_STAGE_NAMES[3].to_string(), t[3] as f64 / total),
-            (PROFILE_STAGE_NAMES[4].to_string(), t[4] as f64 / total),
-            (
-                "rest: camera rays, emission, accumulation, lanes idle while their group finishes".to_string(),
-                t[5].saturating_sub(accounted) as f64 / total,
-            ),
-        ]
+        let accounted = t[0] + t[2] + t[3] + t[4] + t[10] + t[11] + t[12];
+        let mut rows = vec![share(0), share(13), share(1)];
+        rows.push(("next-event estimation without its shadow ray".into(), nee_only as f64 / total, false));
+        rows.extend([3, 4, 10, 11, 12].map(share));
+        rows.push((
+            "rest: the loop's own control, state blends, the timers".into(),
+            t[5].saturating_sub(accounted) as f64 / total,
+            false,
+        ));
+        rows
     }
 
     /// SIMD occupancy of traversal: (node visits per lane-iteration, triangle tests per lane-iteration),

@@ -153,11 +153,18 @@ fn profile_prints_the_access_table_and_stage_shares() {
         let shares: Vec<f64> = stdout
             .lines()
             .filter(|l| l.trim_end().ends_with('%') && l.starts_with("  ") && !l.contains("occupancy"))
+            .filter(|l| !l.contains("of which")) // a part of the row above
             .filter_map(|l| l.trim_end().trim_end_matches('%').split_whitespace().last()?.parse().ok())
             .collect();
-        assert_eq!(shares.len(), 6, "expected 6 stage shares:\n{stdout}");
+        assert_eq!(shares.len(), 9, "expected 9 exclusive stage shares:\n{stdout}");
         let total: f64 = shares.iter().sum();
         assert!((total - 100.0).abs() < 0.5, "stage shares sum to {total} %:\n{stdout}");
+        let share_of = |name: &str| -> f64 {
+            let line = stdout.lines().find(|l| l.contains(name)).unwrap_or_else(|| panic!("no {name} row:\n{stdout}"));
+            line.trim_end().trim_end_matches('%').split_whitespace().last().unwrap().parse().unwrap()
+        };
+        let camera = share_of("of which camera rays");
+        assert!(camera > 0.0 && camera <= share_of("closest-hit traversal"), "camera rays' part {camera} %:\n{stdout}");
         let line = stdout.lines().find(|l| l.contains("traversal per ray")).expect("traversal counters");
         let nums: Vec<f64> =
             line.split(|c: char| !(c.is_ascii_digit() || c == '.')).filter_map(|t| t.parse().ok()).collect();
