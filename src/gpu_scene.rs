@@ -353,9 +353,24 @@ impl GpuScene {
         )?;
         // The ray-query traversal, where the context enabled it (`--traversal`): the driver builds its
         // own structure over the same triangles. (The CWBVH is still built: it fixes the triangle order.)
+        // A triangle that spatial splits gave several slots is one primitive there, at its first slot:
+        // its other slots' copies are inactive (a NaN x coordinate: Vulkan's inactive primitives), so
+        // the driver neither stores nor tests them and a query reports the triangle at the slot the
+        // light tables use.
         let accel = if ctx.limits.ray_query && !verts.is_empty() {
             features.insert(Feature::RayQuery);
-            Some(SceneAccel::build(ctx, &verts)?)
+            if bvh.order.len() > scene.triangles.len() {
+                let first = bvh.first_slots(scene.triangles.len());
+                let mut once = verts.clone();
+                for (slot, &tri) in bvh.order.iter().enumerate() {
+                    if first[tri as usize] != slot as u32 {
+                        once[3 * slot][0] = f32::NAN;
+                    }
+                }
+                Some(SceneAccel::build(ctx, &once)?)
+            } else {
+                Some(SceneAccel::build(ctx, &verts)?)
+            }
         } else {
             None
         };

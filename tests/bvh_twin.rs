@@ -339,6 +339,10 @@ fn check_rays(ctx: &Arc<Context>, scene: &Scene, bvh: &SceneBvh, gpu: &GpuScene,
     let closest = trace_rays(ctx, gpu, rays, false).unwrap();
     let any = trace_rays(ctx, gpu, rays, true).unwrap();
     let (mut hits, mut hit_miss, mut t_bad, mut tri_same_t, mut any_bad, mut capped) = (0, 0, 0, 0, 0, 0);
+    // Ray queries: the driver's structure holds a split triangle once, at its first slot (the other
+    // slots' copies are inactive primitives), so a query names no other slot.
+    let first = bvh.first_slots(scene.triangles.len());
+    let mut later_slots = 0;
     for (i, r) in rays.iter().enumerate() {
         let (o, d) = (Vec3A::from_slice(&r.o[..3]), Vec3A::from_slice(&r.d[..3]));
         let cpu = bvh.closest_hit_cpu_except(o, d, r.o[3], r.d[3], [r.skip[0], r.skip[1]]);
@@ -346,6 +350,9 @@ fn check_rays(ctx: &Arc<Context>, scene: &Scene, bvh: &SceneBvh, gpu: &GpuScene,
         capped += (g.capped || any[i].capped) as usize;
         if any[i].tri.is_some() != g.tri.is_some() {
             any_bad += 1;
+        }
+        if let Some(gtri) = g.tri {
+            later_slots += (gpu.accel.is_some() && first[bvh.order[gtri as usize] as usize] != gtri) as usize;
         }
         match (cpu, g.tri) {
             (Some((t, tri)), Some(gtri)) => {
@@ -355,7 +362,7 @@ fn check_rays(ctx: &Arc<Context>, scene: &Scene, bvh: &SceneBvh, gpu: &GpuScene,
                     t_bad += 1;
                 } else if bvh.order[tri as usize] != bvh.order[gtri as usize] {
                     // (Compared as scene triangles: a triangle split by spatial splits has several
-                    // slots, all at the same t, and the driver's ray query may report any of them.)
+                    // slots, all at the same t, and the CWBVH may report any of them.)
                     tri_same_t += 1;
                 }
             }
@@ -380,5 +387,6 @@ fn check_rays(ctx: &Arc<Context>, scene: &Scene, bvh: &SceneBvh, gpu: &GpuScene,
     );
     assert!(any_bad as f64 <= 1e-4 * n, "any-hit disagrees with closest-hit on {any_bad} rays");
     assert_eq!(capped, 0, "no ray may hit the traversal caps on this mesh");
+    assert_eq!(later_slots, 0, "ray queries reported a split triangle at a slot other than its first");
     common::assert_no_validation_messages(ctx);
 }
