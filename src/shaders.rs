@@ -182,9 +182,11 @@ pub fn compile_with_cache(
     let main_src = source(entry).ok_or_else(|| anyhow!("no shader entry point '{entry}' in the embedded tree"))?;
 
     // Cache key: every embedded source (includes are resolved from the tree, so this covers them),
-    // the entry, the defines, and the crate version (compiler options live in this file).
+    // the entry, the defines, the crate version, and this file's text, where the compiler options
+    // are set (an edited option must not be served the SPIR-V compiled under the old one).
     let mut hasher = blake3::Hasher::new();
     hasher.update(env!("CARGO_PKG_VERSION").as_bytes());
+    hasher.update(include_str!("shaders.rs").as_bytes());
     for (p, s) in SHADER_TREE {
         hasher.update(p.as_bytes());
         hasher.update(&(s.len() as u64).to_le_bytes());
