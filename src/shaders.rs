@@ -210,7 +210,11 @@ pub fn compile_with_cache(
     let compiler = shaderc::Compiler::new().map_err(|e| anyhow!("cannot create the shaderc compiler: {e}"))?;
     let mut options = shaderc::CompileOptions::new().map_err(|e| anyhow!("shaderc options: {e}"))?;
     options.set_target_env(shaderc::TargetEnv::Vulkan, shaderc::EnvVersion::Vulkan1_2 as u32);
-    options.set_optimization_level(shaderc::OptimizationLevel::Performance);
+    // No spirv-opt passes: the drivers optimise the kernel themselves (Mesa's NIR), and spirv-opt's
+    // `Performance` passes made it slower on lavapipe: the default scene ran 6 % (Mesa 22.3) and 10 %
+    // (25.0) faster without them, the ConferenceRoom 4 % and 5 %, images bit-identical (README
+    // "Speed"). The GLSL compile is shorter too (0.1 s against 0.3 s for the default scene's kernel).
+    options.set_optimization_level(shaderc::OptimizationLevel::Zero);
     options.set_warnings_as_errors();
     for (k, v) in &defines {
         options.add_macro_definition(k, Some(v));
