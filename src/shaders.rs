@@ -212,8 +212,9 @@ pub fn compile_with_cache(
     options.set_target_env(shaderc::TargetEnv::Vulkan, shaderc::EnvVersion::Vulkan1_2 as u32);
     // No spirv-opt passes: the drivers optimise the kernel themselves (Mesa's NIR), and spirv-opt's
     // `Performance` passes made it slower on lavapipe: the default scene ran 6 % (Mesa 22.3) and 10 %
-    // (25.0) faster without them, the ConferenceRoom 4 % and 5 %, images bit-identical (README
-    // "Speed"). The GLSL compile is shorter too (0.1 s against 0.3 s for the default scene's kernel).
+    // (25.0) faster without them, the ConferenceRoom 4 % and 5 %, images bit-identical but for the
+    // last bits on textured models under a large environment map (README "Speed"). The GLSL compile
+    // is shorter too (0.1 s against 0.3 s for the default scene's kernel).
     options.set_optimization_level(shaderc::OptimizationLevel::Zero);
     options.set_warnings_as_errors();
     for (k, v) in &defines {
