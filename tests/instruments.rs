@@ -150,18 +150,21 @@ fn profile_prints_the_access_table_and_stage_shares() {
     }
     // (A device without VK_KHR_shader_clock prints "megakernel stages: skipped (...)".)
     if !stdout.contains("megakernel stages: skipped") {
+        // A stage row's share: its last number, before the '%'.
+        let percent =
+            |l: &str| -> Option<f64> { l.trim_end().trim_end_matches('%').split_whitespace().last()?.parse().ok() };
         let shares: Vec<f64> = stdout
             .lines()
             .filter(|l| l.trim_end().ends_with('%') && l.starts_with("  ") && !l.contains("occupancy"))
             .filter(|l| !l.contains("of which")) // a part of the row above
-            .filter_map(|l| l.trim_end().trim_end_matches('%').split_whitespace().last()?.parse().ok())
+            .filter_map(percent)
             .collect();
         assert_eq!(shares.len(), 9, "expected 9 exclusive stage shares:\n{stdout}");
         let total: f64 = shares.iter().sum();
         assert!((total - 100.0).abs() < 0.5, "stage shares sum to {total} %:\n{stdout}");
         let share_of = |name: &str| -> f64 {
             let line = stdout.lines().find(|l| l.contains(name)).unwrap_or_else(|| panic!("no {name} row:\n{stdout}"));
-            line.trim_end().trim_end_matches('%').split_whitespace().last().unwrap().parse().unwrap()
+            percent(line).unwrap_or_else(|| panic!("no share in {line:?}"))
         };
         let camera = share_of("of which camera rays");
         assert!(camera > 0.0 && camera <= share_of("closest-hit traversal"), "camera rays' part {camera} %:\n{stdout}");

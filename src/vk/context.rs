@@ -506,14 +506,11 @@ impl Context {
         let features = unsafe { instance.get_physical_device_features(physical_device) };
         limits.shader_int64 = desc.stack_int64 && features.shader_int64 == vk::TRUE;
         // Storage texel access where asked for or the device's default, if the device can.
-        let storage_texels_possible = {
-            let f = features;
-            f.shader_storage_image_extended_formats == vk::TRUE
-                && SCENE_TEXEL_FORMATS.iter().all(|&format| {
-                    let p = unsafe { instance.get_physical_device_format_properties(physical_device, format) };
-                    p.buffer_features.contains(vk::FormatFeatureFlags::STORAGE_TEXEL_BUFFER)
-                })
-        };
+        let storage_texels_possible = features.shader_storage_image_extended_formats == vk::TRUE
+            && SCENE_TEXEL_FORMATS.iter().all(|&format| {
+                let p = unsafe { instance.get_physical_device_format_properties(physical_device, format) };
+                p.buffer_features.contains(vk::FormatFeatureFlags::STORAGE_TEXEL_BUFFER)
+            });
         limits.texel_access = match desc.texel_access {
             Some(TexelAccess::Storage) if !storage_texels_possible => {
                 destroy_debug(&debug);
