@@ -195,10 +195,7 @@ pub fn run(ctx: &Arc<Context>, scene: &Scene, settings: &RenderSettings, opts: &
             driver_version: info.driver_version_string(),
             vulkan_version: info.api_version_string(),
             timestamps: ctx.limits.timestamp_period_ns.is_some(),
-            texel_access: match ctx.limits.texel_access {
-                crate::vk::TexelAccess::Storage => "storage".into(),
-                crate::vk::TexelAccess::Sampled => "sampled".into(),
-            },
+            texel_access: ctx.limits.texel_access.id().into(),
             stack_int64: ctx.limits.shader_int64,
         },
         scene: SceneReport {

@@ -50,6 +50,31 @@ pub mod stat {
     pub const COUNT: usize = 8;
 }
 
+/// The sections of `ashlight profile`'s per-pixel counters (shaders/integrator/profile.glsl PROFILE_*):
+/// clock ticks of the timed stages (counted once per SIMD group execution), and traversal counts.
+pub mod profile_section {
+    /// Closest-hit traversal: camera and extension rays.
+    pub const TRACE: usize = 0;
+    /// Any-hit traversal: shadow rays.
+    pub const SHADOW: usize = 1;
+    /// Next-event estimation, its shadow ray included.
+    pub const NEE: usize = 2;
+    pub const SURFACE: usize = 3;
+    pub const BSDF: usize = 4;
+    /// The whole sample loop of the invocation.
+    pub const TOTAL: usize = 5;
+    /// Counts: node visits per lane, node-loop iterations per group, and the same for triangles.
+    pub const NODE_VISITS: usize = 6;
+    pub const NODE_ITERATIONS: usize = 7;
+    pub const TRI_TESTS: usize = 8;
+    pub const TRI_ITERATIONS: usize = 9;
+    pub const SAMPLES: usize = 10;
+    pub const RNG: usize = 11;
+    pub const EMISSION: usize = 12;
+    /// The part of TRACE where the elected lane traces a camera ray.
+    pub const TRACE_CAMERA: usize = 13;
+}
+
 /// Stages timed by `ashlight profile` (shaders/integrator/profile.glsl PROFILE_*), in that order; the
 /// timed stages count their ticks once per SIMD group execution.
 pub const PROFILE_SECTIONS: usize = 14;
@@ -235,3 +260,101 @@ const _: () = {
     // obvhs's CWBVH node is uploaded byte for byte as 5 uvec4.
     assert!(std::mem::size_of::<obvhs::cwbvh::node::CwBvhNode>() == 80);
 };
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `#define NAME VALUE` lines of a GLSL file whose NAME starts with one of `prefixes`.
+    fn glsl_defines(src: &str, prefixes: &[&str]) -> Vec<(String, u64)> {
+        src.lines()
+            .filter_map(|l| {
+                let mut w = l.trim().strip_prefix("#define ")?.split_whitespace();
+                let name = w.next()?;
+                let value = w.next()?.trim_end_matches('u').parse().ok()?;
+                prefixes.iter().any(|p| name.starts_with(p)).then(|| (name.to_string(), value))
+            })
+            .collect()
+    }
+
+    /// The constants defined twice, in GLSL and here, agree; and every such GLSL define has its twin
+    /// (a new binding, counter, layer or profile section added on one side only fails here).
+    #[test]
+    fn glsl_constants_match_their_rust_twins() {
+        use profile_section as ps;
+        let rust: Vec<(String, u64)> = [
+            ("BINDING_GLOBALS", binding::GLOBALS as usize),
+            ("BINDING_BVH_NODES", binding::BVH_NODES as usize),
+            ("BINDING_TRI_VERTS", binding::TRI_VERTS as usize),
+            ("BINDING_TRI_NORMALS", binding::TRI_NORMALS as usize),
+            ("BINDING_MATERIALS", binding::MATERIALS as usize),
+            ("BINDING_EMITTERS", binding::EMITTERS as usize),
+            ("BINDING_ACCUM", binding::ACCUM as usize),
+            ("BINDING_STATS", binding::STATS as usize),
+            ("BINDING_AOV", binding::AOV as usize),
+            ("BINDING_TRI_LIGHT_PMF", binding::TRI_LIGHT_PMF as usize),
+            ("BINDING_TEXTURES", binding::TEXTURES as usize),
+            ("BINDING_TEXELS", binding::TEXELS as usize),
+            ("BINDING_TRI_UVS", binding::TRI_UVS as usize),
+            ("BINDING_TRI_TANGENTS", binding::TRI_TANGENTS as usize),
+            ("BINDING_COAT_ALBEDO", binding::COAT_ALBEDO as usize),
+            ("BINDING_PROFILE", binding::PROFILE as usize),
+            ("BINDING_TLAS", binding::TLAS as usize),
+            ("BINDING_PUNCTUAL_LIGHTS", binding::PUNCTUAL_LIGHTS as usize),
+            ("BINDING_MEDIA", binding::MEDIA as usize),
+            ("BINDING_ENV_TEXELS", binding::ENV_TEXELS as usize),
+            ("BINDING_ENV_ALIAS", binding::ENV_ALIAS as usize),
+            ("BINDING_LIGHT_BVH_NODES", binding::LIGHT_BVH_NODES as usize),
+            ("BINDING_TRI_LIGHT_TRAIL", binding::TRI_LIGHT_TRAIL as usize),
+            ("BINDING_GRID_HEADERS", binding::GRID_HEADERS as usize),
+            ("BINDING_GRID_VALUES", binding::GRID_VALUES as usize),
+            ("BINDING_TEST_IN", binding::TEST_IN as usize),
+            ("BINDING_TEST_OUT", binding::TEST_OUT as usize),
+            ("STAT_CAMERA_RAYS", stat::CAMERA_RAYS),
+            ("STAT_EXTENSION_RAYS", stat::EXTENSION_RAYS),
+            ("STAT_SHADOW_RAYS", stat::SHADOW_RAYS),
+            ("STAT_TRAVERSAL_CAPPED", stat::TRAVERSAL_CAPPED),
+            ("STAT_NONFINITE_SAMPLES", stat::NONFINITE_SAMPLES),
+            ("STAT_MEDIA_CAPPED", stat::MEDIA_CAPPED),
+            ("STAT_LOOPS_CUT", stat::LOOPS_CUT),
+            ("STAT_COUNT", stat::COUNT),
+            ("AOV_BOUNCE_BINS", AOV_BOUNCE_BINS),
+            ("AOV_ALBEDO", AOV_ALBEDO),
+            ("AOV_NORMAL", AOV_NORMAL),
+            ("AOV_SECOND_MOMENT", AOV_SECOND_MOMENT),
+            ("AOV_STRIDE", AOV_STRIDE),
+            ("PROFILE_TRACE", ps::TRACE),
+            ("PROFILE_SHADOW", ps::SHADOW),
+            ("PROFILE_NEE", ps::NEE),
+            ("PROFILE_SURFACE", ps::SURFACE),
+            ("PROFILE_BSDF", ps::BSDF),
+            ("PROFILE_TOTAL", ps::TOTAL),
+            ("PROFILE_NODE_VISITS", ps::NODE_VISITS),
+            ("PROFILE_NODE_ITERATIONS", ps::NODE_ITERATIONS),
+            ("PROFILE_TRI_TESTS", ps::TRI_TESTS),
+            ("PROFILE_TRI_ITERATIONS", ps::TRI_ITERATIONS),
+            ("PROFILE_SAMPLES", ps::SAMPLES),
+            ("PROFILE_RNG", ps::RNG),
+            ("PROFILE_EMISSION", ps::EMISSION),
+            ("PROFILE_TRACE_CAMERA", ps::TRACE_CAMERA),
+            ("PROFILE_SECTIONS", PROFILE_SECTIONS),
+        ]
+        .into_iter()
+        .map(|(n, v)| (n.to_string(), v as u64))
+        .collect();
+        let mut glsl = glsl_defines(include_str!("../shaders/common/types.glsl"), &["BINDING_", "STAT_", "AOV_"]);
+        glsl.extend(glsl_defines(include_str!("../shaders/integrator/profile.glsl"), &["PROFILE_"]));
+        assert!(glsl.len() > 50, "the GLSL defines were not found ({} parsed)", glsl.len());
+        for (name, value) in &glsl {
+            match rust.iter().find(|(n, _)| n == name) {
+                Some((_, v)) => assert_eq!(v, value, "{name}: GLSL {value}, Rust {v}"),
+                None => panic!("{name} (GLSL {value}) has no Rust twin in gpu_types.rs"),
+            }
+        }
+        for (name, _) in &rust {
+            assert!(glsl.iter().any(|(n, _)| n == name), "{name} is not defined in the GLSL");
+        }
+        // The stage names follow the sections' order.
+        assert_eq!(PROFILE_STAGE_NAMES[ps::TRACE_CAMERA], "of which camera rays");
+    }
+}

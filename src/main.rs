@@ -717,10 +717,11 @@ fn profile_cmd(a: ProfileArgs) -> Result<()> {
             println!("  {:<82} {:>6.1} %", format!("{indent}{name}"), share * 100.0);
         }
         let (node_occ, tri_occ) = p.occupancy(ctx.limits.subgroup_size);
+        let (visits, tests) = p.per_ray();
         println!(
             "  traversal per ray: {:.2} node visits, {:.2} triangle tests; SIMD occupancy ({} lanes): node loop {:.0} %, triangle loop {:.0} %",
-            p.ticks[6] as f64 / p.rays.max(1) as f64,
-            p.ticks[8] as f64 / p.rays.max(1) as f64,
+            visits,
+            tests,
             ctx.limits.subgroup_size,
             node_occ * 100.0,
             tri_occ * 100.0

@@ -9,7 +9,7 @@ use anyhow::Result;
 use ash::vk;
 
 use crate::gpu_scene::GpuScene;
-use crate::gpu_types::{PROFILE_SECTIONS, PROFILE_STAGE_NAMES};
+use crate::gpu_types::{profile_section, PROFILE_SECTIONS, PROFILE_STAGE_NAMES};
 use crate::integrator::{PathTracer, RenderSettings};
 use crate::scene::Scene;
 use crate::shaders;
@@ -114,17 +114,20 @@ impl StageProfile {
     /// (stage, its share of the SIMD groups' time in the sample loop, part of the row above) rows: the
     /// exclusive stages, with the camera rays' part of closest-hit traversal, then the rest of the loop.
     pub fn shares(&self) -> Vec<(String, f64, bool)> {
+        use profile_section::*;
         let t = &self.ticks;
-        let total = t[5].max(1) as f64;
-        let share = |i: usize| (PROFILE_STAGE_NAMES[i].to_string(), t[i] as f64 / total, i == 13);
-        let nee_only = t[2].saturating_sub(t[1]);
-        let accounted = t[0] + t[2] + t[3] + t[4] + t[10] + t[11] + t[12];
-        let mut rows = vec![share(0), share(13), share(1)];
+        let total = t[TOTAL].max(1) as f64;
+        let share = |i: usize| (PROFILE_STAGE_NAMES[i].to_string(), t[i] as f64 / total, i == TRACE_CAMERA);
+        let nee_only = t[NEE].saturating_sub(t[SHADOW]);
+        // The exclusive stages (NEE includes SHADOW; TRACE_CAMERA is a part of TRACE).
+        let exclusive = [SURFACE, BSDF, SAMPLES, RNG, EMISSION];
+        let accounted = t[TRACE] + t[NEE] + exclusive.iter().map(|&i| t[i]).sum::<u64>();
+        let mut rows = vec![share(TRACE), share(TRACE_CAMERA), share(SHADOW)];
         rows.push(("next-event estimation without its shadow ray".into(), nee_only as f64 / total, false));
-        rows.extend([3, 4, 10, 11, 12].map(share));
+        rows.extend(exclusive.map(share));
         rows.push((
             "rest: the loop's own control, state blends, the timers".into(),
-            t[5].saturating_sub(accounted) as f64 / total,
+            t[TOTAL].saturating_sub(accounted) as f64 / total,
             false,
         ));
         rows
@@ -133,9 +136,20 @@ impl StageProfile {
     /// SIMD occupancy of traversal: (node visits per lane-iteration, triangle tests per lane-iteration),
     /// each the work the lanes needed over the group iterations run times the subgroup size.
     pub fn occupancy(&self, subgroup_size: u32) -> (f64, f64) {
+        use profile_section::*;
         let t = &self.ticks;
         let s = subgroup_size.max(1) as f64;
-        (t[6] as f64 / (t[7].max(1) as f64 * s), t[8] as f64 / (t[9].max(1) as f64 * s))
+        (
+            t[NODE_VISITS] as f64 / (t[NODE_ITERATIONS].max(1) as f64 * s),
+            t[TRI_TESTS] as f64 / (t[TRI_ITERATIONS].max(1) as f64 * s),
+        )
+    }
+
+    /// Node visits and triangle tests per ray traced.
+    pub fn per_ray(&self) -> (f64, f64) {
+        let rays = self.rays.max(1) as f64;
+        let t = &self.ticks;
+        (t[profile_section::NODE_VISITS] as f64 / rays, t[profile_section::TRI_TESTS] as f64 / rays)
     }
 }
 

@@ -62,6 +62,14 @@ impl TexelAccess {
         }
     }
 
+    /// The option's spelling (`--texel-access`), as `bench` records it.
+    pub fn id(self) -> &'static str {
+        match self {
+            TexelAccess::Sampled => "sampled",
+            TexelAccess::Storage => "storage",
+        }
+    }
+
     pub fn name(self) -> &'static str {
         match self {
             TexelAccess::Sampled => "uniform texel buffers (texelFetch)",
