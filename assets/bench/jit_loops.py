@@ -71,6 +71,9 @@ def main():
     def pct(n):
         return 100.0 * n / total
 
+    big = [l for l in loops if pct(samples(*l)) >= MIN_SHARE]
+    crossing = sum(1 for i, (t1, e1) in enumerate(big) for (t2, e2) in big[i + 1:] if t1 < t2 < e1 < e2)
+
     print(f"samples: {total}, in JIT code {pct(in_jit):.1f} %, in the kernel function {pct(samples(fa, fb)):.1f} %"
           f" ({fb - fa} instructions)")
     print(f"{'address':>16}  {'instr':>6}  {'share':>7}  what")
@@ -96,6 +99,9 @@ def main():
             print(f"{ins[k][0] - ins[fa][0]:#16x}  {hi - k:6d}  {pct(samples(k, hi)):6.1f} %  {'  ' * depth}straight-line code")
 
     listing(fa, fb, 0, loops)
+    if crossing:
+        print(f"note: {crossing} pairs of loops overlap without nesting (code laid out otherwise than Mesa"
+              " 22.3's gallivm does, e.g. Mesa 25's): the listing follows address order and may split them")
 
 
 if __name__ == "__main__":
