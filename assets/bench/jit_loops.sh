@@ -13,7 +13,7 @@ shift
 out=$(mktemp -d /tmp/jit_loops.XXXXXX)
 "$bin" render "$@" --spp 100000 -o "$out/long.exr" >"$out/render.log" 2>&1 &
 pid=$!
-trap 'kill $pid 2>/dev/null || true' EXIT
+trap "kill $pid 2>/dev/null || true" EXIT
 sleep 6  # start-up and the pipeline's compilation
 kill -0 $pid 2>/dev/null || { echo "jit_loops: the render ended early:" >&2; cat "$out/render.log" >&2; exit 1; }
 perf record -q -e cpu-clock -F 4000 -p $pid -o "$out/perf.data" -- sleep 8 >/dev/null 2>&1
@@ -28,3 +28,4 @@ done <"$out/maps.txt"
 kill $pid
 perf script -i "$out/perf.data" -F ip 2>/dev/null >"$out/ips.txt"
 python3 "$(dirname "$0")/jit_loops.py" "$out"
+echo "(raw data: $out)"
