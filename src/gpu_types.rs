@@ -264,6 +264,7 @@ const _: () = {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::scene::medium::{self, Phase};
 
     /// `#define NAME VALUE` lines of a GLSL file whose NAME starts with one of `prefixes`.
     fn glsl_defines(src: &str, prefixes: &[&str]) -> Vec<(String, u64)> {
@@ -277,8 +278,9 @@ mod tests {
             .collect()
     }
 
-    /// The constants defined twice, in GLSL and here, agree; and every such GLSL define has its twin
-    /// (a new binding, counter, layer or profile section added on one side only fails here).
+    /// The constants defined twice, in GLSL and on the host, agree; and every such GLSL define has its
+    /// twin (a new binding, counter, layer, profile section, material flag, emitter kind, medium flag
+    /// or phase function added on one side only fails here).
     #[test]
     fn glsl_constants_match_their_rust_twins() {
         use profile_section as ps;
@@ -338,12 +340,30 @@ mod tests {
             ("PROFILE_EMISSION", ps::EMISSION),
             ("PROFILE_TRACE_CAMERA", ps::TRACE_CAMERA),
             ("PROFILE_SECTIONS", PROFILE_SECTIONS),
+            ("MATERIAL_TEXELS", std::mem::size_of::<GpuMaterial>() / 16),
+            ("MATERIAL_FLAG_DOUBLE_SIDED", MATERIAL_FLAG_DOUBLE_SIDED as usize),
+            ("MATERIAL_FLAG_THIN_WALLED", MATERIAL_FLAG_THIN_WALLED as usize),
+            ("EMITTER_KIND_SHIFT", EMITTER_KIND_SHIFT as usize),
+            ("EMITTER_KIND_TRIANGLE", EMITTER_KIND_TRIANGLE as usize),
+            ("EMITTER_KIND_POINT", EMITTER_KIND_POINT as usize),
+            ("EMITTER_KIND_SPOT", EMITTER_KIND_SPOT as usize),
+            ("EMITTER_KIND_DIRECTIONAL", EMITTER_KIND_DIRECTIONAL as usize),
+            ("MEDIUM_FLAG_INTERIOR", medium::MEDIUM_FLAG_INTERIOR as usize),
+            ("MEDIUM_FLAG_NULL", medium::MEDIUM_FLAG_NULL as usize),
+            ("PHASE_ISOTROPIC", Phase::Isotropic.code() as usize),
+            ("PHASE_HG", Phase::HenyeyGreenstein(0.5).code() as usize),
+            ("PHASE_RAYLEIGH", Phase::Rayleigh.code() as usize),
         ]
         .into_iter()
         .map(|(n, v)| (n.to_string(), v as u64))
         .collect();
-        let mut glsl = glsl_defines(include_str!("../shaders/common/types.glsl"), &["BINDING_", "STAT_", "AOV_"]);
+        let mut glsl = glsl_defines(
+            include_str!("../shaders/common/types.glsl"),
+            &["BINDING_", "STAT_", "AOV_", "MATERIAL_", "EMITTER_KIND_"],
+        );
         glsl.extend(glsl_defines(include_str!("../shaders/integrator/profile.glsl"), &["PROFILE_"]));
+        glsl.extend(glsl_defines(include_str!("../shaders/media/tracking.glsl"), &["MEDIUM_FLAG_"]));
+        glsl.extend(glsl_defines(include_str!("../shaders/media/phase.glsl"), &["PHASE_"]));
         assert!(glsl.len() > 50, "the GLSL defines were not found ({} parsed)", glsl.len());
         for (name, value) in &glsl {
             match rust.iter().find(|(n, _)| n == name) {
