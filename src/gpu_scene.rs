@@ -359,7 +359,7 @@ impl GpuScene {
         // light tables use.
         let accel = if ctx.limits.ray_query && !verts.is_empty() {
             features.insert(Feature::RayQuery);
-            if bvh.order.len() > scene.triangles.len() {
+            let once: std::borrow::Cow<[[f32; 4]]> = if bvh.order.len() > scene.triangles.len() {
                 let first = bvh.first_slots(scene.triangles.len());
                 let mut once = verts.clone();
                 for (slot, &tri) in bvh.order.iter().enumerate() {
@@ -367,10 +367,11 @@ impl GpuScene {
                         once[3 * slot][0] = f32::NAN;
                     }
                 }
-                Some(SceneAccel::build(ctx, &once)?)
+                once.into()
             } else {
-                Some(SceneAccel::build(ctx, &verts)?)
-            }
+                verts.as_slice().into()
+            };
+            Some(SceneAccel::build(ctx, &once)?)
         } else {
             None
         };
