@@ -16,11 +16,13 @@ import sys
 MIN_SHARE = 0.1  # percent: smaller pieces (the per-lane loops of atomics, say) are left out
 
 
-def read_disassembly(path):
+def read_disassembly(path, end):
+    # gdb's `x/Ni` runs past the mapping's end (N is a guess from its size): keep what lies inside, so
+    # the samples of a neighbouring mapping (Mesa 25's texel-fetch helper) are not counted here.
     ins = []
     for line in open(path):
         m = re.match(r"\s*0x([0-9a-f]+):\s*(\S+)\s*(.*)", line)
-        if m:
+        if m and int(m.group(1), 16) < end:
             ins.append((int(m.group(1), 16), m.group(2), m.group(3)))
     return ins
 
@@ -39,7 +41,7 @@ def main():
     if not per_seg:
         sys.exit("jit_loops: no sample fell in the JIT code")
     base = per_seg.most_common(1)[0][0]
-    ins = read_disassembly(f"{d}/dis_0x{base:x}.txt")
+    ins = read_disassembly(f"{d}/dis_0x{base:x}.txt", dict(segs)[base])
     hits = collections.Counter(ip for ip in ips if ins and ins[0][0] <= ip <= ins[-1][0])
     total = len(ips)
     in_jit = sum(per_seg.values())
@@ -76,6 +78,9 @@ def main():
 
     print(f"samples: {total}, in JIT code {pct(in_jit):.1f} %, in the kernel function {pct(samples(fa, fb)):.1f} %"
           f" ({fb - fa} instructions)")
+    others = [(a, n) for a, n in per_seg.most_common() if a != base and pct(n) >= MIN_SHARE]
+    for a, n in others:
+        print(f"another JIT mapping ({dict(segs)[a] - a} bytes, a helper the kernel calls): {pct(n):.1f} %")
     print(f"{'address':>16}  {'instr':>6}  {'share':>7}  what")
 
     def listing(lo, hi, depth, inner):
