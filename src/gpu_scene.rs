@@ -234,9 +234,10 @@ impl GpuScene {
         let mut features = scene_features(scene, &emitters, &lighting);
         let (env_map, env_params) = upload_environment(ctx, scene, &lighting)?;
 
-        // Triangle i in BVH order: three vec4 (xyz vertex; w of the first = material index bits, of the
-        // second = the slots in its plane, SceneBvh::coplanar_masks; the ray-query traversal, which
-        // tests every candidate, does not read them: there only the slot itself).
+        // Triangle i in BVH order: three vec4 (xyz: its vertices here, for the ray-query structure; the
+        // edges replace the last two below; w of the first = material index bits, of the second = the
+        // slots in its plane, SceneBvh::coplanar_masks; the ray-query traversal, which tests every
+        // candidate, does not read them: there only the slot itself).
         let coplanar = if ctx.limits.ray_query {
             vec![1 << 16; bvh.order.len()]
         } else {
@@ -345,12 +346,6 @@ impl GpuScene {
             bvh_root[k / 4][k % 4] = u32::from_le_bytes([w[0], w[1], w[2], w[3]]);
         }
         let bvh_nodes = Buffer::texels_with_data(ctx, "CWBVH nodes", bvh.node_bytes(), Format::R32G32B32A32_UINT)?;
-        let tri_verts = Buffer::texels_with_data(
-            ctx,
-            "triangle vertices",
-            bytemuck::cast_slice(&verts),
-            Format::R32G32B32A32_UINT,
-        )?;
         // The ray-query traversal, where the context enabled it (`--traversal`): the driver builds its
         // own structure over the same triangles. (The CWBVH is still built: it fixes the triangle order.)
         // A triangle that spatial splits gave several slots is one primitive there, at its first slot:
@@ -375,6 +370,22 @@ impl GpuScene {
         } else {
             None
         };
+        // The traversal's triangle test reads each triangle as v0 and its two edges e1 = v0 - v1,
+        // e2 = v2 - v0, rounded here as the test rounded them (f32 subtraction, sign-symmetric), so the
+        // test and the geometric normal are bit for bit what they were from the vertices.
+        for tri in verts.chunks_exact_mut(3) {
+            let (v0, v1, v2) = (tri[0], tri[1], tri[2]);
+            for c in 0..3 {
+                tri[1][c] = v0[c] - v1[c];
+                tri[2][c] = v2[c] - v0[c];
+            }
+        }
+        let tri_verts = Buffer::texels_with_data(
+            ctx,
+            "triangle vertices",
+            bytemuck::cast_slice(&verts),
+            Format::R32G32B32A32_UINT,
+        )?;
         let materials_buf =
             Buffer::texels_with_data(ctx, "materials", bytemuck::cast_slice(&materials), Format::R32G32B32A32_UINT)?;
         let emitters_buf = if emitters.is_empty() {

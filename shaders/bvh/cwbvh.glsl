@@ -139,7 +139,7 @@ bool bvh_test_triangles(inout uvec2 tri_group, inout Ray rr, inout Hit hit, bool
         tri_group.y &= ~(1u << local);
         uint tri = has ? tri_group.x + local : 0u;
         vec2 bary;
-        float t = intersect_triangle(tri_vertex(tri, 0u), tri_vertex(tri, 1u), tri_vertex(tri, 2u), rr, bary);
+        float t = intersect_triangle(tri_v0(tri), tri_e1(tri), tri_e2(tri), rr, bary);
         if (has && t < rr.tmax) {
             rr.tmax = t;
             hit.t = t;

@@ -14,7 +14,8 @@
 
 // obvhs CwBvhNode, 80 bytes = 5 RGBA32UI texels, uploaded byte for byte.
 TEXELS_RGBA32UI(BINDING_BVH_NODES) bvh_nodes;
-// Triangle i (BVH order): texel 3i+k, xyz = vertex k (float bits); texel 3i, w = the material index.
+// Triangle i (BVH order): texels 3i, 3i+1, 3i+2, xyz = v0, e1 = v0 - v1, e2 = v2 - v0 (float bits); texel
+// 3i, w = the material index; 3i+1, w = the slots in its plane (geometry/triangle.glsl).
 TEXELS_RGBA32UI(BINDING_TRI_VERTS) tri_verts;
 
 uvec4 bvh_node_texel(uint i) { return texel_load(bvh_nodes, i); }

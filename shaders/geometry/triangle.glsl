@@ -6,11 +6,11 @@
 #include "geometry/ray.glsl"
 
 // Möller–Trumbore, two-sided, in the exact form of obvhs's Triangle::intersect (its CPU twin), so GPU
-// and CPU traversal agree to the bit pattern of the sign tests. Returns t in [r.tmin, r.tmax] or +inf;
-// `bary` receives the weights of v1 and v2 (the weight of v0 is 1 - bary.x - bary.y).
-float intersect_triangle(vec3 v0, vec3 v1, vec3 v2, Ray r, out vec2 bary) {
-    vec3 e1 = v0 - v1;
-    vec3 e2 = v2 - v0;
+// and CPU traversal agree to the bit pattern of the sign tests. The triangle comes as its first vertex
+// and the edges e1 = v0 - v1, e2 = v2 - v0 that the test starts from (stored so: tri_edges; the host
+// rounds them as the test did). Returns t in [r.tmin, r.tmax] or +inf; `bary` receives the weights of
+// v1 and v2 (the weight of v0 is 1 - bary.x - bary.y).
+float intersect_triangle(vec3 v0, vec3 e1, vec3 e2, Ray r, out vec2 bary) {
     vec3 n = cross(e1, e2);
     vec3 c = v0 - r.o;
     vec3 rc = cross(r.d, c);
@@ -31,15 +31,22 @@ float intersect_triangle(vec3 v0, vec3 v1, vec3 v2, Ray r, out vec2 bary) {
     return FLOAT_INF;
 }
 
-vec3 tri_vertex(uint tri, uint k) { return uintBitsToFloat(tri_vert_texel(texel_index3(tri) + k).xyz); }
+// Triangle `tri` (BVH order) is three texels (src/gpu_scene.rs): xyz = its first vertex v0, the edge
+// e1 = v0 - v1 and the edge e2 = v2 - v0 (float bits); w of the first = the material index, of the
+// second = the slots in its plane.
+vec3 tri_v0(uint tri) { return uintBitsToFloat(tri_vert_texel(texel_index3(tri)).xyz); }
+vec3 tri_e1(uint tri) { return uintBitsToFloat(tri_vert_texel(texel_index3(tri) + 1u).xyz); }
+vec3 tri_e2(uint tri) { return uintBitsToFloat(tri_vert_texel(texel_index3(tri) + 2u).xyz); }
 uint tri_material(uint tri) { return tri_vert_texel(texel_index3(tri)).w; }
 // The slots in the triangle's plane (src/bvh.rs coplanar_masks: bit j is slot tri + j - 16).
 uint tri_coplanar_mask(uint tri) { return tri_vert_texel(texel_index3(tri) + 1u).w; }
 
+// The point with weights (1 - b.x - b.y, b.x, b.y) of the vertices: v0 + b.x (v1 - v0) + b.y (v2 - v0).
+vec3 tri_point(vec3 v0, vec3 e1, vec3 e2, vec2 b) { return v0 - b.x * e1 + b.y * e2; }
+
 // Unnormalised geometric normal by the glTF winding (counter-clockwise front faces); |n| = 2 * area.
-vec3 tri_geometric_normal_scaled(uint tri) {
-    vec3 v0 = tri_vertex(tri, 0u);
-    return cross(tri_vertex(tri, 1u) - v0, tri_vertex(tri, 2u) - v0);
-}
+// cross(v1 - v0, v2 - v0), bit for bit: v1 - v0 is -e1 exactly (rounding is sign-symmetric).
+vec3 tri_normal_scaled(vec3 e1, vec3 e2) { return cross(-e1, e2); }
+vec3 tri_geometric_normal_scaled(uint tri) { return tri_normal_scaled(tri_e1(tri), tri_e2(tri)); }
 
 #endif

@@ -57,15 +57,15 @@ Emitter select_emitter(inout float u, vec3 ref_p, vec3 ref_n) {
 #ifdef FEATURE_EMISSIVE_TRIANGLES
 // A point uniformly on the emissive triangle of record `e`.
 EmitterSample sample_triangle_emitter(Emitter e, vec2 u_point) {
-    vec3 v0 = tri_vertex(e.tri, 0u);
-    vec3 v1 = tri_vertex(e.tri, 1u);
-    vec3 v2 = tri_vertex(e.tri, 2u);
+    vec3 v0 = tri_v0(e.tri);
+    vec3 e1 = tri_e1(e.tri);
+    vec3 e2 = tri_e2(e.tri);
     vec3 b = square_to_uniform_triangle(u_point);
-    vec3 ng = cross(v1 - v0, v2 - v0);
+    vec3 ng = tri_normal_scaled(e1, e2);
     float area = 0.5 * length(ng);
 
     EmitterSample s;
-    s.p = b.x * v0 + b.y * v1 + b.z * v2;
+    s.p = tri_point(v0, e1, e2, b.yz);
     s.n = ng / (2.0 * area);
 #ifdef FEATURE_TEXTURES
     vec2 uv = b.x * tri_uv(e.tri, 0u) + b.y * tri_uv(e.tri, 1u) + b.z * tri_uv(e.tri, 2u);

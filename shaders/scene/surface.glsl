@@ -25,12 +25,12 @@ struct SurfaceInteraction {
 
 SurfaceInteraction surface_interaction(Ray ray, Hit hit) {
     SurfaceInteraction si;
-    vec3 v0 = tri_vertex(hit.tri, 0u);
-    vec3 v1 = tri_vertex(hit.tri, 1u);
-    vec3 v2 = tri_vertex(hit.tri, 2u);
+    vec3 v0 = tri_v0(hit.tri);
+    vec3 e1 = tri_e1(hit.tri);
+    vec3 e2 = tri_e2(hit.tri);
     float b0 = 1.0 - hit.bary.x - hit.bary.y;
-    si.p = b0 * v0 + hit.bary.x * v1 + hit.bary.y * v2;
-    si.ng = normalize(cross(v1 - v0, v2 - v0));
+    si.p = tri_point(v0, e1, e2, hit.bary);
+    si.ng = normalize(tri_normal_scaled(e1, e2));
 #ifdef FEATURE_VERTEX_NORMALS
     vec3 n = b0 * tri_normal(hit.tri, 0u) + hit.bary.x * tri_normal(hit.tri, 1u) + hit.bary.y * tri_normal(hit.tri, 2u);
     float len2 = dot(n, n);

@@ -153,12 +153,12 @@ void main() {
         vec2 bary = vec2(0.0);
         for (uint e = 0u; e < globals.params.y; ++e) {
             uint t = emitter_load(e).tri;
-            vec3 v0 = tri_vertex(t, 0u), v1 = tri_vertex(t, 1u), v2 = tri_vertex(t, 2u);
-            vec3 n = cross(v1 - v0, v2 - v0);
+            vec3 v0 = tri_v0(t), e1 = tri_e1(t), e2 = tri_e2(t);  // v1 - v0 = -e1, v2 - v0 = e2
+            vec3 n = tri_normal_scaled(e1, e2);
             float area2 = dot(n, n);
             vec3 d = s.p - v0;
-            float b1 = dot(cross(d, v2 - v0), n) / area2;
-            float b2 = dot(cross(v1 - v0, d), n) / area2;
+            float b1 = dot(cross(d, e2), n) / area2;
+            float b2 = dot(cross(-e1, d), n) / area2;
             float off_plane = abs(dot(d, n)) * inversesqrt(area2);
             if (off_plane < 1e-5 && b1 >= -1e-5 && b2 >= -1e-5 && b1 + b2 <= 1.0 + 1e-5) {
                 tri = t;
