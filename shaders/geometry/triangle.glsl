@@ -7,8 +7,8 @@
 
 // Möller–Trumbore, two-sided, in the exact form of obvhs's Triangle::intersect (its CPU twin), so GPU
 // and CPU traversal agree to the bit pattern of the sign tests. The triangle comes as its first vertex
-// and the edges e1 = v0 - v1, e2 = v2 - v0 that the test starts from (stored so: tri_edges; the host
-// rounds them as the test did). Returns t in [r.tmin, r.tmax] or +inf; `bary` receives the weights of
+// and the edges e1 = v0 - v1, e2 = v2 - v0 that the test starts from (stored so, read by tri_v0,
+// tri_e1 and tri_e2 below; the host rounds them as the test did). Returns t in [r.tmin, r.tmax] or +inf; `bary` receives the weights of
 // v1 and v2 (the weight of v0 is 1 - bary.x - bary.y).
 float intersect_triangle(vec3 v0, vec3 e1, vec3 e2, Ray r, out vec2 bary) {
     vec3 n = cross(e1, e2);
