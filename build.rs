@@ -33,10 +33,21 @@ const FEATURES: &[&str] = &[
     "FEATURE_VOLUME",
     "FEATURE_NORMAL_MAP",
     "FEATURE_RAY_QUERY",
+    "FEATURE_INLINE_TRIANGLES",
     "FEATURE_PUNCTUAL_LIGHTS",
     "FEATURE_MEDIA",
     "FEATURE_ENV_MAP",
     "FEATURE_MEDIA_GRID",
+];
+
+/// The traversals that replace the CWBVH (each compiled as a variant of its own).
+const TRAVERSALS: &[&str] = &["FEATURE_RAY_QUERY", "FEATURE_INLINE_TRIANGLES"];
+
+/// The inline traversal with a list of two triangles, in the form the host generates
+/// (src/bvh.rs `inline_triangles_macro`).
+const INLINE_TRIANGLES: &[&str] = &[
+    "FEATURE_INLINE_TRIANGLES=1",
+    "BVH_INLINE_TRIANGLES(T)=T(0u,uintBitsToFloat(uvec3(0u,0u,0u)),uintBitsToFloat(uvec3(3212836864u,0u,0u)),uintBitsToFloat(uvec3(0u,1065353216u,0u))) T(1u,uintBitsToFloat(uvec3(0u,0u,1065353216u)),uintBitsToFloat(uvec3(3212836864u,0u,0u)),uintBitsToFloat(uvec3(0u,1065353216u,0u)))",
 ];
 
 /// Entry points: (file under shaders/, whether it takes the scene feature defines).
@@ -99,11 +110,13 @@ fn main() {
     for (entry, takes_features) in ENTRIES {
         // No features; all features; all features with the other estimator switches (BSDF sampling only,
         // constant-probability roulette). Defines are NAME=VALUE.
-        // (The ray-query traversal replaces the CWBVH: its own variant, so `all` keeps the CWBVH.)
-        let all: Vec<String> =
-            FEATURES.iter().filter(|f| **f != "FEATURE_RAY_QUERY").map(|f| format!("{f}=1")).collect();
+        // (The ray-query and inline traversals replace the CWBVH: their own variants, so `all` keeps the
+        // CWBVH.)
+        let all: Vec<String> = FEATURES.iter().filter(|f| !TRAVERSALS.contains(*f)).map(|f| format!("{f}=1")).collect();
         let mut ray_query = all.clone();
         ray_query.push("FEATURE_RAY_QUERY=1".to_string());
+        let mut inline = all.clone();
+        inline.extend(INLINE_TRIANGLES.iter().map(|d| d.to_string()));
         let mut other = all.clone();
         // (The Sobol' sampler: in `other`, so `vec![]` and `all` keep the independent one.)
         other.extend([
@@ -129,11 +142,12 @@ fn main() {
         let mut whitted = all.clone();
         whitted.extend(["INTEGRATOR_KIND=2".to_string()]);
         let variants: Vec<Vec<String>> = if *takes_features {
-            vec![vec![], all, other, whitted, ray_query, light_bvh, light_bvh_mis]
+            vec![vec![], all, other, whitted, ray_query, inline, light_bvh, light_bvh_mis]
         } else if *entry == "tests/bvh_trace.comp" {
             vec![
                 vec![],
                 vec!["FEATURE_RAY_QUERY=1".to_string()],
+                INLINE_TRIANGLES.iter().map(|d| d.to_string()).collect(),
                 vec!["TEXELS_AS_STORAGE_IMAGES=1".to_string(), "BVH_STACK_INT64=1".to_string()],
             ]
         } else {

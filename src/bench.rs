@@ -70,6 +70,8 @@ pub struct SceneReport {
     /// Each scene buffer on the device.
     pub device_buffers: Vec<BufferReport>,
     pub features: Vec<String>,
+    /// How rays found the scene: "cwbvh", "inline" or "ray-query" (`GpuScene::traversal_name`).
+    pub traversal: String,
     pub glsl_compile_ms: f64,
     pub pipeline_creation_ms: f64,
     pub driver_warm_up_ms: f64,
@@ -209,6 +211,7 @@ pub fn run(ctx: &Arc<Context>, scene: &Scene, settings: &RenderSettings, opts: &
             device_bytes: gpu.stats.device_bytes,
             device_buffers: gpu.buffer_sizes().into_iter().map(|(name, bytes)| BufferReport { name, bytes }).collect(),
             features: pt.features.iter().map(|f| f.name().to_string()).collect(),
+            traversal: gpu.traversal_name().into(),
             glsl_compile_ms: pt.shader_compile_time.as_secs_f64() * 1e3,
             pipeline_creation_ms: pt.pipeline_creation_time().as_secs_f64() * 1e3,
             driver_warm_up_ms: pt.driver_warm_up_time.as_secs_f64() * 1e3,
@@ -256,14 +259,15 @@ impl BenchReport {
         );
         let sc = &self.scene;
         s += &format!(
-            "scene     {}: {} triangles ({} emissive), {} BVH nodes over {} triangle references built in {:.1} ms; features {}\n",
+            "scene     {}: {} triangles ({} emissive), {} BVH nodes over {} triangle references built in {:.1} ms; features {}; traversal {}\n",
             sc.name,
             sc.triangles,
             sc.emissive_triangles,
             sc.bvh_nodes,
             sc.bvh_references,
             sc.bvh_build_ms,
-            if sc.features.is_empty() { "(none)".to_string() } else { sc.features.join(", ") }
+            if sc.features.is_empty() { "(none)".to_string() } else { sc.features.join(", ") },
+            sc.traversal
         );
         s += &format!(
             "shaders   GLSL compile {:.1} ms, pipeline creation {:.1} ms, first (empty) dispatch {:.1} ms\n",

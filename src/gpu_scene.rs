@@ -83,6 +83,9 @@ pub struct GpuScene {
     /// With the ray-query traversal (the context has ray queries enabled): the driver's acceleration
     /// structure over the same triangles, in BVH order.
     pub accel: Option<SceneAccel>,
+    /// With the inline traversal (`Feature::InlineTriangles`): the triangle list the kernel is
+    /// compiled with, the value of its `BVH_INLINE_TRIANGLES(T)` define ([`crate::bvh::inline_triangles_macro`]).
+    pub inline_triangles: Option<String>,
     /// With `--env`: the map's buffers.
     pub env_map: Option<GpuEnvMap>,
     /// Globals.env: radiance scale, cos and sin of the rotation, probability of choosing the
@@ -210,6 +213,27 @@ fn upload_environment(ctx: &Arc<Context>, scene: &Scene, lighting: &Lighting) ->
 }
 
 impl GpuScene {
+    /// The defines a kernel that traces this scene needs beside its features: the inline
+    /// traversal's triangle list (the `FEATURE_INLINE_TRIANGLES` define itself is a feature).
+    pub fn traversal_defines(&self) -> Vec<(String, String)> {
+        match &self.inline_triangles {
+            Some(list) => vec![("BVH_INLINE_TRIANGLES(T)".to_string(), list.clone())],
+            None => Vec::new(),
+        }
+    }
+
+    /// The traversal the scene was uploaded for: "ray-query", "inline" (every triangle compiled into
+    /// the kernel) or "cwbvh".
+    pub fn traversal_name(&self) -> &'static str {
+        if self.accel.is_some() {
+            "ray-query"
+        } else if self.inline_triangles.is_some() {
+            "inline"
+        } else {
+            "cwbvh"
+        }
+    }
+
     /// Every scene buffer on the device with its size in bytes (what `device_bytes` sums).
     pub fn buffer_sizes(&self) -> Vec<(String, u64)> {
         let mut v: Vec<&Buffer> = vec![&self.bvh_nodes, &self.tri_verts, &self.materials];
@@ -380,6 +404,13 @@ impl GpuScene {
                 tri[2][c] = v2[c] - v0[c];
             }
         }
+        // Tiny scenes on devices that prefer it: every triangle tested, compiled into the kernel
+        // (shaders/bvh/inline.glsl), from the same v0 and edges the CWBVH's triangle test reads.
+        let inline_triangles = (!verts.is_empty() && scene.triangles.len() <= ctx.limits.inline_triangles_max as usize)
+            .then(|| crate::bvh::inline_triangles_macro(&verts, &bvh.first_slots(scene.triangles.len())));
+        if inline_triangles.is_some() {
+            features.insert(Feature::InlineTriangles);
+        }
         let tri_verts = Buffer::texels_with_data(
             ctx,
             "triangle vertices",
@@ -438,6 +469,7 @@ impl GpuScene {
             coat_albedo,
             light_pmf_per_triangle,
             accel,
+            inline_triangles,
             stats: SceneStats {
                 triangles: scene.triangles.len(),
                 emissive_triangles: emitters.iter().filter(|e| is_triangle_record(e)).count(),

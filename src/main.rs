@@ -22,8 +22,8 @@ use ashlight::integrator::{
 use ashlight::output::{self, merge, AovImages, Image};
 use ashlight::scene::density_grid::MajorantMode;
 use ashlight::scene::{self, LoadOptions, Scene};
-use ashlight::shaders::feature_list;
-use ashlight::vk::{list_devices, Context, ContextDesc, TexelAccess};
+use ashlight::shaders::{feature_list, Feature};
+use ashlight::vk::{list_devices, Context, ContextDesc, TexelAccess, INLINE_TRIANGLES_LIMIT};
 
 #[derive(Parser)]
 #[command(name = "ashlight", version, about = "A headless, physically based Vulkan compute path tracer")]
@@ -154,9 +154,12 @@ struct Common {
     /// Enable the Vulkan validation layer (also ASHLIGHT_VALIDATION=1).
     #[arg(long)]
     validation: bool,
-    /// Scene traversal: "cwbvh" (the software compressed wide BVH, every device) or "ray-query" (the
-    /// driver's, through VK_KHR_ray_query, where the device has it).
-    #[arg(long, value_enum, default_value_t = Traversal::Cwbvh)]
+    /// Scene traversal: "cwbvh" (the software compressed wide BVH, every device), "inline" (every
+    /// triangle tested, compiled into the kernel: scenes of up to 512 triangles), "ray-query" (the
+    /// driver's, through VK_KHR_ray_query, where the device has it) or "auto" (inline on CPU devices
+    /// for scenes of up to 64 triangles, else the CWBVH). The image is the same either way up to
+    /// which of two triangles hit at exactly the same distance is reported; `--verbose` says which ran.
+    #[arg(long, value_enum, default_value_t = Traversal::Auto)]
     traversal: Traversal,
     /// How the kernel reads the read-only scene data: "storage" (readonly storage texel buffers,
     /// imageLoad), "sampled" (uniform texel buffers, texelFetch) or "auto" (storage on CPU devices,
@@ -174,7 +177,9 @@ enum TexelAccessArg {
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 enum Traversal {
+    Auto,
     Cwbvh,
+    Inline,
     RayQuery,
 }
 
@@ -594,11 +599,23 @@ fn prepare(
         ray_query,
         texel_access,
         stack_int64: true,
+        inline_triangles_max: match c.traversal {
+            Traversal::Auto => None,
+            Traversal::Inline => Some(INLINE_TRIANGLES_LIMIT),
+            Traversal::Cwbvh | Traversal::RayQuery => Some(0),
+        },
     })?;
     if ray_query && !ctx.limits.ray_query {
         bail!(
             "--traversal ray-query: {} has no VK_KHR_ray_query with VK_KHR_acceleration_structure (use --traversal cwbvh)",
             ctx.info.name
+        );
+    }
+    if c.traversal == Traversal::Inline && scene.triangles.len() > INLINE_TRIANGLES_LIMIT as usize {
+        bail!(
+            "--traversal inline: {} has {} triangles; at most {INLINE_TRIANGLES_LIMIT} are compiled into the kernel (its compile grows with them; use --traversal cwbvh)",
+            scene.name,
+            scene.triangles.len()
         );
     }
     check_limits(&ctx, &settings)?;
@@ -718,14 +735,18 @@ fn profile_cmd(a: ProfileArgs) -> Result<()> {
         }
         let (node_occ, tri_occ) = p.occupancy(ctx.limits.subgroup_size);
         let (visits, tests) = p.per_ray();
-        println!(
+        if p.features.contains(Feature::InlineTriangles.name()) {
+            println!("  traversal per ray: every triangle tested, compiled into the kernel (--traversal inline: no node visits, no loops)");
+        } else {
+            println!(
             "  traversal per ray: {:.2} node visits, {:.2} triangle tests; SIMD occupancy ({} lanes): node loop {:.0} %, triangle loop {:.0} %",
             visits,
             tests,
             ctx.limits.subgroup_size,
             node_occ * 100.0,
             tri_occ * 100.0
-        );
+            );
+        }
         println!("  dispatch: {:.2} ms with the stage timers, {:.2} ms without (median)", p.profiled_ms, p.plain_ms);
     } else {
         println!("megakernel stages: skipped ({} has no VK_KHR_shader_clock)", ctx.info.name);
@@ -889,7 +910,18 @@ fn render(a: RenderArgs) -> Result<()> {
             ctx.limits.texel_access.name(),
             if a.common.texel_access == TexelAccessArg::Auto { " (--texel-access auto)" } else { "" }
         );
-        if !ctx.limits.ray_query {
+        let auto = if a.common.traversal == Traversal::Auto { " (--traversal auto)" } else { "" };
+        if gpu.features.contains(&Feature::InlineTriangles) {
+            eprintln!(
+                "traversal: every triangle tested, its data compiled into the kernel ({} triangles; at most {} on this device){auto}",
+                gpu.triangle_count, ctx.limits.inline_triangles_max
+            );
+        } else if ctx.limits.ray_query {
+            eprintln!("traversal: the driver's, through VK_KHR_ray_query");
+        } else {
+            eprintln!("traversal: the CWBVH ({} nodes){auto}", gpu.stats.bvh_nodes);
+        }
+        if !ctx.limits.ray_query && !gpu.features.contains(&Feature::InlineTriangles) {
             eprintln!(
                 "traversal stack: {}",
                 if ctx.limits.shader_int64 {

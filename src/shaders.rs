@@ -41,6 +41,10 @@ pub enum Feature {
     /// Traversal by the driver through VK_KHR_ray_query instead of the software CWBVH: a choice per
     /// device, not per scene (`--traversal`; the scene's upload builds the acceleration structure).
     RayQuery,
+    /// Traversal without a hierarchy: every triangle tested, its data compiled into the kernel
+    /// (shaders/bvh/inline.glsl; the host's triangle list is the `BVH_INLINE_TRIANGLES` define). A
+    /// choice per device and scene size (`Limits::inline_triangles_max`, `--traversal`).
+    InlineTriangles,
     /// KHR_lights_punctual point, spot and directional lights in the emitter table.
     PunctualLights,
     /// Participating media (material `extras.medium`): free flights, scattering vertices, media along
@@ -54,7 +58,7 @@ pub enum Feature {
 }
 
 impl Feature {
-    pub const ALL: [Feature; 16] = [
+    pub const ALL: [Feature; 17] = [
         Feature::EmissiveTriangles,
         Feature::Background,
         Feature::VertexNormals,
@@ -67,6 +71,7 @@ impl Feature {
         Feature::Volume,
         Feature::NormalMap,
         Feature::RayQuery,
+        Feature::InlineTriangles,
         Feature::PunctualLights,
         Feature::Media,
         Feature::EnvMap,
@@ -87,6 +92,7 @@ impl Feature {
             Feature::Volume => "FEATURE_VOLUME",
             Feature::NormalMap => "FEATURE_NORMAL_MAP",
             Feature::RayQuery => "FEATURE_RAY_QUERY",
+            Feature::InlineTriangles => "FEATURE_INLINE_TRIANGLES",
             Feature::PunctualLights => "FEATURE_PUNCTUAL_LIGHTS",
             Feature::Media => "FEATURE_MEDIA",
             Feature::EnvMap => "FEATURE_ENV_MAP",
@@ -108,6 +114,7 @@ impl Feature {
             Feature::Volume => "volume",
             Feature::NormalMap => "normal-map",
             Feature::RayQuery => "ray-query",
+            Feature::InlineTriangles => "inline-triangles",
             Feature::PunctualLights => "punctual-lights",
             Feature::Media => "media",
             Feature::EnvMap => "env-map",

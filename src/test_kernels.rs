@@ -21,7 +21,8 @@ pub struct TraceResult {
     pub capped: bool,
 }
 
-/// Trace `rays` through the scene's CWBVH with the GLSL traversal (closest hit, or any hit).
+/// Trace `rays` through the scene with the GLSL traversal it was uploaded for (the CWBVH, the inline
+/// triangle list, or ray queries; closest hit, or any hit).
 pub fn trace_rays(ctx: &Arc<Context>, gpu: &GpuScene, rays: &[TestRay], any_hit: bool) -> Result<Vec<TraceResult>> {
     const GROUP: usize = 64; // local_size_x of tests/bvh_trace.comp
     if rays.is_empty() {
@@ -30,11 +31,13 @@ pub fn trace_rays(ctx: &Arc<Context>, gpu: &GpuScene, rays: &[TestRay], any_hit:
     if rays.len().div_ceil(GROUP) > ctx.limits.max_compute_work_group_count[0] as usize {
         bail!("too many rays for one dispatch");
     }
-    let defines: Vec<(String, String)> = if gpu.accel.is_some() {
-        vec![(shaders::Feature::RayQuery.define().to_string(), "1".to_string())]
-    } else {
-        Vec::new()
-    };
+    // The scene's traversal: ray queries, the inline triangle list, or the CWBVH.
+    let mut defines: Vec<(String, String)> = [shaders::Feature::RayQuery, shaders::Feature::InlineTriangles]
+        .into_iter()
+        .filter(|f| gpu.features.contains(f))
+        .map(|f| (f.define().to_string(), "1".to_string()))
+        .collect();
+    defines.extend(gpu.traversal_defines());
     let compiled = shaders::compile(ctx, "tests/bvh_trace.comp", &defines)?;
     let globals = crate::gpu_types::Globals { bvh_root: gpu.bvh_root, ..Default::default() };
     let globals = Buffer::uniform_with_data(ctx, "test globals", bytemuck::bytes_of(&globals))?;

@@ -799,3 +799,15 @@ fn bench_and_converge_zero_or_invalid_counts() {
     assert!(!json.exists());
     assert!(!conv.exists(), "converge must not create its folder before checking its options");
 }
+
+/// `--traversal inline` compiles every triangle into the kernel, whose compile grows with them: a
+/// scene beyond the bound is refused before any work, naming the file, the count and the bound.
+#[test]
+fn inline_traversal_of_a_large_scene_is_refused() {
+    let dir = temp_dir("inline-large");
+    let good = good_render(&dir);
+    let veach = common::repo_root().join("assets/veach/veach.gltf");
+    let run = render(&dir, Some(&veach), &["--traversal", "inline"]);
+    run.assert_error(&["--traversal inline", "veach.gltf", "1292 triangles", "at most 512"]);
+    assert_untouched(&dir, &good, &run);
+}

@@ -3,7 +3,8 @@
 //! bunny's size generated here: a displaced, non-convex latitude-longitude sphere
 //! (127k triangles: slivers at the poles, concave folds, random jitter; fixed seed). The 144k-triangle
 //! Stanford bunny itself runs too when `ASHLIGHT_SCENES` names the external model corpus. The
-//! ray-query traversal (where a driver has it) is held to the same criteria.
+//! ray-query traversal (where a driver has it) and the inline one (every triangle tested, for tiny
+//! scenes) are held to the same criteria.
 //!
 //! 120k rays in three families: from a sphere around the model towards random points in its bounds
 //! (mostly hits, many near silhouettes), from inside the bounds in random directions, and from the
@@ -112,6 +113,7 @@ fn ray_query_traversal_matches_obvhs_on_a_displaced_sphere() {
         ray_query: true,
         texel_access: None,
         stack_int64: true,
+        inline_triangles_max: None,
     })
     .unwrap();
     if ctx.limits.ray_query {
@@ -141,6 +143,58 @@ fn ray_query_traversal_matches_obvhs_on_a_displaced_sphere() {
     }
 }
 
+/// The inline traversal (shaders/bvh/inline.glsl: every triangle tested, its data compiled into the
+/// kernel) against obvhs with the same rays and criteria, on the default scene (36 triangles: a CPU
+/// device picks it there by default) and on a coarse displaced sphere (352 triangles, asked for), and
+/// against the GLSL CWBVH on the same rays and device: both run the same triangle test on the same
+/// v0 and edges, so every ray must hit or miss alike, at the same t to the bit, and name the same
+/// triangle except where two are hit at exactly that t (a shared edge or vertex; at most 1e-4 of
+/// the rays, measured: none).
+#[test]
+fn inline_traversal_matches_obvhs_and_the_cwbvh() {
+    let default_ctx = common::validated_context();
+    let inline_ctx = common::validated_context_inline_max(Some(ashlight::vk::INLINE_TRIANGLES_LIMIT));
+    let cwbvh_ctx = common::validated_context_inline_max(Some(0));
+    let cornell = ashlight::scene::default_scene(&LoadOptions::default()).unwrap();
+    let sphere = displaced_sphere(12, 16, 0x51);
+    assert_eq!(sphere.triangles.len(), 2 * 12 * 16 - 2 * 16);
+    for (ctx, scene) in [(&default_ctx, &cornell), (&inline_ctx, &sphere)] {
+        let bvh = SceneBvh::build(&scene.triangles);
+        let inline = GpuScene::upload(ctx, scene, Vec3::ZERO).unwrap();
+        assert!(inline.inline_triangles.is_some(), "{}: the inline traversal is under test", scene.name);
+        let rays = twin_rays(scene, 120_000);
+        check_rays(ctx, scene, &bvh, &inline, &rays, 0.3);
+        let cwbvh = GpuScene::upload(&cwbvh_ctx, scene, Vec3::ZERO).unwrap();
+        assert!(cwbvh.inline_triangles.is_none() && cwbvh.accel.is_none());
+        for any_hit in [false, true] {
+            let a = trace_rays(ctx, &inline, &rays, any_hit).unwrap();
+            let b = trace_rays(&cwbvh_ctx, &cwbvh, &rays, any_hit).unwrap();
+            let (mut hit_miss, mut t_bits, mut other_tri) = (0, 0, 0);
+            for (a, b) in a.iter().zip(&b) {
+                match (a.tri, b.tri) {
+                    // (Any-hit: the inline query returns the closest hit, the CWBVH the first found.)
+                    (Some(_), Some(_)) if any_hit => {}
+                    (Some(_), Some(_)) if a.t.to_bits() != b.t.to_bits() => t_bits += 1,
+                    (Some(ta), Some(tb)) => other_tri += (ta != tb) as usize,
+                    (None, None) => {}
+                    _ => hit_miss += 1,
+                }
+            }
+            eprintln!(
+                "{}: inline against CWBVH ({}): {} rays: hit/miss mismatches {hit_miss}, t differing in its bits {t_bits}, other triangle at the same t {other_tri}",
+                scene.name,
+                if any_hit { "any hit" } else { "closest hit" },
+                rays.len()
+            );
+            assert_eq!(hit_miss, 0, "{}: the two traversals disagree on hit or miss", scene.name);
+            assert_eq!(t_bits, 0, "{}: the two traversals report different hit distances", scene.name);
+            assert!(other_tri as f64 <= 1e-4 * rays.len() as f64, "{}: {other_tri} triangle mismatches", scene.name);
+        }
+        common::assert_no_validation_messages(ctx);
+    }
+    common::assert_no_validation_messages(&cwbvh_ctx);
+}
+
 #[test]
 fn gpu_traversal_matches_obvhs_on_stanford_bunny() {
     let Some(corpus) = common::scene_corpus("bvh_twin on the Stanford bunny") else { return };
@@ -163,9 +217,9 @@ fn gpu_traversal_matches_obvhs_on_stanford_bunny() {
 /// plane (the walls' exactly, the rotated blocks' up to rounding).
 #[test]
 fn gpu_traversal_skips_the_triangles_in_the_plane_a_ray_leaves() {
-    let ctx = common::validated_context();
-    // The sphere: 240 of 127,695 slots (0.19 %), the split references; none would mean splits went
-    // unrecognised, many that jittered neighbours passed for coplanar.
+    let ctx = common::validated_context_inline_max(Some(0)); // the CWBVH: the inline traversal skips nothing
+                                                             // The sphere: 240 of 127,695 slots (0.19 %), the split references; none would mean splits went
+                                                             // unrecognised, many that jittered neighbours passed for coplanar.
     check_skips(&ctx, &displaced_sphere(200, 320, 0xb0b), 60_000, 0.001..=0.01);
     check_skips(&ctx, &ashlight::scene::default_scene(&LoadOptions::default()).unwrap(), 20_000, 1.0..=1.0);
     common::assert_no_validation_messages(&ctx);
@@ -271,7 +325,7 @@ fn check_mate_margins(scene: &Scene) {
 fn check_skips(ctx: &Arc<Context>, scene: &Scene, count: usize, mated: std::ops::RangeInclusive<f64>) {
     let bvh = SceneBvh::build(&scene.triangles);
     let gpu = GpuScene::upload(ctx, scene, Vec3::ZERO).unwrap();
-    assert!(gpu.accel.is_none(), "the CWBVH traversal is under test");
+    assert!(gpu.accel.is_none() && gpu.inline_triangles.is_none(), "the CWBVH traversal is under test");
     let masks = bvh.coplanar_masks(scene.ray_offset_scale());
     let with_mates = masks.iter().filter(|m| m.count_ones() > 1).count();
     eprintln!("{}: {with_mates} of {} slots have other slots in their plane", scene.name, masks.len());
@@ -309,7 +363,11 @@ fn check_traversal(ctx: &Arc<Context>, scene: &Scene) {
     let gpu = GpuScene::upload(ctx, scene, Vec3::ZERO).unwrap();
     assert_eq!(gpu.accel.is_some(), ctx.limits.ray_query, "the traversal under test is the context's");
     assert_eq!(gpu.stats.bvh_nodes, bvh.cwbvh.nodes.len(), "the uploaded BVH is the one we compare with");
+    check_rays(ctx, scene, &bvh, &gpu, &twin_rays(scene, 120_000), 0.3);
+}
 
+/// `count` rays in the three families at the top of this file, from a fixed seed.
+fn twin_rays(scene: &Scene, count: usize) -> Vec<TestRay> {
     let (lo, hi) = (scene.bounds_min, scene.bounds_max);
     let center = 0.5 * (lo + hi);
     let radius = 0.5 * (hi - lo).length();
@@ -318,7 +376,7 @@ fn check_traversal(ctx: &Arc<Context>, scene: &Scene) {
     let in_bounds = |rng: &mut rand_pcg::Pcg64| {
         Vec3::new(rng.random_range(lo.x..hi.x), rng.random_range(lo.y..hi.y), rng.random_range(lo.z..hi.z))
     };
-    for i in 0..120_000 {
+    for i in 0..count {
         let (o, d) = match i % 5 {
             0..=2 => {
                 let o = center + 2.0 * radius * random_unit(&mut rng);
@@ -329,7 +387,7 @@ fn check_traversal(ctx: &Arc<Context>, scene: &Scene) {
         };
         rays.push(TestRay::new(o.into(), 0.0, d.into(), f32::INFINITY));
     }
-    check_rays(ctx, scene, &bvh, &gpu, &rays, 0.3);
+    rays
 }
 
 /// The GPU traversal of `rays` (closest hit and any hit) against obvhs's CPU traversal, over every
@@ -374,7 +432,13 @@ fn check_rays(ctx: &Arc<Context>, scene: &Scene, bvh: &SceneBvh, gpu: &GpuScene,
     eprintln!(
         "{} ({}, {} triangles in {} BVH slots): {} rays, {hits} hits: hit/miss mismatches {hit_miss}, t mismatches {t_bad}, other triangle at equal t {tri_same_t}, any-hit disagreements {any_bad}, capped {capped}",
         scene.name,
-        if gpu.accel.is_some() { "ray queries" } else { "CWBVH" },
+        if gpu.accel.is_some() {
+            "ray queries"
+        } else if gpu.inline_triangles.is_some() {
+            "inline"
+        } else {
+            "CWBVH"
+        },
         scene.triangles.len(),
         bvh.order.len(),
         rays.len()

@@ -36,8 +36,10 @@ fn render_writes_exr_and_png_with_summary() {
     let exr = dir.join("img.exr");
     let out =
         run_ok(&["render", "--res", "24x16", "--spp", "3", "--seed", "9", "--verbose", "-o", exr.to_str().unwrap()]);
-    // The box is flat-shaded: its NORMALs are its faces' normals, so no interpolated normals.
-    assert!(out.contains("megakernel features: emissive-triangles\n"), "{out}");
+    // The box is flat-shaded: its NORMALs are its faces' normals, so no interpolated normals. Its 36
+    // triangles are few enough for the inline traversal, which a CPU device picks by default.
+    assert!(out.contains("megakernel features: emissive-triangles, inline-triangles\n"), "{out}");
+    assert!(out.contains("traversal: every triangle tested, its data compiled into the kernel (36 triangles; at most 64 on this device) (--traversal auto)\n"), "{out}");
     // lavapipe is a CPU device: its scene data are storage texel buffers unless asked otherwise.
     assert!(out.contains("scene data: storage texel buffers (imageLoad) (--texel-access auto)\n"), "{out}");
     assert!(out.contains("Msamples/s"), "{out}");
@@ -64,6 +66,27 @@ fn render_writes_exr_and_png_with_summary() {
     ]);
     assert!(out.contains("scene data: uniform texel buffers (texelFetch)\n"), "{out}");
     assert!(Image::read_exr(&sampled).unwrap().pixels == img.pixels, "--texel-access sampled changed the image");
+
+    // The CWBVH, asked for: the same hits (tests/bvh_twin.rs: the same t to the bit; only a tie
+    // between two triangles could name another, and none occurs here), so the same image.
+    let cwbvh = dir.join("cwbvh.exr");
+    let out = run_ok(&[
+        "render",
+        "--res",
+        "24x16",
+        "--spp",
+        "3",
+        "--seed",
+        "9",
+        "--verbose",
+        "--traversal",
+        "cwbvh",
+        "-o",
+        cwbvh.to_str().unwrap(),
+    ]);
+    assert!(out.contains("megakernel features: emissive-triangles\n"), "{out}");
+    assert!(out.contains("traversal: the CWBVH (3 nodes)\n"), "{out}");
+    assert!(Image::read_exr(&cwbvh).unwrap().pixels == img.pixels, "--traversal cwbvh changed the image");
 }
 
 #[test]

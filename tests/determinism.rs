@@ -63,7 +63,8 @@ fn same_seed_is_bit_identical_and_shards_merge_to_the_full_render() {
 /// error, not a biased image.
 #[test]
 fn long_dispatches_are_split_below_the_drivers_loop_limit() {
-    let ctx = common::validated_context();
+    // The CWBVH: its traversal loops are what reach the limit (the inline traversal has none).
+    let ctx = common::validated_context_inline_max(Some(0));
     let scene = default_scene(&LoadOptions::default()).unwrap();
     let base = RenderSettings { width: 16, height: 16, spp: 1024, seed: 5, ..Default::default() };
     let long = render_scene(&ctx, &scene, &RenderSettings { dispatch_seconds: Some(1e3), ..base.clone() }).unwrap();
@@ -185,6 +186,7 @@ fn uniform_and_storage_texel_buffers_and_both_stack_entries_render_the_same_imag
             ray_query: false,
             texel_access: Some(access),
             stack_int64,
+            inline_triangles_max: None,
         })
         .unwrap()
     };

@@ -137,10 +137,13 @@ fn converge_errors_fall_with_spp_and_chart_is_written() {
 
 /// `profile` runs every memory-access kernel and the stage profile with validation on; the stage
 /// shares it prints cover the whole sample loop (they sum to 100 % up to rounding), and the traversal
-/// counters are plausible for the default scene (every ray tests at least one triangle or node).
+/// counters are plausible for the default scene through the CWBVH (every ray tests at least one
+/// triangle or node); through the inline traversal, which the default scene gets by default on a CPU
+/// device, it says there are no such counters.
 #[test]
 fn profile_prints_the_access_table_and_stage_shares() {
-    let (stdout, _) = ashlight(&["profile", "--repeats", "1", "--res", "32x32", "--spp-per-frame", "1"]);
+    let args = ["profile", "--repeats", "1", "--res", "32x32", "--spp-per-frame", "1"];
+    let (stdout, _) = ashlight(&[&args[..], &["--traversal", "cwbvh"]].concat());
     for kind in ["storage buffer", "uniform buffer", "uniform texel buffer", "shared memory", "local array (scratch)"] {
         assert_eq!(
             stdout.lines().filter(|l| l.starts_with(kind)).count(),
@@ -149,10 +152,13 @@ fn profile_prints_the_access_table_and_stage_shares() {
         );
     }
     // (A device without VK_KHR_shader_clock prints "megakernel stages: skipped (...)".)
-    if !stdout.contains("megakernel stages: skipped") {
-        // A stage row's share: its last number, before the '%'.
-        let percent =
-            |l: &str| -> Option<f64> { l.trim_end().trim_end_matches('%').split_whitespace().last()?.parse().ok() };
+    if stdout.contains("megakernel stages: skipped") {
+        return;
+    }
+    // A stage row's share: its last number, before the '%'.
+    let percent =
+        |l: &str| -> Option<f64> { l.trim_end().trim_end_matches('%').split_whitespace().last()?.parse().ok() };
+    let check_shares = |stdout: &str| {
         let shares: Vec<f64> = stdout
             .lines()
             .filter(|l| l.trim_end().ends_with('%') && l.starts_with("  ") && !l.contains("occupancy"))
@@ -168,9 +174,16 @@ fn profile_prints_the_access_table_and_stage_shares() {
         };
         let camera = share_of("of which camera rays");
         assert!(camera > 0.0 && camera <= share_of("closest-hit traversal"), "camera rays' part {camera} %:\n{stdout}");
-        let line = stdout.lines().find(|l| l.contains("traversal per ray")).expect("traversal counters");
-        let nums: Vec<f64> =
-            line.split(|c: char| !(c.is_ascii_digit() || c == '.')).filter_map(|t| t.parse().ok()).collect();
-        assert!(nums[0] + nums[1] > 0.5, "implausible traversal counters: {line}");
-    }
+    };
+    check_shares(&stdout);
+    let line = stdout.lines().find(|l| l.contains("traversal per ray")).expect("traversal counters");
+    let nums: Vec<f64> =
+        line.split(|c: char| !(c.is_ascii_digit() || c == '.')).filter_map(|t| t.parse().ok()).collect();
+    assert!(nums[0] + nums[1] > 0.5, "implausible traversal counters: {line}");
+
+    let (stdout, _) = ashlight(&args);
+    assert!(stdout.contains("features emissive-triangles, inline-triangles)"), "{stdout}");
+    check_shares(&stdout);
+    let line = stdout.lines().find(|l| l.contains("traversal per ray")).expect("traversal counters");
+    assert!(line.contains("every triangle tested"), "{line}");
 }

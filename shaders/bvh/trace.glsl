@@ -13,6 +13,8 @@
 #define BVH_TRACE_GLSL
 #ifdef FEATURE_RAY_QUERY
 #include "bvh/ray_query.glsl"
+#elif defined(FEATURE_INLINE_TRIANGLES)
+#include "bvh/inline.glsl"
 #else
 #include "bvh/cwbvh.glsl"
 #endif

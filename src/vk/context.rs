@@ -32,7 +32,32 @@ pub struct ContextDesc {
     /// Keep each traversal stack entry in one 64-bit word where the device has shaderInt64
     /// ([`Limits::shader_int64`]); false: two 32-bit words everywhere (the tests compare the two).
     pub stack_int64: bool,
+    /// Scenes of at most this many triangles are traced by testing every triangle, compiled into the
+    /// kernel (shaders/bvh/inline.glsl) instead of through the CWBVH; None: the device's default
+    /// ([`inline_triangles_default`]); Some(0): never. Ray queries, where enabled, take precedence.
+    pub inline_triangles_max: Option<u32>,
 }
+
+/// The largest scene whose triangles the megakernel tests one by one, compiled in, by default: on
+/// CPU devices 64 triangles; on GPUs none (not measured there, so they keep the CWBVH). On Mesa 22.3's
+/// lavapipe the brute-force query took 0.52x the CWBVH's render time on the default scene (36
+/// triangles), 0.72x with 60, 0.91x with 96 and 1.09x with 144 (Mesa 25.0: 0.67x, 0.87x, 0.95x up to
+/// 96), and each triangle lengthens the kernel's compile (about +350 ms cold at 60 triangles);
+/// README "Speed".
+pub fn inline_triangles_default(device_type: vk::PhysicalDeviceType) -> u32 {
+    if device_type == vk::PhysicalDeviceType::CPU {
+        INLINE_TRIANGLES_CPU_DEFAULT
+    } else {
+        0
+    }
+}
+
+/// [`inline_triangles_default`] on CPU devices.
+pub const INLINE_TRIANGLES_CPU_DEFAULT: u32 = 64;
+
+/// The most triangles `--traversal inline` compiles into a kernel: the compile grows with them (a
+/// 484-triangle scene took 7 s to create its pipeline on lavapipe, one of 1292 triangles 90 s).
+pub const INLINE_TRIANGLES_LIMIT: u32 = 512;
 
 /// How kernels read the read-only scene data (BVH nodes, triangles, materials, emitters, textures,
 /// media): 32-bit texels through a buffer view, either way bit for bit the same values.
@@ -223,6 +248,10 @@ pub struct Limits {
     /// shaderInt64 is enabled: the traversal stack keeps each entry in one 64-bit word
     /// (`BVH_STACK_INT64`, shaders/bvh/cwbvh.glsl).
     pub shader_int64: bool,
+    /// Scenes of at most this many triangles are traced without a hierarchy, every triangle compiled
+    /// into the kernel (asked for by [`ContextDesc::inline_triangles_max`], or the device's default;
+    /// 0 when ray queries are enabled).
+    pub inline_triangles_max: u32,
 }
 
 impl Limits {
@@ -463,6 +492,7 @@ impl Context {
             accel_scratch_alignment: 0,
             texel_access: TexelAccess::Sampled,
             shader_int64: false,
+            inline_triangles_max: 0,
         };
         let mut limits = limits;
 
@@ -513,6 +543,11 @@ impl Context {
         }
         let features = unsafe { instance.get_physical_device_features(physical_device) };
         limits.shader_int64 = desc.stack_int64 && features.shader_int64 == vk::TRUE;
+        limits.inline_triangles_max = match (limits.ray_query, desc.inline_triangles_max) {
+            (true, _) => 0,
+            (false, Some(n)) => n.min(INLINE_TRIANGLES_LIMIT),
+            (false, None) => inline_triangles_default(info.device_type),
+        };
         // Storage texel access where asked for or the device's default, if the device can.
         let storage_texels_possible = features.shader_storage_image_extended_formats == vk::TRUE
             && SCENE_TEXEL_FORMATS.iter().all(|&format| {

@@ -6,5 +6,5 @@ pub mod pipeline;
 
 pub use accel::SceneAccel;
 pub use buffer::{Buffer, BufferKind};
-pub use context::{list_devices, Context, ContextDesc, DeviceInfo, TexelAccess};
+pub use context::{list_devices, Context, ContextDesc, DeviceInfo, TexelAccess, INLINE_TRIANGLES_LIMIT};
 pub use pipeline::{ComputePipeline, TimestampPool};

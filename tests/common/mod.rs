@@ -14,14 +14,22 @@ use ashlight::scene::{Material, PerspectiveCamera, Scene, Triangle};
 use ashlight::vk::{Context, ContextDesc};
 use glam::Vec3;
 
-/// A context on the default device (lavapipe here) with the validation layer on.
+/// A context on the default device (lavapipe here) with the validation layer on, and the device's
+/// default traversal choices (on a CPU device, scenes of up to 64 triangles are traced inline).
 pub fn validated_context() -> Arc<Context> {
+    validated_context_inline_max(None)
+}
+
+/// [`validated_context`] with scenes of up to `max` triangles traced inline (shaders/bvh/inline.glsl;
+/// `Some(0)`: the CWBVH always).
+pub fn validated_context_inline_max(max: Option<u32>) -> Arc<Context> {
     Context::new(&ContextDesc {
         validation: true,
         device: None,
         ray_query: false,
         texel_access: None,
         stack_int64: true,
+        inline_triangles_max: max,
     })
     .expect("a Vulkan device with validation layers")
 }

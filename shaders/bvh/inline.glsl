@@ -1,0 +1,51 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+// Role: traversal without a hierarchy, for scenes of a few dozen triangles: every triangle is tested,
+// its data compiled into the kernel as constants.
+//
+// On a SIMD driver that runs every branch for the whole group (Mesa 22.3's lavapipe), a CWBVH query
+// costs its loops' bodies as often as the group's slowest lane needs them, and each triangle test
+// reads its three texels at per-lane indices (README "Speed"). Here a query is straight-line code: one
+// Möller–Trumbore test per triangle with the triangle's v0 and edges as immediates, no loads, no loop,
+// no divergence. Its cost grows with the triangle count, so the host chooses it only up to a bound
+// (src/vk/context.rs `Limits::inline_triangles_max`; `--traversal`).
+//
+// BVH_INLINE_TRIANGLES(T) is an X-macro the host generates (src/bvh.rs `inline_triangles_macro`):
+// T(slot, v0, e1, e2) for each scene triangle at the first BVH slot that holds it (spatial splits give
+// a triangle several slots, all with the same data), v0 and the edges as exact float bits. The tests
+// run in slot order and a hit replaces the best one only when strictly nearer, as in the CWBVH's
+// triangle loop, and with the same arithmetic (intersect_triangle), so hits have the CWBVH's t and
+// barycentrics to the bit; only where two triangles are hit at exactly the same t may the reported
+// triangle differ (tests/bvh_twin.rs). `skip` is not used: a traversal may test the triangles it names
+// (bvh/trace.glsl), and here leaving them out would cost more than testing them.
+#ifndef BVH_INLINE_GLSL
+#define BVH_INLINE_GLSL
+#ifndef BVH_INLINE_TRIANGLES
+#error "FEATURE_INLINE_TRIANGLES needs the triangle list BVH_INLINE_TRIANGLES(T) (src/bvh.rs)"
+#endif
+#include "geometry/triangle.glsl"
+
+// any_hit returns the closest hit too (every triangle is tested anyway; an early exit would be a
+// branch, which that driver runs regardless). Nothing caps it: there is no loop.
+bool bvh_trace(Ray r, bool any_hit, uvec2 skip, out Hit hit, out bool capped) {
+    capped = false;
+    Ray rr = r;
+    uint tri = INVALID_INDEX;
+    vec2 bary = vec2(0.0);
+#define BVH_INLINE_TEST(slot, v0, e1, e2)                             \
+    {                                                                 \
+        vec2 b;                                                       \
+        float t = intersect_triangle(v0, e1, e2, rr, b);              \
+        bool nearer = t < rr.tmax;                                    \
+        rr.tmax = nearer ? t : rr.tmax;                               \
+        tri = nearer ? (slot) : tri;                                  \
+        bary = nearer ? b : bary;                                     \
+    }
+    BVH_INLINE_TRIANGLES(BVH_INLINE_TEST)
+#undef BVH_INLINE_TEST
+    hit.t = rr.tmax;
+    hit.tri = tri;
+    hit.bary = bary;
+    return tri != INVALID_INDEX;
+}
+
+#endif
