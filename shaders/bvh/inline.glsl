@@ -13,8 +13,8 @@
 // T(slot, v0, e1, e2) for each scene triangle at the first BVH slot that holds it (spatial splits give
 // a triangle several slots, all with the same data), v0 and the edges as exact float bits. The tests
 // run in slot order and a hit replaces the best one only when strictly nearer, as in the CWBVH's
-// triangle loop, and with the same arithmetic (intersect_triangle), so hits have the CWBVH's t and
-// barycentrics to the bit; only where two triangles are hit at exactly the same t may the reported
+// triangle loop, and with intersect_triangle's arithmetic (bvh_inline_test), so hits have the CWBVH's
+// t and barycentrics to the bit; only where two triangles are hit at exactly the same t may the reported
 // triangle differ (tests/bvh_twin.rs). `skip` is not used: a traversal may test the triangles it names
 // (bvh/trace.glsl), and here leaving them out would cost more than testing them.
 #ifndef BVH_INLINE_GLSL
@@ -24,6 +24,26 @@
 #endif
 #include "geometry/triangle.glsl"
 
+// intersect_triangle's arithmetic, to the bit, with its tests folded into the one that takes a hit:
+// intersect_triangle returns t where tmin <= t <= tmax (and +inf elsewhere), and a hit is taken where
+// t < tmax, so here a hit is taken where tmin <= t < tmax. Its `det != 0` is left out: at det = +-0,
+// inv_det is +-inf and t is +-inf or NaN, which that range rejects anyway.
+void bvh_inline_test(uint slot, vec3 v0, vec3 e1, vec3 e2, inout Ray rr, inout uint tri, inout vec2 bary) {
+    vec3 n = cross(e1, e2);
+    vec3 c = v0 - rr.o;
+    vec3 rc = cross(rr.d, c);
+    float inv_det = 1.0 / dot(n, rr.d);
+    float u = dot(rc, e2) * inv_det;
+    float v = dot(rc, e1) * inv_det;
+    float w = 1.0 - u - v;
+    float t = dot(n, c) * inv_det;
+    bool inside = ((floatBitsToUint(u) | floatBitsToUint(v) | floatBitsToUint(w)) & 0x80000000u) == 0u;
+    bool nearer = inside && t >= rr.tmin && t < rr.tmax;
+    rr.tmax = nearer ? t : rr.tmax;
+    tri = nearer ? slot : tri;
+    bary = nearer ? vec2(u, v) : bary;
+}
+
 // any_hit returns the closest hit too (every triangle is tested anyway; an early exit would be a
 // branch, which that driver runs regardless). Nothing caps it: there is no loop.
 bool bvh_trace(Ray r, bool any_hit, uvec2 skip, out Hit hit, out bool capped) {
@@ -31,15 +51,7 @@ bool bvh_trace(Ray r, bool any_hit, uvec2 skip, out Hit hit, out bool capped) {
     Ray rr = r;
     uint tri = INVALID_INDEX;
     vec2 bary = vec2(0.0);
-#define BVH_INLINE_TEST(slot, v0, e1, e2)                             \
-    {                                                                 \
-        vec2 b;                                                       \
-        float t = intersect_triangle(v0, e1, e2, rr, b);              \
-        bool nearer = t < rr.tmax;                                    \
-        rr.tmax = nearer ? t : rr.tmax;                               \
-        tri = nearer ? (slot) : tri;                                  \
-        bary = nearer ? b : bary;                                     \
-    }
+#define BVH_INLINE_TEST(slot, v0, e1, e2) bvh_inline_test(slot, v0, e1, e2, rr, tri, bary);
     BVH_INLINE_TRIANGLES(BVH_INLINE_TEST)
 #undef BVH_INLINE_TEST
     hit.t = rr.tmax;
