@@ -143,9 +143,37 @@ fn ray_query_traversal_matches_obvhs_on_a_displaced_sphere() {
     }
 }
 
+/// A scene of 50 triangles whose BVH has more slots than triangles: two long slivers across the
+/// ground beside 48 small random triangles; spatial splits give the long ones several references each (the inline
+/// traversal lists each triangle once, at its first slot).
+fn split_scene() -> Scene {
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(0x5b117);
+    // Two long slivers along the diagonals of the ground (their boxes fit them badly, so splitting pays).
+    let big = [
+        [Vec3::new(-60.0, 0.0, -60.0), Vec3::new(60.0, 0.5, 60.0), Vec3::new(-59.0, 1.0, -60.5)],
+        [Vec3::new(-60.0, 0.0, 60.0), Vec3::new(60.0, -0.5, -60.0), Vec3::new(59.5, 0.5, -59.0)],
+    ];
+    let mut triangles: Vec<Triangle> = big.iter().map(|&p| Triangle { p, n: None, material: 0 }).collect();
+    for _ in 0..48 {
+        let c = Vec3::new(rng.random_range(-2.0..2.0), rng.random_range(0.1..2.0), rng.random_range(-2.0..2.0));
+        let p = [0, 1, 2].map(|_| c + 0.3 * random_unit(&mut rng));
+        triangles.push(Triangle { p, n: None, material: 0 });
+    }
+    let scene = Scene::from_triangles(
+        "slivers and splinters",
+        triangles,
+        vec![Material::lambertian("grey", Vec3::splat(0.5))],
+        None,
+    );
+    let slots = SceneBvh::build(&scene.triangles).order.len();
+    assert!(slots > scene.triangles.len(), "spatial splits should give the slivers several slots ({slots})");
+    scene
+}
+
 /// The inline traversal (shaders/bvh/inline.glsl: every triangle tested, its data compiled into the
 /// kernel) against obvhs with the same rays and criteria, on the default scene (36 triangles: a CPU
-/// device picks it there by default) and on a coarse displaced sphere (352 triangles, asked for), and
+/// device picks it there by default), a coarse displaced sphere (352 triangles, asked for) and a scene
+/// whose large ground triangles spatial splits gave several BVH slots (50 triangles), and
 /// against the GLSL CWBVH on the same rays and device: both run the same triangle test on the same
 /// v0 and edges, so every ray must hit or miss alike, at the same t to the bit, and name the same
 /// triangle except where two are hit at exactly that t (a shared edge or vertex; at most 1e-4 of
@@ -158,11 +186,14 @@ fn inline_traversal_matches_obvhs_and_the_cwbvh() {
     let cornell = ashlight::scene::default_scene(&LoadOptions::default()).unwrap();
     let sphere = displaced_sphere(12, 16, 0x51);
     assert_eq!(sphere.triangles.len(), 2 * 12 * 16 - 2 * 16);
-    for (ctx, scene) in [(&default_ctx, &cornell), (&inline_ctx, &sphere)] {
+    let split = split_scene();
+    for (ctx, scene) in [(&default_ctx, &cornell), (&inline_ctx, &sphere), (&default_ctx, &split)] {
         let bvh = SceneBvh::build(&scene.triangles);
         let inline = GpuScene::upload(ctx, scene, Vec3::ZERO).unwrap();
         assert!(inline.inline_triangles.is_some(), "{}: the inline traversal is under test", scene.name);
-        let rays = twin_rays(scene, 120_000);
+        // (The split scene's bounds are mostly empty ground: its rays aim at points on its triangles.)
+        let rays =
+            if std::ptr::eq(scene, &split) { rays_at_triangles(scene, 120_000) } else { twin_rays(scene, 120_000) };
         check_rays(ctx, scene, &bvh, &inline, &rays, 0.3);
         let cwbvh = GpuScene::upload(&cwbvh_ctx, scene, Vec3::ZERO).unwrap();
         assert!(cwbvh.inline_triangles.is_none() && cwbvh.accel.is_none());
@@ -175,7 +206,8 @@ fn inline_traversal_matches_obvhs_and_the_cwbvh() {
                     // (Any-hit: the inline query returns the closest hit, the CWBVH the first found.)
                     (Some(_), Some(_)) if any_hit => {}
                     (Some(_), Some(_)) if a.t.to_bits() != b.t.to_bits() => t_bits += 1,
-                    (Some(ta), Some(tb)) => other_tri += (ta != tb) as usize,
+                    // (As scene triangles: a split triangle's slots are hit at the same t.)
+                    (Some(ta), Some(tb)) => other_tri += (bvh.order[ta as usize] != bvh.order[tb as usize]) as usize,
                     (None, None) => {}
                     _ => hit_miss += 1,
                 }
@@ -366,6 +398,21 @@ fn check_traversal(ctx: &Arc<Context>, scene: &Scene) {
     check_rays(ctx, scene, &bvh, &gpu, &twin_rays(scene, 120_000), 0.3);
 }
 
+/// `count` rays towards random points on random triangles, each from a random point 5 units away.
+fn rays_at_triangles(scene: &Scene, count: usize) -> Vec<TestRay> {
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(0xa11);
+    (0..count)
+        .map(|_| {
+            let t = &scene.triangles[rng.random_range(0..scene.triangles.len())];
+            let (u, v): (f32, f32) = (rng.random(), rng.random());
+            let (u, v) = if u + v > 1.0 { (1.0 - u, 1.0 - v) } else { (u, v) };
+            let target = t.p[0] * (1.0 - u - v) + t.p[1] * u + t.p[2] * v;
+            let o = target + 5.0 * random_unit(&mut rng);
+            TestRay::new(o.into(), 0.0, (target - o).normalize().into(), f32::INFINITY)
+        })
+        .collect()
+}
+
 /// `count` rays in the three families at the top of this file, from a fixed seed.
 fn twin_rays(scene: &Scene, count: usize) -> Vec<TestRay> {
     let (lo, hi) = (scene.bounds_min, scene.bounds_max);
@@ -398,7 +445,7 @@ fn check_rays(ctx: &Arc<Context>, scene: &Scene, bvh: &SceneBvh, gpu: &GpuScene,
     let any = trace_rays(ctx, gpu, rays, true).unwrap();
     let (mut hits, mut hit_miss, mut t_bad, mut tri_same_t, mut any_bad, mut capped) = (0, 0, 0, 0, 0, 0);
     // Ray queries: the driver's structure holds a split triangle once, at its first slot (the other
-    // slots' copies are inactive primitives), so a query names no other slot.
+    // slots' copies are inactive primitives), so a query names no other slot; the inline list too.
     let first = bvh.first_slots(scene.triangles.len());
     let mut later_slots = 0;
     for (i, r) in rays.iter().enumerate() {
@@ -410,7 +457,8 @@ fn check_rays(ctx: &Arc<Context>, scene: &Scene, bvh: &SceneBvh, gpu: &GpuScene,
             any_bad += 1;
         }
         if let Some(gtri) = g.tri {
-            later_slots += (gpu.accel.is_some() && first[bvh.order[gtri as usize] as usize] != gtri) as usize;
+            let first_only = gpu.accel.is_some() || gpu.inline_triangles.is_some();
+            later_slots += (first_only && first[bvh.order[gtri as usize] as usize] != gtri) as usize;
         }
         match (cpu, g.tri) {
             (Some((t, tri)), Some(gtri)) => {
@@ -451,6 +499,9 @@ fn check_rays(ctx: &Arc<Context>, scene: &Scene, bvh: &SceneBvh, gpu: &GpuScene,
     );
     assert!(any_bad as f64 <= 1e-4 * n, "any-hit disagrees with closest-hit on {any_bad} rays");
     assert_eq!(capped, 0, "no ray may hit the traversal caps on this mesh");
-    assert_eq!(later_slots, 0, "ray queries reported a split triangle at a slot other than its first");
+    assert_eq!(
+        later_slots, 0,
+        "ray queries or the inline list reported a split triangle at a slot other than its first"
+    );
     common::assert_no_validation_messages(ctx);
 }
