@@ -480,13 +480,7 @@ fn check_rays(ctx: &Arc<Context>, scene: &Scene, bvh: &SceneBvh, gpu: &GpuScene,
     eprintln!(
         "{} ({}, {} triangles in {} BVH slots): {} rays, {hits} hits: hit/miss mismatches {hit_miss}, t mismatches {t_bad}, other triangle at equal t {tri_same_t}, any-hit disagreements {any_bad}, capped {capped}",
         scene.name,
-        if gpu.accel.is_some() {
-            "ray queries"
-        } else if gpu.inline_triangles.is_some() {
-            "inline"
-        } else {
-            "CWBVH"
-        },
+        gpu.traversal_name(),
         scene.triangles.len(),
         bvh.order.len(),
         rays.len()

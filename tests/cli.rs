@@ -48,45 +48,27 @@ fn render_writes_exr_and_png_with_summary() {
     let png = std::fs::read(dir.join("img.png")).unwrap();
     assert_eq!(&png[1..4], b"PNG");
 
+    // The same render with one option more: its --verbose output and image.
+    let variant = |name: &str, option: &[&str]| {
+        let exr = dir.join(format!("{name}.exr"));
+        let mut args = vec!["render", "--res", "24x16", "--spp", "3", "--seed", "9", "--verbose"];
+        args.extend_from_slice(option);
+        args.extend_from_slice(&["-o", exr.to_str().unwrap()]);
+        let out = run_ok(&args);
+        (out, Image::read_exr(&exr).unwrap())
+    };
+
     // The GPUs' way of reading them, asked for: the same image, bit for bit.
-    let sampled = dir.join("sampled.exr");
-    let out = run_ok(&[
-        "render",
-        "--res",
-        "24x16",
-        "--spp",
-        "3",
-        "--seed",
-        "9",
-        "--verbose",
-        "--texel-access",
-        "sampled",
-        "-o",
-        sampled.to_str().unwrap(),
-    ]);
+    let (out, sampled) = variant("sampled", &["--texel-access", "sampled"]);
     assert!(out.contains("scene data: uniform texel buffers (texelFetch)\n"), "{out}");
-    assert!(Image::read_exr(&sampled).unwrap().pixels == img.pixels, "--texel-access sampled changed the image");
+    assert!(sampled.pixels == img.pixels, "--texel-access sampled changed the image");
 
     // The CWBVH, asked for: the same hits (tests/bvh_twin.rs: the same t to the bit; only a tie
     // between two triangles could name another, and none occurs here), so the same image.
-    let cwbvh = dir.join("cwbvh.exr");
-    let out = run_ok(&[
-        "render",
-        "--res",
-        "24x16",
-        "--spp",
-        "3",
-        "--seed",
-        "9",
-        "--verbose",
-        "--traversal",
-        "cwbvh",
-        "-o",
-        cwbvh.to_str().unwrap(),
-    ]);
+    let (out, cwbvh) = variant("cwbvh", &["--traversal", "cwbvh"]);
     assert!(out.contains("megakernel features: emissive-triangles\n"), "{out}");
     assert!(out.contains("traversal: the CWBVH (3 nodes)\n"), "{out}");
-    assert!(Image::read_exr(&cwbvh).unwrap().pixels == img.pixels, "--traversal cwbvh changed the image");
+    assert!(cwbvh.pixels == img.pixels, "--traversal cwbvh changed the image");
 }
 
 #[test]
