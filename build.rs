@@ -43,11 +43,14 @@ const FEATURES: &[&str] = &[
 /// The traversals that replace the CWBVH (each compiled as a variant of its own).
 const TRAVERSALS: &[&str] = &["FEATURE_RAY_QUERY", "FEATURE_INLINE_TRIANGLES"];
 
-/// The inline traversal with a list of two triangles, in the form the host generates
-/// (src/bvh.rs `inline_triangles_macro`).
+/// The inline traversal with a list of two triangles, a material and an emitter, in the form the host
+/// generates (src/inline_scene.rs).
 const INLINE_TRIANGLES: &[&str] = &[
     "FEATURE_INLINE_TRIANGLES=1",
     "BVH_INLINE_TRIANGLES(T)=T(0u,uintBitsToFloat(uvec3(0u,0u,0u)),uintBitsToFloat(uvec3(3212836864u,0u,0u)),uintBitsToFloat(uvec3(0u,1065353216u,0u))) T(1u,uintBitsToFloat(uvec3(0u,0u,1065353216u)),uintBitsToFloat(uvec3(3212836864u,0u,0u)),uintBitsToFloat(uvec3(0u,1065353216u,0u)))",
+    "SCENE_INLINE_MATERIALS(M)=M(0u,0u,uvec4(1065353216u,0u,0u,0u)) M(0u,2u,uvec4(0u,1065353216u,1u,1069547520u))",
+    "SCENE_INLINE_EMITTERS(E)=E(0u,uvec4(1065353216u,0u,1u,1065353216u))",
+    "SCENE_INLINE_EMITTER_TRIANGLES(T)=T(1u,0u,uintBitsToFloat(uvec3(0u,0u,1065353216u)),uintBitsToFloat(uvec3(3212836864u,0u,0u)),uintBitsToFloat(uvec3(0u,1065353216u,0u)))",
 ];
 
 /// Entry points: (file under shaders/, whether it takes the scene feature defines).

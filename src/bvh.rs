@@ -166,23 +166,6 @@ impl SceneBvh {
     }
 }
 
-/// The inline traversal's triangle list (shaders/bvh/inline.glsl): the X-macro body
-/// `T(slot, v0, e1, e2) ...` over each triangle's first slot, in slot order, from the uploaded
-/// triangle texels (`texels[3 slot..3 slot + 3]`: xyz = v0, e1 = v0 - v1, e2 = v2 - v0), every
-/// coordinate as its exact float bits.
-pub fn inline_triangles_macro(texels: &[[f32; 4]], first_slots: &[u32]) -> String {
-    let vec3 =
-        |v: &[f32; 4]| format!("uintBitsToFloat(uvec3({}u,{}u,{}u))", v[0].to_bits(), v[1].to_bits(), v[2].to_bits());
-    let mut slots: Vec<u32> = first_slots.iter().copied().filter(|&s| s != u32::MAX).collect();
-    slots.sort_unstable();
-    let mut out = String::new();
-    for slot in slots {
-        let t = &texels[3 * slot as usize..3 * slot as usize + 3];
-        out.push_str(&format!("T({slot}u,{},{},{}) ", vec3(&t[0]), vec3(&t[1]), vec3(&t[2])));
-    }
-    out
-}
-
 /// For each of `triangle_count` scene triangles, the first slot of `order` holding it (u32::MAX for
 /// none).
 pub fn first_slots(order: &[u32], triangle_count: usize) -> Vec<u32> {

@@ -12,6 +12,7 @@ use crate::env_map::EnvLight;
 use crate::gpu_types::{
     GpuEmitter, GpuMaterial, GpuTexture, EMITTER_KIND_TRIANGLE, MATERIAL_FLAG_DOUBLE_SIDED, MATERIAL_FLAG_THIN_WALLED,
 };
+use crate::inline_scene::InlineScene;
 use crate::lights::{build_emitters, punctual_lights};
 use crate::scene::Scene;
 use crate::scene::TextureRef;
@@ -83,9 +84,9 @@ pub struct GpuScene {
     /// With the ray-query traversal (the context has ray queries enabled): the driver's acceleration
     /// structure over the same triangles, in BVH order.
     pub accel: Option<SceneAccel>,
-    /// With the inline traversal (`Feature::InlineTriangles`): the triangle list the kernel is
-    /// compiled with, the value of its `BVH_INLINE_TRIANGLES(T)` define ([`crate::bvh::inline_triangles_macro`]).
-    pub inline_triangles: Option<String>,
+    /// With the inline traversal (`Feature::InlineTriangles`): the scene data the kernel is compiled
+    /// with (its triangles; its materials and light records where those are few).
+    pub inline: Option<crate::inline_scene::InlineScene>,
     /// With `--env`: the map's buffers.
     pub env_map: Option<GpuEnvMap>,
     /// Globals.env: radiance scale, cos and sin of the rotation, probability of choosing the
@@ -214,12 +215,9 @@ fn upload_environment(ctx: &Arc<Context>, scene: &Scene, lighting: &Lighting) ->
 
 impl GpuScene {
     /// The defines a kernel that traces this scene needs beside its features: the inline
-    /// traversal's triangle list (the `FEATURE_INLINE_TRIANGLES` define itself is a feature).
-    pub fn traversal_defines(&self) -> Vec<(String, String)> {
-        match &self.inline_triangles {
-            Some(list) => vec![("BVH_INLINE_TRIANGLES(T)".to_string(), list.clone())],
-            None => Vec::new(),
-        }
+    /// traversal's lists (the `FEATURE_INLINE_TRIANGLES` define itself is a feature).
+    pub fn inline_defines(&self) -> Vec<(String, String)> {
+        self.inline.as_ref().map(|i| i.defines()).unwrap_or_default()
     }
 
     /// The traversal the scene was uploaded for: "ray-query", "inline" (every triangle compiled into
@@ -227,7 +225,7 @@ impl GpuScene {
     pub fn traversal_name(&self) -> &'static str {
         if self.accel.is_some() {
             "ray-query"
-        } else if self.inline_triangles.is_some() {
+        } else if self.inline.is_some() {
             "inline"
         } else {
             "cwbvh"
@@ -404,19 +402,20 @@ impl GpuScene {
                 tri[2][c] = v2[c] - v0[c];
             }
         }
-        // Tiny scenes on devices that prefer it: every triangle tested, compiled into the kernel
-        // (shaders/bvh/inline.glsl), from the same v0 and edges the CWBVH's triangle test reads.
-        let inline_triangles = (!verts.is_empty() && scene.triangles.len() <= ctx.limits.inline_triangles_max as usize)
-            .then(|| crate::bvh::inline_triangles_macro(&verts, &bvh.first_slots(scene.triangles.len())));
-        if inline_triangles.is_some() {
-            features.insert(Feature::InlineTriangles);
-        }
         let tri_verts = Buffer::texels_with_data(
             ctx,
             "triangle vertices",
             bytemuck::cast_slice(&verts),
             Format::R32G32B32A32_UINT,
         )?;
+        // Tiny scenes on devices that prefer it: every triangle tested, compiled into the kernel
+        // (shaders/bvh/inline.glsl), from the same v0 and edges the CWBVH's triangle test reads, and
+        // the materials and light records with them where those are few (src/inline_scene.rs).
+        let inline = (!verts.is_empty() && scene.triangles.len() <= ctx.limits.inline_triangles_max as usize)
+            .then(|| InlineScene::new(&verts, &bvh.first_slots(scene.triangles.len()), &materials, &emitters));
+        if inline.is_some() {
+            features.insert(Feature::InlineTriangles);
+        }
         let materials_buf =
             Buffer::texels_with_data(ctx, "materials", bytemuck::cast_slice(&materials), Format::R32G32B32A32_UINT)?;
         let emitters_buf = if emitters.is_empty() {
@@ -469,7 +468,7 @@ impl GpuScene {
             coat_albedo,
             light_pmf_per_triangle,
             accel,
-            inline_triangles,
+            inline,
             stats: SceneStats {
                 triangles: scene.triangles.len(),
                 emissive_triangles: emitters.iter().filter(|e| is_triangle_record(e)).count(),

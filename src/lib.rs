@@ -13,6 +13,7 @@ pub mod converge;
 pub mod env_map;
 pub mod gpu_scene;
 pub mod gpu_types;
+pub mod inline_scene;
 pub mod integrator;
 pub mod light_bvh;
 pub mod lights;

@@ -913,8 +913,10 @@ fn render(a: RenderArgs) -> Result<()> {
         let auto = if a.common.traversal == Traversal::Auto { " (--traversal auto)" } else { "" };
         if gpu.features.contains(&Feature::InlineTriangles) {
             eprintln!(
-                "traversal: every triangle tested, its data compiled into the kernel ({} triangles; at most {} on this device){auto}",
-                gpu.triangle_count, ctx.limits.inline_triangles_max
+                "traversal: every triangle tested, its data compiled into the kernel ({} triangles; at most {} on this device; {}){auto}",
+                gpu.triangle_count,
+                ctx.limits.inline_triangles_max,
+                gpu.inline.as_ref().map(|i| i.describe()).unwrap_or_default()
             );
         } else if ctx.limits.ray_query {
             eprintln!("traversal: the driver's, through VK_KHR_ray_query");

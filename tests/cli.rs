@@ -39,7 +39,7 @@ fn render_writes_exr_and_png_with_summary() {
     // The box is flat-shaded: its NORMALs are its faces' normals, so no interpolated normals. Its 36
     // triangles are few enough for the inline traversal, which a CPU device picks by default.
     assert!(out.contains("megakernel features: emissive-triangles, inline-triangles\n"), "{out}");
-    assert!(out.contains("traversal: every triangle tested, its data compiled into the kernel (36 triangles; at most 64 on this device) (--traversal auto)\n"), "{out}");
+    assert!(out.contains("traversal: every triangle tested, its data compiled into the kernel (36 triangles; at most 64 on this device; materials and light-sampling records too) (--traversal auto)\n"), "{out}");
     // lavapipe is a CPU device: its scene data are storage texel buffers unless asked otherwise.
     assert!(out.contains("scene data: storage texel buffers (imageLoad) (--texel-access auto)\n"), "{out}");
     assert!(out.contains("Msamples/s"), "{out}");

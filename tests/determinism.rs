@@ -225,3 +225,40 @@ fn uniform_and_storage_texel_buffers_and_both_stack_entries_render_the_same_imag
     common::assert_no_validation_messages(&storage);
     common::assert_no_validation_messages(&storage_u32);
 }
+
+/// A tiny scene's kernel compiles its data in (src/inline_scene.rs: the triangles, and the materials
+/// and light-sampling records where they are few), which must be the uploaded data to the bit: each
+/// scene renders the same image, with the same ray counts, as through the CWBVH and the buffers.
+/// Scenes: the default one (emissive triangles), the punctual-light Cornell box (records of both
+/// kinds, with MIS), the smoke box (media, whose tracking traces its own queries) and a mirror box.
+#[test]
+fn inline_scene_data_render_the_same_image_as_the_buffers() {
+    use ashlight::integrator::Strategy;
+    let inline = common::validated_context();
+    let cwbvh = common::validated_context_inline_max(Some(0));
+    let root = common::repo_root().join("assets");
+    let load = |p: &str| ashlight::scene::load_gltf(&root.join(p), &LoadOptions::default()).unwrap();
+    let base = RenderSettings { width: 24, height: 16, spp: 4, seed: 3, ..Default::default() };
+    let cases = [
+        ("default", default_scene(&LoadOptions::default()).unwrap(), base.clone()),
+        (
+            "punctual",
+            load("punctual/cornell_punctual.gltf"),
+            RenderSettings { strategy: Strategy::Mis, ..base.clone() },
+        ),
+        ("smoke", load("media/smoke/cornell_smoke.gltf"), base.clone()),
+        ("mirror", load("specular/cornell_mirror.gltf"), base.clone()),
+    ];
+    for (name, scene, settings) in cases {
+        let gpu = ashlight::gpu_scene::GpuScene::upload(&inline, &scene, settings.background).unwrap();
+        let compiled_in = gpu.inline.as_ref().expect("a tiny scene is traced inline on a CPU device");
+        assert!(compiled_in.materials.is_some() && compiled_in.emitters.is_some(), "{name}: tables not compiled in");
+        let a = render_scene(&inline, &scene, &settings).unwrap();
+        let b = render_scene(&cwbvh, &scene, &settings).unwrap();
+        assert!(a.image.pixels.iter().any(|p| p[0] > 0.0), "{name}: the image is black");
+        assert!(a.image.pixels == b.image.pixels, "{name}: the inline scene data changed the image");
+        assert_eq!(a.counters.total_rays(), b.counters.total_rays(), "{name}");
+    }
+    common::assert_no_validation_messages(&inline);
+    common::assert_no_validation_messages(&cwbvh);
+}

@@ -9,7 +9,7 @@
 // no divergence. Its cost grows with the triangle count, so the host chooses it only up to a bound
 // (src/vk/context.rs `Limits::inline_triangles_max`; `--traversal`).
 //
-// BVH_INLINE_TRIANGLES(T) is an X-macro the host generates (src/bvh.rs `inline_triangles_macro`):
+// BVH_INLINE_TRIANGLES(T) is an X-macro the host generates (src/inline_scene.rs):
 // T(slot, v0, e1, e2) for each scene triangle at the first BVH slot that holds it (spatial splits give
 // a triangle several slots, all with the same data), v0 and the edges as exact float bits. The tests
 // run in slot order and a hit replaces the best one only when strictly nearer, as in the CWBVH's
@@ -20,7 +20,7 @@
 #ifndef BVH_INLINE_GLSL
 #define BVH_INLINE_GLSL
 #ifndef BVH_INLINE_TRIANGLES
-#error "FEATURE_INLINE_TRIANGLES needs the triangle list BVH_INLINE_TRIANGLES(T) (src/bvh.rs)"
+#error "FEATURE_INLINE_TRIANGLES needs the triangle list BVH_INLINE_TRIANGLES(T) (src/inline_scene.rs)"
 #endif
 #include "geometry/triangle.glsl"
 

@@ -28,7 +28,21 @@ vec3 tri_normal(uint tri, uint k) { return uintBitsToFloat(texel_load(tri_normal
 #endif
 // MATERIAL_TEXELS RGBA32UI texels per material, in the order of struct Material.
 TEXELS_RGBA32UI(BINDING_MATERIALS) material_texels;
+#ifdef SCENE_INLINE_MATERIALS
+// A tiny scene's materials compiled into the kernel (src/inline_scene.rs: M(material, texel, bits) per
+// texel): a select per material, where a texel fetch at a per-lane index is eight scalar loads and a
+// transpose on lavapipe. Every call site's texel number is a constant, so only its own texel's selects
+// remain.
+vec4 material_texel(uint m, uint k) {
+    uvec4 r = uvec4(0u);
+#define MATERIAL_TEXEL_SELECT(i, kk, bits) r = (k == (kk)) && (m == (i)) ? (bits) : r;
+    SCENE_INLINE_MATERIALS(MATERIAL_TEXEL_SELECT)
+#undef MATERIAL_TEXEL_SELECT
+    return uintBitsToFloat(r);
+}
+#else
 vec4 material_texel(uint m, uint k) { return uintBitsToFloat(texel_load(material_texels, MATERIAL_TEXELS * m + k)); }
+#endif
 Material material_load(uint m) {
     Material r;
     r.base_color = material_texel(m, 0u);
@@ -50,7 +64,15 @@ vec3 material_absorption(uint m) { return material_texel(m, 12u).rgb; }
 // The alias table over emissive triangles and punctual lights (struct Emitter), one RGBA32UI texel each.
 TEXELS_RGBA32UI(BINDING_EMITTERS) emitter_texels;
 Emitter emitter_load(uint slot) {
+#ifdef SCENE_INLINE_EMITTERS
+    // A tiny scene's records compiled into the kernel (src/inline_scene.rs: E(record, bits)).
+    uvec4 t = uvec4(0u);
+#define EMITTER_SELECT(i, bits) t = slot == (i) ? (bits) : t;
+    SCENE_INLINE_EMITTERS(EMITTER_SELECT)
+#undef EMITTER_SELECT
+#else
     uvec4 t = texel_load(emitter_texels, slot);
+#endif
     return Emitter(uintBitsToFloat(t.x), t.y, t.z, uintBitsToFloat(t.w));
 }
 #endif

@@ -57,9 +57,27 @@ Emitter select_emitter(inout float u, vec3 ref_p, vec3 ref_n) {
 #ifdef FEATURE_EMISSIVE_TRIANGLES
 // A point uniformly on the emissive triangle of record `e`.
 EmitterSample sample_triangle_emitter(Emitter e, vec2 u_point) {
+#ifdef SCENE_INLINE_EMITTER_TRIANGLES
+    // A tiny scene's emissive triangles compiled into the kernel (src/inline_scene.rs:
+    // T(slot, material, v0, e1, e2)): selects, where the texel fetches would be per-lane loads.
+    vec3 v0 = vec3(0.0), e1 = vec3(0.0), e2 = vec3(0.0);
+    uint material = 0u;
+#define EMITTER_TRIANGLE_SELECT(slot, m, a, b, c) \
+    {                                            \
+        bool is = e.tri == (slot);               \
+        v0 = is ? (a) : v0;                      \
+        e1 = is ? (b) : e1;                      \
+        e2 = is ? (c) : e2;                      \
+        material = is ? (m) : material;          \
+    }
+    SCENE_INLINE_EMITTER_TRIANGLES(EMITTER_TRIANGLE_SELECT)
+#undef EMITTER_TRIANGLE_SELECT
+#else
     vec3 v0 = tri_v0(e.tri);
     vec3 e1 = tri_e1(e.tri);
     vec3 e2 = tri_e2(e.tri);
+    uint material = tri_material(e.tri);
+#endif
     vec3 b = square_to_uniform_triangle(u_point);
     vec3 ng = tri_normal_scaled(e1, e2);
     float area = 0.5 * length(ng);
@@ -72,7 +90,7 @@ EmitterSample sample_triangle_emitter(Emitter e, vec2 u_point) {
 #else
     vec2 uv = vec2(0.0);
 #endif
-    s.Le = material_emission(tri_material(e.tri), uv);
+    s.Le = material_emission(material, uv);
     s.pdf_area = e.pmf / area;
     return s;
 }
