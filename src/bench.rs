@@ -72,6 +72,9 @@ pub struct SceneReport {
     pub features: Vec<String>,
     /// How rays found the scene: "cwbvh", "inline" or "ray-query" (`GpuScene::traversal_name`).
     pub traversal: String,
+    /// The scene data compiled into the kernel: "triangles", "materials", "light records"
+    /// (src/inline_scene.rs).
+    pub inlined: Vec<String>,
     pub glsl_compile_ms: f64,
     pub pipeline_creation_ms: f64,
     pub driver_warm_up_ms: f64,
@@ -212,6 +215,7 @@ pub fn run(ctx: &Arc<Context>, scene: &Scene, settings: &RenderSettings, opts: &
             device_buffers: gpu.buffer_sizes().into_iter().map(|(name, bytes)| BufferReport { name, bytes }).collect(),
             features: pt.features.iter().map(|f| f.name().to_string()).collect(),
             traversal: gpu.traversal_name().into(),
+            inlined: gpu.inline.parts().into_iter().map(String::from).collect(),
             glsl_compile_ms: pt.shader_compile_time.as_secs_f64() * 1e3,
             pipeline_creation_ms: pt.pipeline_creation_time().as_secs_f64() * 1e3,
             driver_warm_up_ms: pt.driver_warm_up_time.as_secs_f64() * 1e3,

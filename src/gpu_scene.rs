@@ -84,9 +84,9 @@ pub struct GpuScene {
     /// With the ray-query traversal (the context has ray queries enabled): the driver's acceleration
     /// structure over the same triangles, in BVH order.
     pub accel: Option<SceneAccel>,
-    /// With the inline traversal (`Feature::InlineTriangles`): the scene data the kernel is compiled
-    /// with (its triangles; its materials and light records where those are few).
-    pub inline: Option<crate::inline_scene::InlineScene>,
+    /// The scene data the kernel is compiled with: the triangles with the inline traversal
+    /// (`Feature::InlineTriangles`), the materials and light records where those are few.
+    pub inline: InlineScene,
     /// With `--env`: the map's buffers.
     pub env_map: Option<GpuEnvMap>,
     /// Globals.env: radiance scale, cos and sin of the rotation, probability of choosing the
@@ -214,10 +214,10 @@ fn upload_environment(ctx: &Arc<Context>, scene: &Scene, lighting: &Lighting) ->
 }
 
 impl GpuScene {
-    /// The defines a kernel that traces this scene needs beside its features: the inline
-    /// traversal's lists (the `FEATURE_INLINE_TRIANGLES` define itself is a feature).
+    /// The defines a kernel that renders this scene needs beside its features: the lists of the data
+    /// compiled in (the `FEATURE_INLINE_TRIANGLES` define itself is a feature).
     pub fn inline_defines(&self) -> Vec<(String, String)> {
-        self.inline.as_ref().map(|i| i.defines()).unwrap_or_default()
+        self.inline.defines()
     }
 
     /// The traversal the scene was uploaded for: "ray-query", "inline" (every triangle compiled into
@@ -225,7 +225,7 @@ impl GpuScene {
     pub fn traversal_name(&self) -> &'static str {
         if self.accel.is_some() {
             "ray-query"
-        } else if self.inline.is_some() {
+        } else if self.inline.triangles.is_some() {
             "inline"
         } else {
             "cwbvh"
@@ -408,12 +408,14 @@ impl GpuScene {
             bytemuck::cast_slice(&verts),
             Format::R32G32B32A32_UINT,
         )?;
-        // Tiny scenes on devices that prefer it: every triangle tested, compiled into the kernel
-        // (shaders/bvh/inline.glsl), from the same v0 and edges the CWBVH's triangle test reads, and
-        // the materials and light records with them where those are few (src/inline_scene.rs).
-        let inline = (!verts.is_empty() && scene.triangles.len() <= ctx.limits.inline_triangles_max as usize)
-            .then(|| InlineScene::new(&verts, &bvh.first_slots(scene.triangles.len()), &materials, &emitters));
-        if inline.is_some() {
+        // On devices that prefer it: a tiny scene's triangles compiled into the kernel, every one
+        // tested (shaders/bvh/inline.glsl), from the same v0 and edges the CWBVH's triangle test
+        // reads; and in any scene the materials and light records where those are few
+        // (src/inline_scene.rs).
+        let first_slots = (!verts.is_empty() && scene.triangles.len() <= ctx.limits.inline_triangles_max as usize)
+            .then(|| bvh.first_slots(scene.triangles.len()));
+        let inline = InlineScene::new(&verts, first_slots.as_deref(), &materials, &emitters, ctx.limits.inline_tables);
+        if inline.triangles.is_some() {
             features.insert(Feature::InlineTriangles);
         }
         let materials_buf =

@@ -1,12 +1,13 @@
-//! The scene data a tiny scene's kernel is compiled with (`Feature::InlineTriangles`): on CPU devices,
-//! a scene of at most `Limits::inline_triangles_max` triangles is traced without a hierarchy, every
-//! triangle tested with its data as constants of the kernel (shaders/bvh/inline.glsl), and, where the
-//! tables are small, its materials and light-sampling records are compiled in as well
-//! (shaders/common/bindings.glsl, shaders/lights/emitters.glsl): a read of them at a per-lane index
-//! becomes a select per entry, where a texel fetch is eight scalar loads and a transpose on lavapipe
-//! (README "Speed: Tiny scenes"). Each list is an X-macro body that the kernel expands with its own
-//! macro; every value is written as its exact bits, so the kernel computes with the uploaded data to
-//! the bit (the buffers stay bound, for the kernels compiled without the lists).
+//! The scene data a kernel is compiled with, on CPU devices (README "Speed: Tiny scenes"): a scene of
+//! at most `Limits::inline_triangles_max` triangles is traced without a hierarchy, every triangle
+//! tested with its data as constants of the kernel (`Feature::InlineTriangles`,
+//! shaders/bvh/inline.glsl); and, in any scene where they are few (`Limits::inline_tables`), the
+//! materials and the light-sampling records are compiled in (shaders/common/bindings.glsl,
+//! shaders/lights/emitters.glsl): a read of them at a per-lane index becomes a select per entry, where
+//! a texel fetch is eight scalar loads and a transpose on lavapipe. Each list is an X-macro body that
+//! the kernel expands with its own macro; every value is written as its exact bits, so the kernel
+//! computes with the uploaded data to the bit (the buffers stay bound, for the kernels compiled
+//! without the lists).
 
 use crate::gpu_types::{GpuEmitter, GpuMaterial};
 
@@ -15,11 +16,11 @@ pub const INLINE_MATERIALS_MAX: usize = 8;
 /// Light-sampling records (and their triangles) compiled in up to this many.
 pub const INLINE_EMITTERS_MAX: usize = 8;
 
-/// The lists a tiny scene's kernel is compiled with.
-#[derive(Clone, Debug)]
+/// The lists a scene's kernel is compiled with (all None: it reads everything from buffers).
+#[derive(Clone, Debug, Default)]
 pub struct InlineScene {
-    /// `T(slot, v0, e1, e2)` per triangle (its first BVH slot, in slot order).
-    pub triangles: String,
+    /// The inline traversal's `T(slot, v0, e1, e2)` per triangle (its first BVH slot, in slot order).
+    pub triangles: Option<String>,
     /// `M(material, texel, bits)` per material texel, or None above [`INLINE_MATERIALS_MAX`].
     pub materials: Option<String>,
     /// `E(record, bits)` per light-sampling record and `T(slot, material, v0, e1, e2)` per emissive
@@ -30,16 +31,25 @@ pub struct InlineScene {
 impl InlineScene {
     /// `texels`: the uploaded triangle texels (`3 slot..3 slot + 3`: xyz = v0, e1 = v0 - v1,
     /// e2 = v2 - v0; w of the first = the material index); `first_slots`: each scene triangle's first
-    /// BVH slot.
-    pub fn new(texels: &[[f32; 4]], first_slots: &[u32], materials: &[GpuMaterial], emitters: &[GpuEmitter]) -> Self {
-        let mut slots: Vec<u32> = first_slots.iter().copied().filter(|&s| s != u32::MAX).collect();
-        slots.sort_unstable();
+    /// BVH slot, given where the triangles are to be compiled in; `tables`: whether the materials and
+    /// light records may be (each where there are few enough).
+    pub fn new(
+        texels: &[[f32; 4]],
+        first_slots: Option<&[u32]>,
+        materials: &[GpuMaterial],
+        emitters: &[GpuEmitter],
+        tables: bool,
+    ) -> Self {
         let triangle = |slot: u32| {
             let t = &texels[3 * slot as usize..3 * slot as usize + 3];
             format!("{},{},{}", vec3(&t[0]), vec3(&t[1]), vec3(&t[2]))
         };
-        let triangles = slots.iter().map(|&s| format!("T({s}u,{}) ", triangle(s))).collect();
-        let materials = (materials.len() <= INLINE_MATERIALS_MAX).then(|| {
+        let triangles = first_slots.map(|first| {
+            let mut slots: Vec<u32> = first.iter().copied().filter(|&s| s != u32::MAX).collect();
+            slots.sort_unstable();
+            slots.iter().map(|&s| format!("T({s}u,{}) ", triangle(s))).collect()
+        });
+        let materials = (tables && materials.len() <= INLINE_MATERIALS_MAX).then(|| {
             let mut out = String::new();
             for (m, material) in materials.iter().enumerate() {
                 let words: &[u32] = bytemuck::cast_slice(std::slice::from_ref(material));
@@ -49,7 +59,7 @@ impl InlineScene {
             }
             out
         });
-        let emitters = (!emitters.is_empty() && emitters.len() <= INLINE_EMITTERS_MAX).then(|| {
+        let emitters = (tables && !emitters.is_empty() && emitters.len() <= INLINE_EMITTERS_MAX).then(|| {
             let records = emitters
                 .iter()
                 .enumerate()
@@ -71,7 +81,10 @@ impl InlineScene {
 
     /// The kernel's defines for the lists (beside `FEATURE_INLINE_TRIANGLES`).
     pub fn defines(&self) -> Vec<(String, String)> {
-        let mut d = vec![("BVH_INLINE_TRIANGLES(T)".to_string(), self.triangles.clone())];
+        let mut d = Vec::new();
+        if let Some(t) = &self.triangles {
+            d.push(("BVH_INLINE_TRIANGLES(T)".to_string(), t.clone()));
+        }
         if let Some(m) = &self.materials {
             d.push(("SCENE_INLINE_MATERIALS(M)".to_string(), m.clone()));
         }
@@ -82,15 +95,16 @@ impl InlineScene {
         d
     }
 
-    /// What is compiled in beside the triangles, for `--verbose`.
-    pub fn describe(&self) -> String {
-        match (self.materials.is_some(), self.emitters.is_some()) {
-            (true, true) => "materials and light-sampling records too",
-            (true, false) => "materials too",
-            (false, true) => "light-sampling records too",
-            (false, false) => "materials and light records read from buffers",
-        }
-        .to_string()
+    /// What is compiled in, for `--verbose` and `bench`: "triangles", "materials", "light records".
+    pub fn parts(&self) -> Vec<&'static str> {
+        [
+            (self.triangles.is_some(), "triangles"),
+            (self.materials.is_some(), "materials"),
+            (self.emitters.is_some(), "light records"),
+        ]
+        .into_iter()
+        .filter_map(|(on, name)| on.then_some(name))
+        .collect()
     }
 }
 

@@ -166,6 +166,18 @@ struct Common {
     /// sampled on GPUs). The image is the same bit for bit; `--verbose` says which ran.
     #[arg(long = "texel-access", value_enum, default_value_t = TexelAccessArg::Auto)]
     texel_access: TexelAccessArg,
+    /// Where the kernel reads the scene's materials and light-sampling records: "inline" (compiled
+    /// into the kernel where there are at most 8 of each), "buffers", or "auto" (inline on CPU
+    /// devices, buffers on GPUs). The image is the same bit for bit; `--verbose` says which ran.
+    #[arg(long = "scene-tables", value_enum, default_value_t = SceneTablesArg::Auto)]
+    scene_tables: SceneTablesArg,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum SceneTablesArg {
+    Auto,
+    Inline,
+    Buffers,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -604,6 +616,11 @@ fn prepare(
             Traversal::Inline => Some(INLINE_TRIANGLES_LIMIT),
             Traversal::Cwbvh | Traversal::RayQuery => Some(0),
         },
+        inline_tables: match c.scene_tables {
+            SceneTablesArg::Auto => None,
+            SceneTablesArg::Inline => Some(true),
+            SceneTablesArg::Buffers => Some(false),
+        },
     })?;
     if ray_query && !ctx.limits.ray_query {
         bail!(
@@ -913,16 +930,24 @@ fn render(a: RenderArgs) -> Result<()> {
         let auto = if a.common.traversal == Traversal::Auto { " (--traversal auto)" } else { "" };
         if gpu.features.contains(&Feature::InlineTriangles) {
             eprintln!(
-                "traversal: every triangle tested, its data compiled into the kernel ({} triangles; at most {} on this device; {}){auto}",
-                gpu.triangle_count,
-                ctx.limits.inline_triangles_max,
-                gpu.inline.as_ref().map(|i| i.describe()).unwrap_or_default()
+                "traversal: every triangle tested, its data compiled into the kernel ({} triangles; at most {} on this device){auto}",
+                gpu.triangle_count, ctx.limits.inline_triangles_max
             );
         } else if ctx.limits.ray_query {
             eprintln!("traversal: the driver's, through VK_KHR_ray_query");
         } else {
             eprintln!("traversal: the CWBVH ({} nodes){auto}", gpu.stats.bvh_nodes);
         }
+        let tables: Vec<&str> = gpu.inline.parts().into_iter().filter(|p| *p != "triangles").collect();
+        eprintln!(
+            "scene tables: {}{}",
+            if tables.is_empty() {
+                "materials and light records read from buffers".to_string()
+            } else {
+                format!("{} compiled into the kernel", tables.join(" and "))
+            },
+            if a.common.scene_tables == SceneTablesArg::Auto { " (--scene-tables auto)" } else { "" }
+        );
         if !ctx.limits.ray_query && !gpu.features.contains(&Feature::InlineTriangles) {
             eprintln!(
                 "traversal stack: {}",

@@ -114,6 +114,7 @@ fn ray_query_traversal_matches_obvhs_on_a_displaced_sphere() {
         texel_access: None,
         stack_int64: true,
         inline_triangles_max: None,
+        inline_tables: None,
     })
     .unwrap();
     if ctx.limits.ray_query {
@@ -190,13 +191,13 @@ fn inline_traversal_matches_obvhs_and_the_cwbvh() {
     for (ctx, scene) in [(&default_ctx, &cornell), (&inline_ctx, &sphere), (&default_ctx, &split)] {
         let bvh = SceneBvh::build(&scene.triangles);
         let inline = GpuScene::upload(ctx, scene, Vec3::ZERO).unwrap();
-        assert!(inline.inline.is_some(), "{}: the inline traversal is under test", scene.name);
+        assert!(inline.inline.triangles.is_some(), "{}: the inline traversal is under test", scene.name);
         // (The split scene's bounds are mostly empty ground: its rays aim at points on its triangles.)
         let rays =
             if std::ptr::eq(scene, &split) { rays_at_triangles(scene, 120_000) } else { twin_rays(scene, 120_000) };
         check_rays(ctx, scene, &bvh, &inline, &rays, 0.3);
         let cwbvh = GpuScene::upload(&cwbvh_ctx, scene, Vec3::ZERO).unwrap();
-        assert!(cwbvh.inline.is_none() && cwbvh.accel.is_none());
+        assert!(cwbvh.inline.triangles.is_none() && cwbvh.accel.is_none());
         for any_hit in [false, true] {
             let a = trace_rays(ctx, &inline, &rays, any_hit).unwrap();
             let b = trace_rays(&cwbvh_ctx, &cwbvh, &rays, any_hit).unwrap();
@@ -357,7 +358,7 @@ fn check_mate_margins(scene: &Scene) {
 fn check_skips(ctx: &Arc<Context>, scene: &Scene, count: usize, mated: std::ops::RangeInclusive<f64>) {
     let bvh = SceneBvh::build(&scene.triangles);
     let gpu = GpuScene::upload(ctx, scene, Vec3::ZERO).unwrap();
-    assert!(gpu.accel.is_none() && gpu.inline.is_none(), "the CWBVH traversal is under test");
+    assert!(gpu.accel.is_none() && gpu.inline.triangles.is_none(), "the CWBVH traversal is under test");
     let masks = bvh.coplanar_masks(scene.ray_offset_scale());
     let with_mates = masks.iter().filter(|m| m.count_ones() > 1).count();
     eprintln!("{}: {with_mates} of {} slots have other slots in their plane", scene.name, masks.len());
@@ -457,7 +458,7 @@ fn check_rays(ctx: &Arc<Context>, scene: &Scene, bvh: &SceneBvh, gpu: &GpuScene,
             any_bad += 1;
         }
         if let Some(gtri) = g.tri {
-            let first_only = gpu.accel.is_some() || gpu.inline.is_some();
+            let first_only = gpu.accel.is_some() || gpu.inline.triangles.is_some();
             later_slots += (first_only && first[bvh.order[gtri as usize] as usize] != gtri) as usize;
         }
         match (cpu, g.tri) {

@@ -39,7 +39,11 @@ fn render_writes_exr_and_png_with_summary() {
     // The box is flat-shaded: its NORMALs are its faces' normals, so no interpolated normals. Its 36
     // triangles are few enough for the inline traversal, which a CPU device picks by default.
     assert!(out.contains("megakernel features: emissive-triangles, inline-triangles\n"), "{out}");
-    assert!(out.contains("traversal: every triangle tested, its data compiled into the kernel (36 triangles; at most 64 on this device; materials and light-sampling records too) (--traversal auto)\n"), "{out}");
+    assert!(out.contains("traversal: every triangle tested, its data compiled into the kernel (36 triangles; at most 64 on this device) (--traversal auto)\n"), "{out}");
+    assert!(
+        out.contains("scene tables: materials and light records compiled into the kernel (--scene-tables auto)\n"),
+        "{out}"
+    );
     // lavapipe is a CPU device: its scene data are storage texel buffers unless asked otherwise.
     assert!(out.contains("scene data: storage texel buffers (imageLoad) (--texel-access auto)\n"), "{out}");
     assert!(out.contains("Msamples/s"), "{out}");
@@ -69,6 +73,9 @@ fn render_writes_exr_and_png_with_summary() {
     assert!(out.contains("megakernel features: emissive-triangles\n"), "{out}");
     assert!(out.contains("traversal: the CWBVH (3 nodes)\n"), "{out}");
     assert!(cwbvh.pixels == img.pixels, "--traversal cwbvh changed the image");
+    let (out, buffers) = variant("buffers", &["--traversal", "cwbvh", "--scene-tables", "buffers"]);
+    assert!(out.contains("scene tables: materials and light records read from buffers\n"), "{out}");
+    assert!(buffers.pixels == img.pixels, "--scene-tables buffers changed the image");
 }
 
 #[test]

@@ -187,6 +187,7 @@ fn uniform_and_storage_texel_buffers_and_both_stack_entries_render_the_same_imag
             texel_access: Some(access),
             stack_int64,
             inline_triangles_max: None,
+            inline_tables: None,
         })
         .unwrap()
     };
@@ -226,39 +227,46 @@ fn uniform_and_storage_texel_buffers_and_both_stack_entries_render_the_same_imag
     common::assert_no_validation_messages(&storage_u32);
 }
 
-/// A tiny scene's kernel compiles its data in (src/inline_scene.rs: the triangles, and the materials
-/// and light-sampling records where they are few), which must be the uploaded data to the bit: each
-/// scene renders the same image, with the same ray counts, as through the CWBVH and the buffers.
-/// Scenes: the default one (emissive triangles), the punctual-light Cornell box (records of both
-/// kinds, with MIS), the smoke box (media, whose tracking traces its own queries) and a mirror box.
+/// On a CPU device a kernel compiles scene data in (src/inline_scene.rs): a tiny scene's triangles,
+/// and the materials and light-sampling records of any scene where they are few. They must be the
+/// uploaded data to the bit: each scene renders the same image, with the same ray counts, as with
+/// everything read from buffers through the CWBVH. Scenes: the default one (emissive triangles), the
+/// punctual-light Cornell box (records of both kinds, with MIS), the smoke box (media, whose
+/// tracking traces its own queries), a mirror box (all four tiny: everything compiled in), and the
+/// fog and glass boxes (1316 and 3944 triangles: the tables only, beside the CWBVH).
 #[test]
 fn inline_scene_data_render_the_same_image_as_the_buffers() {
     use ashlight::integrator::Strategy;
     let inline = common::validated_context();
-    let cwbvh = common::validated_context_inline_max(Some(0));
+    let buffers = common::validated_context_buffers();
     let root = common::repo_root().join("assets");
     let load = |p: &str| ashlight::scene::load_gltf(&root.join(p), &LoadOptions::default()).unwrap();
     let base = RenderSettings { width: 24, height: 16, spp: 4, seed: 3, ..Default::default() };
     let cases = [
-        ("default", default_scene(&LoadOptions::default()).unwrap(), base.clone()),
+        ("default", default_scene(&LoadOptions::default()).unwrap(), base.clone(), true),
         (
             "punctual",
             load("punctual/cornell_punctual.gltf"),
             RenderSettings { strategy: Strategy::Mis, ..base.clone() },
+            true,
         ),
-        ("smoke", load("media/smoke/cornell_smoke.gltf"), base.clone()),
-        ("mirror", load("specular/cornell_mirror.gltf"), base.clone()),
+        ("smoke", load("media/smoke/cornell_smoke.gltf"), base.clone(), true),
+        ("mirror", load("specular/cornell_mirror.gltf"), base.clone(), true),
+        ("fog", load("media/cornell_fog.gltf"), base.clone(), false),
+        ("glass", load("specular/cornell_glass.gltf"), base.clone(), false),
     ];
-    for (name, scene, settings) in cases {
+    for (name, scene, settings, tiny) in cases {
         let gpu = ashlight::gpu_scene::GpuScene::upload(&inline, &scene, settings.background).unwrap();
-        let compiled_in = gpu.inline.as_ref().expect("a tiny scene is traced inline on a CPU device");
-        assert!(compiled_in.materials.is_some() && compiled_in.emitters.is_some(), "{name}: tables not compiled in");
+        assert_eq!(gpu.inline.triangles.is_some(), tiny, "{name}: a CPU device traces tiny scenes inline");
+        assert!(gpu.inline.materials.is_some() && gpu.inline.emitters.is_some(), "{name}: tables not compiled in");
+        let plain = ashlight::gpu_scene::GpuScene::upload(&buffers, &scene, settings.background).unwrap();
+        assert!(plain.inline.parts().is_empty(), "{name}: something compiled in with the buffers asked for");
         let a = render_scene(&inline, &scene, &settings).unwrap();
-        let b = render_scene(&cwbvh, &scene, &settings).unwrap();
+        let b = render_scene(&buffers, &scene, &settings).unwrap();
         assert!(a.image.pixels.iter().any(|p| p[0] > 0.0), "{name}: the image is black");
         assert!(a.image.pixels == b.image.pixels, "{name}: the inline scene data changed the image");
         assert_eq!(a.counters.total_rays(), b.counters.total_rays(), "{name}");
     }
     common::assert_no_validation_messages(&inline);
-    common::assert_no_validation_messages(&cwbvh);
+    common::assert_no_validation_messages(&buffers);
 }

@@ -36,6 +36,9 @@ pub struct ContextDesc {
     /// kernel (shaders/bvh/inline.glsl) instead of through the CWBVH; None: the device's default
     /// ([`inline_triangles_default`]); Some(0): never. Ray queries, where enabled, take precedence.
     pub inline_triangles_max: Option<u32>,
+    /// Compile the materials and the light-sampling records into the kernel where they are few
+    /// (src/inline_scene.rs); None: the device's default (CPU devices yes, GPUs no: not measured).
+    pub inline_tables: Option<bool>,
 }
 
 /// The largest scene whose triangles the megakernel tests one by one, compiled in, by default: on
@@ -252,6 +255,9 @@ pub struct Limits {
     /// into the kernel (asked for by [`ContextDesc::inline_triangles_max`], or the device's default;
     /// 0 when ray queries are enabled).
     pub inline_triangles_max: u32,
+    /// The materials and light-sampling records are compiled into the kernel where they are few
+    /// (asked for by [`ContextDesc::inline_tables`], or the device's default: CPU devices).
+    pub inline_tables: bool,
 }
 
 impl Limits {
@@ -493,6 +499,7 @@ impl Context {
             texel_access: TexelAccess::Sampled,
             shader_int64: false,
             inline_triangles_max: 0,
+            inline_tables: false,
         };
         let mut limits = limits;
 
@@ -548,6 +555,7 @@ impl Context {
             (false, Some(n)) => n.min(INLINE_TRIANGLES_LIMIT),
             (false, None) => inline_triangles_default(info.device_type),
         };
+        limits.inline_tables = desc.inline_tables.unwrap_or(info.device_type == vk::PhysicalDeviceType::CPU);
         // Storage texel access where asked for or the device's default, if the device can.
         let storage_texels_possible = features.shader_storage_image_extended_formats == vk::TRUE
             && SCENE_TEXEL_FORMATS.iter().all(|&format| {

@@ -20,6 +20,21 @@ pub fn validated_context() -> Arc<Context> {
     validated_context_inline_max(None)
 }
 
+/// [`validated_context`] with everything read from buffers: the CWBVH for every scene, the materials
+/// and light records not compiled in (src/inline_scene.rs).
+pub fn validated_context_buffers() -> Arc<Context> {
+    Context::new(&ContextDesc {
+        validation: true,
+        device: None,
+        ray_query: false,
+        texel_access: None,
+        stack_int64: true,
+        inline_triangles_max: Some(0),
+        inline_tables: Some(false),
+    })
+    .expect("a Vulkan device with validation layers")
+}
+
 /// [`validated_context`] with scenes of up to `max` triangles traced inline (shaders/bvh/inline.glsl;
 /// `Some(0)`: the CWBVH always).
 pub fn validated_context_inline_max(max: Option<u32>) -> Arc<Context> {
@@ -30,6 +45,7 @@ pub fn validated_context_inline_max(max: Option<u32>) -> Arc<Context> {
         texel_access: None,
         stack_int64: true,
         inline_triangles_max: max,
+        inline_tables: None,
     })
     .expect("a Vulkan device with validation layers")
 }
