@@ -444,11 +444,26 @@ pub fn dispatch_size(remaining: u32, chunk: u32, cap: u32) -> u32 {
 /// With the light BVH, each segment also descends it (light sampling) and may re-walk a bit trail (MIS):
 /// `light_bvh_depth` + 1 iterations each.
 pub fn max_spp_per_dispatch(info: &crate::vk::DeviceInfo, max_depth: u32, light_bvh_depth: Option<u32>) -> u32 {
+    max_spp_per_dispatch_with(info, max_depth, light_bvh_depth, TRAVERSAL_ITERATIONS_PER_RAY)
+}
+
+/// The CWBVH traversal loop iterations per ray that [`max_spp_per_dispatch`] assumes.
+pub const TRAVERSAL_ITERATIONS_PER_RAY: u64 = 32;
+
+/// [`max_spp_per_dispatch`] at `per_ray` traversal loop iterations per ray: 0 for the inline
+/// traversal (shaders/bvh/inline.glsl), which has no loop. Its larger dispatches (the default scene
+/// at 256 spp: 3 dispatches instead of 7) took 0.899 of the time (6 pairs, Mesa 22.3; README "Speed").
+pub fn max_spp_per_dispatch_with(
+    info: &crate::vk::DeviceInfo,
+    max_depth: u32,
+    light_bvh_depth: Option<u32>,
+    per_ray: u64,
+) -> u32 {
     if !info.has_loop_limiter() {
         return u32::MAX;
     }
     let light_bvh = light_bvh_depth.map_or(0, |d| 2 * (d as u64 + 1) * max_depth as u64);
-    let iterations_per_sample = 32 * (2 * max_depth as u64 + 1) + max_depth as u64 + 1 + light_bvh;
+    let iterations_per_sample = per_ray * (2 * max_depth as u64 + 1) + max_depth as u64 + 1 + light_bvh;
     (32768 / iterations_per_sample).max(1) as u32
 }
 
@@ -1067,7 +1082,10 @@ impl PathTracer {
         } else {
             depth
         };
-        let mut cap = max_spp_per_dispatch(&self.ctx.info, depth, self.light_bvh_depth).min(self.loop_cap);
+        // The inline traversal (tiny scenes) has no loops: only the path loop's own iterations count.
+        let per_ray = if self.features.contains(&Feature::InlineTriangles) { 0 } else { TRAVERSAL_ITERATIONS_PER_RAY };
+        let mut cap =
+            max_spp_per_dispatch_with(&self.ctx.info, depth, self.light_bvh_depth, per_ray).min(self.loop_cap);
         chunk = chunk.min(cap);
         // Device time of dispatches the driver cut short, counted into the next one's.
         let (mut lost_gpu, mut lost_wall) = (0.0, 0.0);
