@@ -86,6 +86,34 @@ fn long_dispatches_are_split_below_the_drivers_loop_limit() {
     common::assert_no_validation_messages(&ctx);
 }
 
+/// The inline traversal (tiny scenes) has no loops, so its dispatches are capped for the path loop
+/// alone (about 3,600 samples at depth 8 instead of 59): a long render of the default scene must run
+/// in a few large dispatches, none of them cut by the driver's loop limit (a cut one would be undone
+/// and retried, i.e. more dispatches), and equal the same render in dispatches of 8 samples bit for bit.
+#[test]
+fn inline_scenes_run_long_dispatches_within_the_drivers_loop_limit() {
+    let ctx = common::validated_context();
+    let scene = default_scene(&LoadOptions::default()).unwrap();
+    let base = RenderSettings { width: 16, height: 16, spp: 1024, seed: 5, ..Default::default() };
+    let long = render_scene(&ctx, &scene, &RenderSettings { dispatch_seconds: Some(1e3), ..base.clone() }).unwrap();
+    let gpu = ashlight::gpu_scene::GpuScene::upload(&ctx, &scene, base.background).unwrap();
+    assert!(gpu.inline.triangles.is_some(), "the default scene is traced inline on a CPU device");
+    let mut pt = ashlight::integrator::PathTracer::new(&ctx, &gpu, &scene, &base).unwrap();
+    for _ in 0..base.spp / 8 {
+        pt.dispatch(8).unwrap();
+    }
+    let short = pt.image().unwrap();
+    let differing = long.image.pixels.iter().zip(&short.pixels).filter(|(x, y)| x != y).count();
+    eprintln!("{} dispatches for 1024 spp; {differing} pixels differ from 8-spp dispatches", long.dispatches);
+    assert_eq!(differing, 0, "{differing} of 256 pixels differ");
+    if ctx.info.has_loop_limiter() {
+        // 1, 16, 256 and the rest (a dispatch grows at most 16x), no retries; capped as for the
+        // CWBVH (59 samples) it would take 19.
+        assert!(long.dispatches <= 4, "{} dispatches: capped as for the CWBVH, or cut and retried", long.dispatches);
+    }
+    common::assert_no_validation_messages(&ctx);
+}
+
 /// The loop-limit bound on a dispatch assumes 32 traversal iterations per ray; the sliver scene's rays
 /// need more (it was cut short at 32 samples per dispatch once `render` aimed at 2 s dispatches on
 /// CPU devices). `render` must undo such a dispatch and retry it with fewer samples: the image and
