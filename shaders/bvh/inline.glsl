@@ -28,7 +28,10 @@
 // intersect_triangle returns t where tmin <= t <= tmax (and +inf elsewhere), and a hit is taken where
 // t < tmax, so here a hit is taken where tmin <= t < tmax. Its `det != 0` is left out: at det = +-0,
 // inv_det is +-inf and t is +-inf or NaN, which that range rejects anyway.
-void bvh_inline_test(uint slot, vec3 v0, vec3 e1, vec3 e2, inout Ray rr, inout uint tri, inout vec2 bary) {
+// With any_hit (a constant at each call site) the query's tmax stays the ray's: any triangle in range
+// is a hit, and the tests no longer wait on each other's results.
+void bvh_inline_test(uint slot, vec3 v0, vec3 e1, vec3 e2, bool any_hit, inout Ray rr, inout float t_hit,
+                     inout uint tri, inout vec2 bary) {
     vec3 n = cross(e1, e2);
     vec3 c = v0 - rr.o;
     vec3 rc = cross(rr.d, c);
@@ -39,22 +42,24 @@ void bvh_inline_test(uint slot, vec3 v0, vec3 e1, vec3 e2, inout Ray rr, inout u
     float t = dot(n, c) * inv_det;
     bool inside = ((floatBitsToUint(u) | floatBitsToUint(v) | floatBitsToUint(w)) & 0x80000000u) == 0u;
     bool nearer = inside && t >= rr.tmin && t < rr.tmax;
-    rr.tmax = nearer ? t : rr.tmax;
+    rr.tmax = nearer && !any_hit ? t : rr.tmax;
+    t_hit = nearer ? t : t_hit;
     tri = nearer ? slot : tri;
     bary = nearer ? vec2(u, v) : bary;
 }
 
-// any_hit returns the closest hit too (every triangle is tested anyway; an early exit would be a
-// branch, which that driver runs regardless). Nothing caps it: there is no loop.
+// With any_hit, the hit returned is the last one in slot order (every triangle is tested anyway; an
+// early exit would be a branch, which that driver runs regardless). Nothing caps it: there is no loop.
 bool bvh_trace(Ray r, bool any_hit, uvec2 skip, out Hit hit, out bool capped) {
     capped = false;
     Ray rr = r;
+    float t_hit = r.tmax;
     uint tri = INVALID_INDEX;
     vec2 bary = vec2(0.0);
-#define BVH_INLINE_TEST(slot, v0, e1, e2) bvh_inline_test(slot, v0, e1, e2, rr, tri, bary);
+#define BVH_INLINE_TEST(slot, v0, e1, e2) bvh_inline_test(slot, v0, e1, e2, any_hit, rr, t_hit, tri, bary);
     BVH_INLINE_TRIANGLES(BVH_INLINE_TEST)
 #undef BVH_INLINE_TEST
-    hit.t = rr.tmax;
+    hit.t = t_hit;
     hit.tri = tri;
     hit.bary = bary;
     return tri != INVALID_INDEX;
