@@ -56,6 +56,27 @@ fn same_seed_is_bit_identical_and_shards_merge_to_the_full_render() {
     common::assert_no_validation_messages(&ctx);
 }
 
+/// A 1024-spp 16x16 render of the default scene with an unbounded dispatch-time target, and the
+/// number of its pixels that differ from the same render in dispatches of 8 samples (0: no dispatch
+/// was cut short by the driver); with the scene, its upload and the settings, for the checks that follow.
+fn long_render_against_short_dispatches(
+    ctx: &std::sync::Arc<ashlight::vk::Context>,
+) -> (ashlight::integrator::RenderResult, usize, ashlight::gpu_scene::GpuScene, ashlight::scene::Scene, RenderSettings)
+{
+    let scene = default_scene(&LoadOptions::default()).unwrap();
+    let base = RenderSettings { width: 16, height: 16, spp: 1024, seed: 5, ..Default::default() };
+    let long = render_scene(ctx, &scene, &RenderSettings { dispatch_seconds: Some(1e3), ..base.clone() }).unwrap();
+    let gpu = ashlight::gpu_scene::GpuScene::upload(ctx, &scene, base.background).unwrap();
+    let mut pt = ashlight::integrator::PathTracer::new(ctx, &gpu, &scene, &base).unwrap();
+    for _ in 0..base.spp / 8 {
+        pt.dispatch(8).unwrap();
+    }
+    let short = pt.image().unwrap();
+    let differing = long.image.pixels.iter().zip(&short.pixels).filter(|(x, y)| x != y).count();
+    eprintln!("{} dispatches for 1024 spp; {differing} pixels differ from 8-spp dispatches", long.dispatches);
+    (long, differing, gpu, scene, base)
+}
+
 /// Lavapipe's compiler ends every loop of an invocation after 65535 iterations in all, silently: one
 /// dispatch of 2048 samples of a 16x16 image came out 18 % too dark before dispatches were capped on
 /// that driver. A long render with a huge dispatch-time target must equal the same
@@ -65,17 +86,8 @@ fn same_seed_is_bit_identical_and_shards_merge_to_the_full_render() {
 fn long_dispatches_are_split_below_the_drivers_loop_limit() {
     // The CWBVH: its traversal loops are what reach the limit (the inline traversal has none).
     let ctx = common::validated_context_inline_max(Some(0));
-    let scene = default_scene(&LoadOptions::default()).unwrap();
-    let base = RenderSettings { width: 16, height: 16, spp: 1024, seed: 5, ..Default::default() };
-    let long = render_scene(&ctx, &scene, &RenderSettings { dispatch_seconds: Some(1e3), ..base.clone() }).unwrap();
-    let gpu = ashlight::gpu_scene::GpuScene::upload(&ctx, &scene, base.background).unwrap();
-    let mut pt = ashlight::integrator::PathTracer::new(&ctx, &gpu, &scene, &base).unwrap();
-    for _ in 0..base.spp / 8 {
-        pt.dispatch(8).unwrap();
-    }
-    let short = pt.image().unwrap();
-    let differing = long.image.pixels.iter().zip(&short.pixels).filter(|(x, y)| x != y).count();
-    eprintln!("{} dispatches for 1024 spp; {differing} pixels differ from 8-spp dispatches", long.dispatches);
+    let (long, differing, gpu, scene, base) = long_render_against_short_dispatches(&ctx);
+    assert!(gpu.inline.triangles.is_none(), "the CWBVH is under test");
     assert_eq!(differing, 0, "{differing} of 256 pixels differ: a dispatch was cut short by the driver");
     if ctx.info.has_loop_limiter() {
         assert!(long.dispatches > 2, "the dispatches were not split: {}", long.dispatches);
@@ -93,18 +105,8 @@ fn long_dispatches_are_split_below_the_drivers_loop_limit() {
 #[test]
 fn inline_scenes_run_long_dispatches_within_the_drivers_loop_limit() {
     let ctx = common::validated_context();
-    let scene = default_scene(&LoadOptions::default()).unwrap();
-    let base = RenderSettings { width: 16, height: 16, spp: 1024, seed: 5, ..Default::default() };
-    let long = render_scene(&ctx, &scene, &RenderSettings { dispatch_seconds: Some(1e3), ..base.clone() }).unwrap();
-    let gpu = ashlight::gpu_scene::GpuScene::upload(&ctx, &scene, base.background).unwrap();
+    let (long, differing, gpu, _, _) = long_render_against_short_dispatches(&ctx);
     assert!(gpu.inline.triangles.is_some(), "the default scene is traced inline on a CPU device");
-    let mut pt = ashlight::integrator::PathTracer::new(&ctx, &gpu, &scene, &base).unwrap();
-    for _ in 0..base.spp / 8 {
-        pt.dispatch(8).unwrap();
-    }
-    let short = pt.image().unwrap();
-    let differing = long.image.pixels.iter().zip(&short.pixels).filter(|(x, y)| x != y).count();
-    eprintln!("{} dispatches for 1024 spp; {differing} pixels differ from 8-spp dispatches", long.dispatches);
     assert_eq!(differing, 0, "{differing} of 256 pixels differ");
     if ctx.info.has_loop_limiter() {
         // 1, 16, 256 and the rest (a dispatch grows at most 16x), no retries; capped as for the

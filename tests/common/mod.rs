@@ -23,29 +23,26 @@ pub fn validated_context() -> Arc<Context> {
 /// [`validated_context`] with everything read from buffers: the CWBVH for every scene, the materials
 /// and light records not compiled in (src/inline_scene.rs).
 pub fn validated_context_buffers() -> Arc<Context> {
-    Context::new(&ContextDesc {
-        validation: true,
-        device: None,
-        ray_query: false,
-        texel_access: None,
-        stack_int64: true,
-        inline_triangles_max: Some(0),
-        inline_tables: Some(false),
-    })
-    .expect("a Vulkan device with validation layers")
+    validated_context_with(Some(0), Some(false))
 }
 
 /// [`validated_context`] with scenes of up to `max` triangles traced inline (shaders/bvh/inline.glsl;
 /// `Some(0)`: the CWBVH always).
 pub fn validated_context_inline_max(max: Option<u32>) -> Arc<Context> {
+    validated_context_with(max, None)
+}
+
+/// A validated context with the inline traversal's bound and the scene tables' choice
+/// (`ContextDesc::inline_triangles_max`, `inline_tables`; None: the device's defaults).
+fn validated_context_with(inline_triangles_max: Option<u32>, inline_tables: Option<bool>) -> Arc<Context> {
     Context::new(&ContextDesc {
         validation: true,
         device: None,
         ray_query: false,
         texel_access: None,
         stack_int64: true,
-        inline_triangles_max: max,
-        inline_tables: None,
+        inline_triangles_max,
+        inline_tables,
     })
     .expect("a Vulkan device with validation layers")
 }
