@@ -214,12 +214,6 @@ fn upload_environment(ctx: &Arc<Context>, scene: &Scene, lighting: &Lighting) ->
 }
 
 impl GpuScene {
-    /// The defines a kernel that renders this scene needs beside its features: the lists of the data
-    /// compiled in (the `FEATURE_INLINE_TRIANGLES` define itself is a feature).
-    pub fn inline_defines(&self) -> Vec<(String, String)> {
-        self.inline.defines()
-    }
-
     /// The traversal the scene was uploaded for: "ray-query", "inline" (every triangle compiled into
     /// the kernel) or "cwbvh".
     pub fn traversal_name(&self) -> &'static str {

@@ -699,7 +699,7 @@ impl PathTracer {
         }
         let mut defines = shaders::megakernel_defines(&features);
         defines.extend(settings.integrator_defines());
-        defines.extend(gpu.inline_defines());
+        defines.extend(gpu.inline.defines());
         if ctx.info.has_loop_limiter() {
             defines.push(("LOOP_LIMIT_GUARD".into(), "1".into()));
         }

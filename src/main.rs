@@ -750,18 +750,16 @@ fn profile_cmd(a: ProfileArgs) -> Result<()> {
             let indent = if part { "    " } else { "" };
             println!("  {:<82} {:>6.1} %", format!("{indent}{name}"), share * 100.0);
         }
-        let (node_occ, tri_occ) = p.occupancy(ctx.limits.subgroup_size);
-        let (visits, tests) = p.per_ray();
         if p.features.contains(Feature::InlineTriangles.name()) {
             println!("  traversal per ray: every triangle tested, compiled into the kernel (--traversal inline: no node visits, no loops)");
         } else {
+            let (node_occ, tri_occ) = p.occupancy(ctx.limits.subgroup_size);
+            let (visits, tests) = p.per_ray();
             println!(
-            "  traversal per ray: {:.2} node visits, {:.2} triangle tests; SIMD occupancy ({} lanes): node loop {:.0} %, triangle loop {:.0} %",
-            visits,
-            tests,
-            ctx.limits.subgroup_size,
-            node_occ * 100.0,
-            tri_occ * 100.0
+                "  traversal per ray: {visits:.2} node visits, {tests:.2} triangle tests; SIMD occupancy ({} lanes): node loop {:.0} %, triangle loop {:.0} %",
+                ctx.limits.subgroup_size,
+                node_occ * 100.0,
+                tri_occ * 100.0
             );
         }
         println!("  dispatch: {:.2} ms with the stage timers, {:.2} ms without (median)", p.profiled_ms, p.plain_ms);

@@ -37,7 +37,7 @@ pub fn trace_rays(ctx: &Arc<Context>, gpu: &GpuScene, rays: &[TestRay], any_hit:
         .filter(|f| gpu.features.contains(f))
         .map(|f| (f.define().to_string(), "1".to_string()))
         .collect();
-    defines.extend(gpu.inline_defines());
+    defines.extend(gpu.inline.defines());
     let compiled = shaders::compile(ctx, "tests/bvh_trace.comp", &defines)?;
     let globals = crate::gpu_types::Globals { bvh_root: gpu.bvh_root, ..Default::default() };
     let globals = Buffer::uniform_with_data(ctx, "test globals", bytemuck::bytes_of(&globals))?;

@@ -43,10 +43,10 @@ pub struct ContextDesc {
 
 /// The largest scene whose triangles the megakernel tests one by one, compiled in, by default: on
 /// CPU devices 64 triangles; on GPUs none (not measured there, so they keep the CWBVH). On Mesa 22.3's
-/// lavapipe the brute-force query took 0.52x the CWBVH's render time on the default scene (36
-/// triangles), 0.72x with 60, 0.91x with 96 and 1.09x with 144 (Mesa 25.0: 0.67x, 0.87x, 0.95x up to
-/// 96), and each triangle lengthens the kernel's compile (about +350 ms cold at 60 triangles);
-/// README "Speed".
+/// lavapipe the inline query took 0.53x the CWBVH's render time on the default scene (36 triangles),
+/// 0.73x with 60, 0.82x with 96 and 1.12x with 144 (Mesa 25.0: 0.64x, 0.83x, 0.97x, 1.24x), and each
+/// triangle lengthens the kernel's compile (both caches cold: +175 ms at 60 triangles, +890 ms at
+/// 144); README "Speed: Tiny scenes".
 pub fn inline_triangles_default(device_type: vk::PhysicalDeviceType) -> u32 {
     if device_type == vk::PhysicalDeviceType::CPU {
         INLINE_TRIANGLES_CPU_DEFAULT
